@@ -1,0 +1,72 @@
+"""Simulator parameters as validated pydantic models (unknown keys rejected). Defaults follow the TurtleBot3
+Waffle (ROBOTIS e-Manual, turtlebot3_description) and DESIGN.md section 1."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from pydantic import BaseModel, ConfigDict, Field
+
+Pos = Annotated[float, Field(gt=0)]
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class WaffleConfig(_Model):
+    """TurtleBot3 Waffle geometry, mass and drive limits."""
+
+    wheel_radius_m: Pos = 0.033
+    wheel_separation_m: Pos = 0.287
+    wheel_width_m: Pos = 0.018
+    footprint_x_m: tuple[float, float] = (-0.206, 0.075)  # rear and front edge, base_footprint frame
+    footprint_width_m: Pos = 0.306
+    height_m: Pos = 0.141
+    mass_kg: Pos = 1.8
+    max_linear_mps: Pos = 0.26
+    max_angular_radps: Pos = 1.82
+    max_linear_accel_mps2: Pos = 2.5
+    max_angular_accel_radps2: Pos = 3.2
+    motor_gain_nm_per_radps: Pos = 0.5  # velocity servo gain of the wheel actuators
+    motor_torque_limit_nm: Pos = 1.5
+    lidar_mount_m: tuple[float, float, float] = (-0.064, 0.0, 0.122)
+    camera_mount_m: tuple[float, float, float] = (0.069, -0.047, 0.107)
+
+
+class LidarConfig(_Model):
+    """LDS-01: 360 samples per turn, 0.12-3.5 m, 5 Hz, Gaussian range noise."""
+
+    rate_hz: Pos = 5.0
+    beams: Annotated[int, Field(ge=4, le=4096)] = 360
+    range_min_m: Pos = 0.12
+    range_max_m: Pos = 3.5
+    noise_sd_m: Annotated[float, Field(ge=0)] = 0.01
+
+
+class OdometryConfig(_Model):
+    """Wheel-encoder odometry: integrated from the simulated wheel joint angles, plus optional extra noise."""
+
+    wheel_noise_frac: Annotated[float, Field(ge=0)] = 0.01  # SD of each encoder increment, fraction of it
+    wheel_radius_error_frac: float = 0.0  # systematic calibration error of the odometry's wheel radius
+
+
+class CameraConfig(_Model):
+    """Forward RGB-D camera (the Waffle's RealSense): 640 x 480, 62 degrees horizontal FOV."""
+
+    width_px: Annotated[int, Field(ge=16, le=4096)] = 640
+    height_px: Annotated[int, Field(ge=16, le=4096)] = 480
+    hfov_deg: Annotated[float, Field(gt=1, lt=179)] = 62.0
+    near_m: Pos = 0.05
+    far_m: Pos = 20.0
+    shadows: bool = False
+    reflections: bool = False
+
+
+class SimConfig(_Model):
+    physics_hz: Annotated[float, Field(ge=100, le=20000)] = 1000.0
+    control_hz: Annotated[float, Field(ge=1, le=1000)] = 100.0
+    robot: WaffleConfig = Field(default_factory=WaffleConfig)
+    lidar: LidarConfig = Field(default_factory=LidarConfig)
+    odometry: OdometryConfig = Field(default_factory=OdometryConfig)
+    camera: CameraConfig = Field(default_factory=CameraConfig)

@@ -1,0 +1,183 @@
+"""The scenario format (DESIGN.md section 3) as validated pydantic models, and its loader.
+
+Every error names the file and the field (``office.yaml: obstacles.1.center: ...``); unknown keys are rejected.
+Beyond the types, :func:`check_geometry` rejects objects outside the outer walls and a robot start that
+collides with something.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from importlib import resources
+from pathlib import Path
+from typing import Annotated, Literal
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+Vec2 = tuple[float, float]
+PositiveFloat = Annotated[float, Field(gt=0)]
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot be used; the message names the file and the field."""
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class Wall(_Model):
+    """A straight interior wall segment between its centre-line end points."""
+
+    start: Vec2
+    end: Vec2
+    thickness: PositiveFloat = 0.1
+    height: PositiveFloat | None = None  # default: the scenario's wall_height
+
+
+class BoxObstacle(_Model):
+    shape: Literal["box"]
+    center: Vec2
+    size: tuple[PositiveFloat, PositiveFloat]
+    height: PositiveFloat = 1.0
+    yaw: float = 0.0
+
+
+class CylinderObstacle(_Model):
+    shape: Literal["cylinder"]
+    center: Vec2
+    radius: PositiveFloat
+    height: PositiveFloat = 1.0
+
+
+Obstacle = Annotated[BoxObstacle | CylinderObstacle, Field(discriminator="shape")]
+
+
+class Fire(_Model):
+    """An emissive fire source, a box of footprint ``size`` standing on the floor."""
+
+    center: Vec2
+    size: tuple[PositiveFloat, PositiveFloat] = (0.8, 0.8)
+    height: PositiveFloat = 1.0
+
+
+class Smoke(_Model):
+    """A semi-transparent smoke volume (camera only; LiDAR sees through it). density in [0, 1] is its opacity."""
+
+    center: Vec2
+    radius: PositiveFloat
+    height: PositiveFloat = 2.0
+    density: Annotated[float, Field(ge=0.0, le=1.0)] = 0.5
+
+
+class Victim(_Model):
+    """A person: blue cylinder with a head sphere on top."""
+
+    center: Vec2
+    radius: PositiveFloat = 0.3
+    height: PositiveFloat = 1.2
+
+
+class RobotSpec(_Model):
+    start: tuple[float, float, float] = (0.0, 0.0, 0.0)  # x (m), y (m), yaw (rad)
+
+
+class Scenario(_Model):
+    name: str
+    size: tuple[PositiveFloat, PositiveFloat]
+    wall_thickness: PositiveFloat = 0.2
+    wall_height: PositiveFloat = 1.0
+    walls: list[Wall] = Field(default_factory=list)
+    obstacles: list[Obstacle] = Field(default_factory=list)
+    fires: list[Fire] = Field(default_factory=list)
+    smoke: list[Smoke] = Field(default_factory=list)
+    victims: list[Victim] = Field(default_factory=list)
+    robot: RobotSpec = Field(default_factory=RobotSpec)
+
+    @property
+    def inner_half_extent(self) -> Vec2:
+        """Half size of the free interior (to the inner faces of the outer walls)."""
+        return (self.size[0] / 2 - self.wall_thickness / 2, self.size[1] / 2 - self.wall_thickness / 2)
+
+
+BUILTIN_DIR = "scenarios"
+
+
+def builtin_names() -> list[str]:
+    root = resources.files("sarbot.world") / BUILTIN_DIR
+    return sorted(p.name.removesuffix(".yaml") for p in root.iterdir() if p.name.endswith(".yaml"))
+
+
+def _format_validation(source: str, exc: ValidationError) -> str:
+    lines = []
+    for err in exc.errors():
+        loc = ".".join(str(p) for p in err["loc"] if p not in ("box", "cylinder"))
+        if err["type"] == "extra_forbidden":
+            lines.append(f"{source}: {loc}: unknown key")
+        else:
+            lines.append(f"{source}: {loc or '<root>'}: {err['msg']}")
+    return "; ".join(lines)
+
+
+def parse_scenario(data: object, source: str = "<scenario>") -> Scenario:
+    """Validate a decoded YAML document; raise :class:`ScenarioError` naming ``source`` and the field."""
+    if not isinstance(data, dict):
+        raise ScenarioError(f"{source}: a scenario must be a YAML mapping, got {type(data).__name__}")
+    try:
+        scenario = Scenario.model_validate(data)
+    except ValidationError as exc:
+        raise ScenarioError(_format_validation(source, exc)) from None
+    problems = check_geometry(scenario)
+    if problems:
+        raise ScenarioError("; ".join(f"{source}: {p}" for p in problems))
+    return scenario
+
+
+def load_scenario(name_or_path: str | os.PathLike[str]) -> Scenario:
+    """Load a built-in scenario by name (``warehouse``) or a YAML file by path."""
+    text_name = str(name_or_path)
+    path = Path(text_name)
+    if path.suffix in (".yaml", ".yml") or path.exists() or os.sep in text_name:
+        if not path.is_file():
+            raise ScenarioError(f"{path}: scenario file not found")
+        try:
+            data = yaml.safe_load(path.read_text())
+        except yaml.YAMLError as exc:
+            raise ScenarioError(f"{path}: not valid YAML: {exc}".replace("\n", " ")) from None
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ScenarioError(f"{path}: cannot read: {exc}") from None
+        return parse_scenario(data, path.name)
+    names = builtin_names()
+    if text_name not in names:
+        raise ScenarioError(f"unknown scenario '{text_name}': built-in ones are {', '.join(names)}, or give a path")
+    res = resources.files("sarbot.world") / BUILTIN_DIR / f"{text_name}.yaml"
+    return parse_scenario(yaml.safe_load(res.read_text()), f"{text_name}.yaml")
+
+
+def check_geometry(scenario: Scenario) -> list[str]:
+    """Field-named problems: objects outside the outer walls, a robot start that collides with something."""
+    from sarbot.world.geometry import ROBOT_CLEARANCE_RADIUS_M, scenario_shapes
+
+    hx, hy = scenario.inner_half_extent
+    problems = []
+    shapes = scenario_shapes(scenario, include_outer_walls=False)
+    for shape in shapes:
+        x0, y0, x1, y1 = shape.bounds()
+        if shape.kind == "wall":
+            continue  # interior walls may run into the outer walls
+        if x0 < -hx - 1e-9 or x1 > hx + 1e-9 or y0 < -hy - 1e-9 or y1 > hy + 1e-9:
+            problems.append(f"{shape.field}: lies outside the walls (interior is +-{hx:g} x +-{hy:g} m)")
+    sx, sy, _ = scenario.robot.start
+    r = ROBOT_CLEARANCE_RADIUS_M
+    if abs(sx) > hx - r or abs(sy) > hy - r:
+        problems.append(f"robot.start: ({sx:g}, {sy:g}) is outside the walls or touching them")
+    for shape in shapes:
+        if shape.kind == "smoke":
+            continue
+        if shape.distance(sx, sy) < r:
+            problems.append(f"robot.start: ({sx:g}, {sy:g}) collides with {shape.field}")
+    if not math.isfinite(sx + sy + scenario.robot.start[2]):
+        problems.append("robot.start: must be finite")
+    return problems
