@@ -144,8 +144,9 @@ def read_map(yaml_path: str | os.PathLike[str]) -> OccupancyGrid:
     data = np.full(img.shape, UNKNOWN, dtype=np.int8)
     data[p > float(meta.get("occupied_thresh", 0.65))] = OCCUPIED
     data[p < float(meta.get("free_thresh", 0.196))] = FREE
-    return OccupancyGrid(np.ascontiguousarray(data[::-1]), float(meta["resolution"]), float(origin[0]),
-                         float(origin[1]))
+    return OccupancyGrid(
+        np.ascontiguousarray(data[::-1]), float(meta["resolution"]), float(origin[0]), float(origin[1])
+    )
 
 
 def grid_for_extent(
@@ -154,6 +155,6 @@ def grid_for_extent(
     """An empty grid covering the rectangle, origin snapped down to a multiple of the resolution."""
     ox = math.floor(x_min_m / resolution_m) * resolution_m
     oy = math.floor(y_min_m / resolution_m) * resolution_m
-    w = int(math.ceil((x_max_m - ox) / resolution_m - 1e-9))
-    h = int(math.ceil((y_max_m - oy) / resolution_m - 1e-9))
+    w = math.ceil((x_max_m - ox) / resolution_m - 1e-9)
+    h = math.ceil((y_max_m - oy) / resolution_m - 1e-9)
     return OccupancyGrid(np.full((h, w), fill, dtype=np.int8), resolution_m, ox, oy)

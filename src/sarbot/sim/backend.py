@@ -22,8 +22,17 @@ from sarbot.sim import kinematics as kin
 from sarbot.sim import lidar
 from sarbot.sim.camera import CameraRenderer
 from sarbot.sim.config import SimConfig
-from sarbot.sim.mjcf import BASE_BODY, GROUP_FLOOR, GROUP_ROBOT, LEFT_WHEEL, ONBOARD_CAMERA, RIGHT_WHEEL, \
-    SCAN_SITE, TOPDOWN_CAMERA, build_mjcf
+from sarbot.sim.mjcf import (
+    BASE_BODY,
+    GROUP_FLOOR,
+    GROUP_ROBOT,
+    LEFT_WHEEL,
+    ONBOARD_CAMERA,
+    RIGHT_WHEEL,
+    SCAN_SITE,
+    TOPDOWN_CAMERA,
+    build_mjcf,
+)
 from sarbot.world.scenario import Scenario
 
 # Optical frame (x right, y down, z forward) in base_footprint orientation: columns are the optical axes.
@@ -43,8 +52,9 @@ class GroundTruth:
 class MujocoRobot:
     """The Waffle in MuJoCo. ``rng`` drives every noise draw (LiDAR, odometry), so a seed fixes the streams."""
 
-    def __init__(self, scenario: Scenario, config: SimConfig | None = None,
-                 rng: np.random.Generator | None = None) -> None:
+    def __init__(
+        self, scenario: Scenario, config: SimConfig | None = None, rng: np.random.Generator | None = None
+    ) -> None:
         self.scenario = scenario
         self.config = config or SimConfig()
         self._rng = rng if rng is not None else np.random.default_rng(0)
@@ -64,8 +74,13 @@ class MujocoRobot:
         self._is_floor_geom = np.zeros(m.ngeom, dtype=bool)
         self._is_floor_geom[self._floor_geoms] = True
         rc = self.config.robot
-        self._limits = kin.DriveLimits(rc.max_linear_mps, rc.max_angular_radps, rc.max_linear_accel_mps2,
-                                       rc.max_angular_accel_radps2, rc.max_linear_mps / rc.wheel_radius_m)
+        self._limits = kin.DriveLimits(
+            rc.max_linear_mps,
+            rc.max_angular_radps,
+            rc.max_linear_accel_mps2,
+            rc.max_angular_accel_radps2,
+            rc.max_linear_mps / rc.wheel_radius_m,
+        )
         self._substeps = max(1, round(self.config.physics_hz / self.config.control_hz))
         self._dt_control = self._substeps / self.config.physics_hz
         self._beam_dirs = lidar.beam_directions(self.config.lidar.beams)
@@ -139,15 +154,23 @@ class MujocoRobot:
     def capture(self) -> tuple[Image, DepthImage]:
         cam = self.config.camera
         if self._camera is None:
-            self._camera = CameraRenderer(self.model, ONBOARD_CAMERA, cam.width_px, cam.height_px, cam.far_m,
-                                          cam.shadows, cam.reflections)
+            self._camera = CameraRenderer(
+                self.model,
+                ONBOARD_CAMERA,
+                cam.width_px,
+                cam.height_px,
+                cam.far_m,
+                cam.shadows,
+                cam.reflections,
+            )
         hfov = math.radians(cam.hfov_deg)
-        return (Image(self.time_s, self._camera.rgb(self.data), hfov),
-                DepthImage(self.time_s, self._camera.depth(self.data), hfov))
+        rgb, depth = self._camera.rgbd(self.data)
+        return Image(self.time_s, rgb, hfov), DepthImage(self.time_s, depth, hfov)
 
     def segmentation(self) -> np.ndarray:
         """Geom id per pixel of the onboard camera (ground truth: dataset labels and tests only)."""
-        self.capture() if self._camera is None else None
+        if self._camera is None:
+            self.capture()
         assert self._camera is not None
         return self._camera.segmentation(self.data)
 
@@ -167,8 +190,15 @@ class MujocoRobot:
     def _tick(self) -> None:
         rc = self.config.robot
         self._applied_v, self._applied_w = kin.limit_twist(
-            self._cmd.linear_mps, self._cmd.angular_radps, self._applied_v, self._applied_w, self._dt_control,
-            self._limits, rc.wheel_radius_m, rc.wheel_separation_m)
+            self._cmd.linear_mps,
+            self._cmd.angular_radps,
+            self._applied_v,
+            self._applied_w,
+            self._dt_control,
+            self._limits,
+            rc.wheel_radius_m,
+            rc.wheel_separation_m,
+        )
         wl, wr = kin.wheel_speeds(self._applied_v, self._applied_w, rc.wheel_radius_m, rc.wheel_separation_m)
         self.data.ctrl[0], self.data.ctrl[1] = wl, wr
         mujoco.mj_step(self.model, self.data, nstep=self._substeps)
@@ -211,5 +241,4 @@ class MujocoRobot:
         rot = self.data.site_xmat[self._scan_site].reshape(3, 3)
         exact = lidar.cast(self.model, self.data, origin, rot, self._beam_dirs, lc.range_max_m * 2.0)
         ranges = lidar.measure(exact, lc.range_min_m, lc.range_max_m, lc.noise_sd_m, self._rng)
-        self._scan = LaserScan(self.time_s, 0.0, 2.0 * math.pi / lc.beams, lc.range_min_m, lc.range_max_m,
-                               ranges)
+        self._scan = LaserScan(self.time_s, 0.0, 2.0 * math.pi / lc.beams, lc.range_min_m, lc.range_max_m, ranges)

@@ -21,25 +21,51 @@ def beam_directions(n_beams: int) -> FloatArray:
     return np.stack([np.cos(a), np.sin(a), np.zeros_like(a)], axis=1)
 
 
-def cast(model: mujoco.MjModel, data: mujoco.MjData, origin: FloatArray, rotation: FloatArray,
-         directions: FloatArray, cutoff_m: float) -> FloatArray:
+def cast(
+    model: mujoco.MjModel,
+    data: mujoco.MjData,
+    origin: FloatArray,
+    rotation: FloatArray,
+    directions: FloatArray,
+    cutoff_m: float,
+) -> FloatArray:
     """Exact first-hit distances (m) of rays from ``origin`` along ``rotation @ directions`` against the LiDAR's
     geom groups; +inf where nothing is hit within ``cutoff_m``."""
     world_dirs = np.ascontiguousarray(directions @ rotation.T).reshape(-1)
     n = directions.shape[0]
     geomid = np.zeros(n, dtype=np.int32)
     dist = np.zeros(n, dtype=np.float64)
-    mujoco.mj_multiRay(model, data, np.ascontiguousarray(origin, dtype=np.float64), world_dirs, LIDAR_GROUPS, 1,
-                       -1, geomid, dist, None, n, float(cutoff_m))
+    mujoco.mj_multiRay(
+        model,
+        data,
+        np.ascontiguousarray(origin, dtype=np.float64),
+        world_dirs,
+        LIDAR_GROUPS,
+        1,
+        -1,
+        geomid,
+        dist,
+        None,
+        n,
+        float(cutoff_m),
+    )
     dist[geomid < 0] = np.inf
     return dist
 
 
-def measure(true_ranges_m: FloatArray, range_min_m: float, range_max_m: float, noise_sd_m: float,
-            rng: np.random.Generator) -> FloatArray:
+def measure(
+    true_ranges_m: FloatArray,
+    range_min_m: float,
+    range_max_m: float,
+    noise_sd_m: float,
+    rng: np.random.Generator,
+) -> FloatArray:
     """The sensor's reading of exact ranges: Gaussian noise, then REP 117 out-of-range values."""
-    noisy = true_ranges_m + rng.normal(0.0, noise_sd_m, size=true_ranges_m.shape) if noise_sd_m > 0 else \
-        true_ranges_m.copy()
+    noisy = (
+        true_ranges_m + rng.normal(0.0, noise_sd_m, size=true_ranges_m.shape)
+        if noise_sd_m > 0
+        else true_ranges_m.copy()
+    )
     out = np.where(true_ranges_m > range_max_m, np.inf, noisy)
     out = np.where(true_ranges_m < range_min_m, -np.inf, out)
     return np.asarray(out, dtype=np.float64)

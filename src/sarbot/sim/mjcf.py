@@ -62,8 +62,16 @@ def _fmt(*v: float) -> str:
     return " ".join(f"{x:.6g}" for x in v)
 
 
-def _shape_geom(parent: ET.Element, s: Shape2D, name: str, group: int, rgba: str | None = None,
-                material: str | None = None, z0: float = 0.0, height: float | None = None) -> ET.Element:
+def _shape_geom(
+    parent: ET.Element,
+    s: Shape2D,
+    name: str,
+    group: int,
+    rgba: str | None = None,
+    material: str | None = None,
+    z0: float = 0.0,
+    height: float | None = None,
+) -> ET.Element:
     hh = (height if height is not None else s.height_m) / 2
     attrs = {"name": name, "group": str(group), "pos": _fmt(s.cx, s.cy, z0 + hh)}
     if s.geom == "box":
@@ -86,39 +94,94 @@ def _robot(world: ET.Element, cfg: SimConfig) -> None:
     wheel_mass, caster_mass = 0.08, 0.02
     chassis_mass = rc.mass_kg - 2 * wheel_mass - 2 * caster_mass
     z_bottom = 0.02
-    ET.SubElement(body, "geom", {
-        "name": "chassis", "type": "box", "group": str(GROUP_ROBOT), "mass": _fmt(chassis_mass),
-        "pos": _fmt((x_rear + x_front) / 2, 0, (z_bottom + rc.height_m) / 2),
-        "size": _fmt((x_front - x_rear) / 2, rc.footprint_width_m / 2, (rc.height_m - z_bottom) / 2),
-        "rgba": "0.25 0.25 0.28 1"})
+    ET.SubElement(
+        body,
+        "geom",
+        {
+            "name": "chassis",
+            "type": "box",
+            "group": str(GROUP_ROBOT),
+            "mass": _fmt(chassis_mass),
+            "pos": _fmt((x_rear + x_front) / 2, 0, (z_bottom + rc.height_m) / 2),
+            "size": _fmt((x_front - x_rear) / 2, rc.footprint_width_m / 2, (rc.height_m - z_bottom) / 2),
+            "rgba": "0.25 0.25 0.28 1",
+        },
+    )
     for side, y in (("left", sep / 2), ("right", -sep / 2)):
         wb = ET.SubElement(body, "body", {"name": f"wheel_{side}", "pos": _fmt(0, y, r)})
-        ET.SubElement(wb, "joint", {"name": f"wheel_{side}_joint", "type": "hinge", "axis": "0 1 0",
-                                    "armature": "0.0005", "damping": "0.0001"})
-        ET.SubElement(wb, "geom", {"name": f"wheel_{side}_geom", "type": "cylinder", "zaxis": "0 1 0",
-                                   "size": _fmt(r, rc.wheel_width_m / 2), "mass": _fmt(wheel_mass),
-                                   "group": str(GROUP_ROBOT), "friction": "1.0 0.005 0.0001",
-                                   "solref": "0.005 1", "priority": "1",
-                                   "rgba": "0.1 0.1 0.1 1"})
+        ET.SubElement(
+            wb,
+            "joint",
+            {
+                "name": f"wheel_{side}_joint",
+                "type": "hinge",
+                "axis": "0 1 0",
+                "armature": "0.0005",
+                "damping": "0.0001",
+            },
+        )
+        ET.SubElement(
+            wb,
+            "geom",
+            {
+                "name": f"wheel_{side}_geom",
+                "type": "cylinder",
+                "zaxis": "0 1 0",
+                "size": _fmt(r, rc.wheel_width_m / 2),
+                "mass": _fmt(wheel_mass),
+                "group": str(GROUP_ROBOT),
+                "friction": "1.0 0.005 0.0001",
+                "solref": "0.005 1",
+                "priority": "1",
+                "rgba": "0.1 0.1 0.1 1",
+            },
+        )
     caster_r = 0.01
     for k, y in enumerate((0.064, -0.064)):
         # ball casters: frictionless point contacts (condim 1)
-        ET.SubElement(body, "geom", {"name": f"caster_{k}", "type": "sphere", "size": _fmt(caster_r),
-                                     "pos": _fmt(-0.177, y, caster_r), "condim": "1", "priority": "1",
-                                     "friction": "0 0 0", "mass": _fmt(caster_mass), "solref": "0.005 1",
-                                     "group": str(GROUP_ROBOT), "rgba": "0.6 0.6 0.6 1"})
+        ET.SubElement(
+            body,
+            "geom",
+            {
+                "name": f"caster_{k}",
+                "type": "sphere",
+                "size": _fmt(caster_r),
+                "pos": _fmt(-0.177, y, caster_r),
+                "condim": "1",
+                "priority": "1",
+                "friction": "0 0 0",
+                "mass": _fmt(caster_mass),
+                "solref": "0.005 1",
+                "group": str(GROUP_ROBOT),
+                "rgba": "0.6 0.6 0.6 1",
+            },
+        )
     lx, ly, lz = rc.lidar_mount_m
-    ET.SubElement(body, "site", {"name": SCAN_SITE, "pos": _fmt(lx, ly, lz), "size": "0.02",
-                                 "group": str(GROUP_ROBOT)})
-    ET.SubElement(body, "geom", {"name": "lidar_housing", "type": "cylinder", "size": "0.035 0.01",
-                                 "pos": _fmt(lx, ly, lz - 0.01), "group": str(GROUP_ROBOT), "mass": "0",
-                                 "contype": "0", "conaffinity": "0", "rgba": "0.15 0.15 0.15 1"})
+    ET.SubElement(body, "site", {"name": SCAN_SITE, "pos": _fmt(lx, ly, lz), "size": "0.02", "group": str(GROUP_ROBOT)})
+    ET.SubElement(
+        body,
+        "geom",
+        {
+            "name": "lidar_housing",
+            "type": "cylinder",
+            "size": "0.035 0.01",
+            "pos": _fmt(lx, ly, lz - 0.01),
+            "group": str(GROUP_ROBOT),
+            "mass": "0",
+            "contype": "0",
+            "conaffinity": "0",
+            "rgba": "0.15 0.15 0.15 1",
+        },
+    )
     cx, cy, cz = rc.camera_mount_m
     cam = cfg.camera
     fovy = 2 * math.degrees(math.atan(math.tan(math.radians(cam.hfov_deg) / 2) * cam.height_px / cam.width_px))
     # MuJoCo cameras look along their -z with +y up: image right = body -y, image up = body +z.
-    ET.SubElement(body, "camera", {"name": ONBOARD_CAMERA, "pos": _fmt(cx, cy, cz), "xyaxes": "0 -1 0 0 0 1",
-                                   "fovy": _fmt(fovy)})
+    ET.SubElement(
+        body,
+        "camera",
+        {"name": ONBOARD_CAMERA, "pos": _fmt(cx, cy, cz), "xyaxes": "0 -1 0 0 0 1", "fovy": _fmt(fovy)},
+    )
 
 
 def build_mjcf(scenario: Scenario, cfg: SimConfig) -> BuiltModel:
@@ -132,27 +195,71 @@ def build_mjcf(scenario: Scenario, cfg: SimConfig) -> BuiltModel:
     visual = ET.SubElement(root, "visual")
     ET.SubElement(visual, "global", {"offwidth": "1280", "offheight": "1280"})
     ET.SubElement(visual, "quality", {"shadowsize": "0"})
-    ET.SubElement(visual, "headlight", {"ambient": "0.35 0.35 0.35", "diffuse": "0.45 0.45 0.45",
-                                        "specular": "0 0 0"})
+    ET.SubElement(visual, "headlight", {"ambient": "0.35 0.35 0.35", "diffuse": "0.45 0.45 0.45", "specular": "0 0 0"})
     ET.SubElement(visual, "map", {"znear": _fmt(cfg.camera.near_m / extent), "zfar": _fmt(cfg.camera.far_m / extent)})
 
     asset = ET.SubElement(root, "asset")
-    ET.SubElement(asset, "texture", {"name": "sky", "type": "skybox", "builtin": "gradient", "width": "64",
-                                     "height": "64", "rgb1": "0.42 0.44 0.48", "rgb2": "0.12 0.12 0.14"})
-    ET.SubElement(asset, "texture", {"name": "floor_tex", "type": "2d", "builtin": "checker", "width": "256",
-                                     "height": "256", "rgb1": "0.55 0.55 0.52", "rgb2": "0.48 0.48 0.45"})
+    ET.SubElement(
+        asset,
+        "texture",
+        {
+            "name": "sky",
+            "type": "skybox",
+            "builtin": "gradient",
+            "width": "64",
+            "height": "64",
+            "rgb1": "0.42 0.44 0.48",
+            "rgb2": "0.12 0.12 0.14",
+        },
+    )
+    ET.SubElement(
+        asset,
+        "texture",
+        {
+            "name": "floor_tex",
+            "type": "2d",
+            "builtin": "checker",
+            "width": "256",
+            "height": "256",
+            "rgb1": "0.55 0.55 0.52",
+            "rgb2": "0.48 0.48 0.45",
+        },
+    )
     ET.SubElement(asset, "material", {"name": "floor", "texture": "floor_tex", "texrepeat": _fmt(W / 2, H / 2)})
     ET.SubElement(asset, "texture", {"name": "fire_tex", "type": "cube", "file": "flame.png"})
-    ET.SubElement(asset, "material", {"name": "fire", "texture": "fire_tex", "emission": "0.9",
-                                      "specular": "0", "rgba": "1 1 1 1"})
+    ET.SubElement(
+        asset,
+        "material",
+        {"name": "fire", "texture": "fire_tex", "emission": "0.9", "specular": "0", "rgba": "1 1 1 1"},
+    )
     ET.SubElement(asset, "material", {"name": "wall", "rgba": "0.78 0.76 0.72 1", "specular": "0.05"})
     ET.SubElement(asset, "material", {"name": "obstacle", "rgba": "0.55 0.42 0.28 1", "specular": "0.05"})
 
     world = ET.SubElement(root, "worldbody")
-    ET.SubElement(world, "light", {"name": "sun", "directional": "true", "pos": "0 0 10", "dir": "0.3 0.2 -1",
-                                   "diffuse": "0.55 0.55 0.55", "castshadow": "false"})
-    ET.SubElement(world, "geom", {"name": "floor", "type": "plane", "size": _fmt(W / 2 + 1, H / 2 + 1, 0.1),
-                                  "material": "floor", "group": str(GROUP_FLOOR), "friction": "1.0 0.005 0.0001"})
+    ET.SubElement(
+        world,
+        "light",
+        {
+            "name": "sun",
+            "directional": "true",
+            "pos": "0 0 10",
+            "dir": "0.3 0.2 -1",
+            "diffuse": "0.55 0.55 0.55",
+            "castshadow": "false",
+        },
+    )
+    ET.SubElement(
+        world,
+        "geom",
+        {
+            "name": "floor",
+            "type": "plane",
+            "size": _fmt(W / 2 + 1, H / 2 + 1, 0.1),
+            "material": "floor",
+            "group": str(GROUP_FLOOR),
+            "friction": "1.0 0.005 0.0001",
+        },
+    )
     counts: dict[str, int] = {}
     for s in scenario_shapes(scenario):
         k = counts.get(s.kind, 0)
@@ -166,18 +273,37 @@ def build_mjcf(scenario: Scenario, cfg: SimConfig) -> BuiltModel:
             _shape_geom(world, s, name, GROUP_HAZARD, material="fire")
             for f, (dx, dy, scale) in enumerate(((0.0, 0.0, 1.0), (0.18, 0.1, 0.7), (-0.15, -0.12, 0.6))):
                 # translucent flame tongues above the burning box: visual only
-                ET.SubElement(world, "geom", {
-                    "name": f"{name}_flame_{f}", "type": "ellipsoid", "group": str(GROUP_VISUAL),
-                    "contype": "0", "conaffinity": "0", "mass": "0",
-                    "pos": _fmt(s.cx + dx * s.hx, s.cy + dy * s.hy, s.height_m + 0.2 * scale),
-                    "size": _fmt(0.6 * s.hx * scale, 0.6 * s.hy * scale, 0.3 * scale),
-                    "rgba": "1.0 0.45 0.05 0.75", "material": "fire"})
+                ET.SubElement(
+                    world,
+                    "geom",
+                    {
+                        "name": f"{name}_flame_{f}",
+                        "type": "ellipsoid",
+                        "group": str(GROUP_VISUAL),
+                        "contype": "0",
+                        "conaffinity": "0",
+                        "mass": "0",
+                        "pos": _fmt(s.cx + dx * s.hx, s.cy + dy * s.hy, s.height_m + 0.2 * scale),
+                        "size": _fmt(0.6 * s.hx * scale, 0.6 * s.hy * scale, 0.3 * scale),
+                        "rgba": "1.0 0.45 0.05 0.75",
+                        "material": "fire",
+                    },
+                )
         elif s.kind == "victim":
             body_h = s.height_m - 0.3
             _shape_geom(world, s, name, GROUP_HAZARD, rgba=VICTIM_RGBA, height=body_h)
-            ET.SubElement(world, "geom", {"name": f"{name}_head", "type": "sphere", "group": str(GROUP_HAZARD),
-                                          "size": "0.15", "pos": _fmt(s.cx, s.cy, body_h + 0.15),
-                                          "rgba": SKIN_RGBA})
+            ET.SubElement(
+                world,
+                "geom",
+                {
+                    "name": f"{name}_head",
+                    "type": "sphere",
+                    "group": str(GROUP_HAZARD),
+                    "size": "0.15",
+                    "pos": _fmt(s.cx, s.cy, body_h + 0.15),
+                    "rgba": SKIN_RGBA,
+                },
+            )
         elif s.kind == "smoke":
             density = next(sm.density for k2, sm in enumerate(scenario.smoke) if f"smoke.{k2}" == s.field)
             g = _shape_geom(world, s, name, GROUP_VISUAL, rgba=_fmt(0.55, 0.55, 0.55, 0.85 * density))
@@ -185,15 +311,32 @@ def build_mjcf(scenario: Scenario, cfg: SimConfig) -> BuiltModel:
             g.set("conaffinity", "0")
             g.set("mass", "0")
     _robot(world, cfg)
-    ET.SubElement(world, "camera", {"name": TOPDOWN_CAMERA, "pos": _fmt(0, 0, 8), "xyaxes": "1 0 0 0 1 0",
-                                    "projection": "orthographic", "fovy": _fmt(max(W, H) + 1.0)})
+    ET.SubElement(
+        world,
+        "camera",
+        {
+            "name": TOPDOWN_CAMERA,
+            "pos": _fmt(0, 0, 8),
+            "xyaxes": "1 0 0 0 1 0",
+            "projection": "orthographic",
+            "fovy": _fmt(max(W, H) + 1.0),
+        },
+    )
 
     rc = cfg.robot
     max_w = rc.max_linear_mps / rc.wheel_radius_m * 1.2
     act = ET.SubElement(root, "actuator")
     for side in ("left", "right"):
-        ET.SubElement(act, "velocity", {"name": f"motor_{side}", "joint": f"wheel_{side}_joint",
-                                        "kv": _fmt(rc.motor_gain_nm_per_radps), "ctrlrange": _fmt(-max_w, max_w),
-                                        "forcerange": _fmt(-rc.motor_torque_limit_nm, rc.motor_torque_limit_nm)})
+        ET.SubElement(
+            act,
+            "velocity",
+            {
+                "name": f"motor_{side}",
+                "joint": f"wheel_{side}_joint",
+                "kv": _fmt(rc.motor_gain_nm_per_radps),
+                "ctrlrange": _fmt(-max_w, max_w),
+                "forcerange": _fmt(-rc.motor_torque_limit_nm, rc.motor_torque_limit_nm),
+            },
+        )
     ET.indent(root)
     return BuiltModel(ET.tostring(root, encoding="unicode"), {"flame.png": flame_texture()})

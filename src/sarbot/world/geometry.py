@@ -47,7 +47,12 @@ class Shape2D:
 
     def bounds(self) -> tuple[float, float, float, float]:
         if self.geom == "circle":
-            return (self.cx - self.radius, self.cy - self.radius, self.cx + self.radius, self.cy + self.radius)
+            return (
+                self.cx - self.radius,
+                self.cy - self.radius,
+                self.cx + self.radius,
+                self.cy + self.radius,
+            )
         c, s = abs(math.cos(self.yaw)), abs(math.sin(self.yaw))
         ex, ey = c * self.hx + s * self.hy, s * self.hx + c * self.hy
         return (self.cx - ex, self.cy - ey, self.cx + ex, self.cy + ey)
@@ -66,12 +71,27 @@ class Shape2D:
         return np.asarray(np.hypot(qx, qy), dtype=np.float64)
 
 
-def _segment_box(field: str, kind: ShapeKind, a: tuple[float, float], b: tuple[float, float], thickness: float,
-                 height: float) -> Shape2D:
+def _segment_box(
+    field: str,
+    kind: ShapeKind,
+    a: tuple[float, float],
+    b: tuple[float, float],
+    thickness: float,
+    height: float,
+) -> Shape2D:
     (x0, y0), (x1, y1) = a, b
     length = math.hypot(x1 - x0, y1 - y0)
-    return Shape2D(kind, field, "box", (x0 + x1) / 2, (y0 + y1) / 2, height, hx=length / 2, hy=thickness / 2,
-                   yaw=math.atan2(y1 - y0, x1 - x0))
+    return Shape2D(
+        kind,
+        field,
+        "box",
+        (x0 + x1) / 2,
+        (y0 + y1) / 2,
+        height,
+        hx=length / 2,
+        hy=thickness / 2,
+        yaw=math.atan2(y1 - y0, x1 - x0),
+    )
 
 
 def scenario_shapes(scenario: Scenario, include_outer_walls: bool = True) -> list[Shape2D]:
@@ -90,20 +110,48 @@ def scenario_shapes(scenario: Scenario, include_outer_walls: bool = True) -> lis
         shapes.append(_segment_box(f"walls.{k}", "wall", w.start, w.end, w.thickness, w.height or h))
     for k, o in enumerate(scenario.obstacles):
         if isinstance(o, BoxObstacle):
-            shapes.append(Shape2D("obstacle", f"obstacles.{k}", "box", o.center[0], o.center[1], o.height,
-                                  hx=o.size[0] / 2, hy=o.size[1] / 2, yaw=o.yaw))
+            shapes.append(
+                Shape2D(
+                    "obstacle",
+                    f"obstacles.{k}",
+                    "box",
+                    o.center[0],
+                    o.center[1],
+                    o.height,
+                    hx=o.size[0] / 2,
+                    hy=o.size[1] / 2,
+                    yaw=o.yaw,
+                )
+            )
         else:
-            shapes.append(Shape2D("obstacle", f"obstacles.{k}", "circle", o.center[0], o.center[1], o.height,
-                                  radius=o.radius))
+            shapes.append(
+                Shape2D(
+                    "obstacle",
+                    f"obstacles.{k}",
+                    "circle",
+                    o.center[0],
+                    o.center[1],
+                    o.height,
+                    radius=o.radius,
+                )
+            )
     for k, f in enumerate(scenario.fires):
-        shapes.append(Shape2D("fire", f"fires.{k}", "box", f.center[0], f.center[1], f.height,
-                              hx=f.size[0] / 2, hy=f.size[1] / 2))
+        shapes.append(
+            Shape2D(
+                "fire",
+                f"fires.{k}",
+                "box",
+                f.center[0],
+                f.center[1],
+                f.height,
+                hx=f.size[0] / 2,
+                hy=f.size[1] / 2,
+            )
+        )
     for k, v in enumerate(scenario.victims):
-        shapes.append(Shape2D("victim", f"victims.{k}", "circle", v.center[0], v.center[1], v.height,
-                              radius=v.radius))
+        shapes.append(Shape2D("victim", f"victims.{k}", "circle", v.center[0], v.center[1], v.height, radius=v.radius))
     for k, sm in enumerate(scenario.smoke):
-        shapes.append(Shape2D("smoke", f"smoke.{k}", "circle", sm.center[0], sm.center[1], sm.height,
-                              radius=sm.radius))
+        shapes.append(Shape2D("smoke", f"smoke.{k}", "circle", sm.center[0], sm.center[1], sm.height, radius=sm.radius))
     return shapes
 
 
@@ -135,8 +183,13 @@ def _ray_circle(ox: float, oy: float, dx: FloatArray, dy: FloatArray, s: Shape2D
     return np.asarray(np.where(disc >= 0.0, t, np.inf), dtype=np.float64)
 
 
-def cast_rays(origin_xy: tuple[float, float], angles_rad: npt.ArrayLike, shapes: list[Shape2D],
-              max_range_m: float, sensor_height_m: float | None = None) -> FloatArray:
+def cast_rays(
+    origin_xy: tuple[float, float],
+    angles_rad: npt.ArrayLike,
+    shapes: list[Shape2D],
+    max_range_m: float,
+    sensor_height_m: float | None = None,
+) -> FloatArray:
     """Exact 2D ray casting from one origin against solid shapes (taller than ``sensor_height_m`` if given);
     returns the first-hit distance per ray, +inf beyond ``max_range_m``."""
     a = np.asarray(angles_rad, dtype=np.float64)
@@ -155,8 +208,9 @@ def cast_rays(origin_xy: tuple[float, float], angles_rad: npt.ArrayLike, shapes:
 def rasterize(scenario: Scenario, resolution_m: float = 0.05, margin_m: float = 0.5) -> OccupancyGrid:
     """Ground-truth occupancy: a cell is occupied (100) when its centre lies in a solid shape, else free (0)."""
     W, H = scenario.size
-    grid = grid_for_extent(-W / 2 - margin_m, -H / 2 - margin_m, W / 2 + margin_m, H / 2 + margin_m,
-                           resolution_m, fill=int(FREE))
+    grid = grid_for_extent(
+        -W / 2 - margin_m, -H / 2 - margin_m, W / 2 + margin_m, H / 2 + margin_m, resolution_m, fill=int(FREE)
+    )
     ii, jj = np.meshgrid(np.arange(grid.width), np.arange(grid.height))
     x, y = grid.cell_to_world(ii, jj)
     data = grid.data

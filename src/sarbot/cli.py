@@ -1,0 +1,160 @@
+"""The ``sarbot`` command line (DESIGN.md section 3). Library code raises typed errors; only this module turns
+them into one-line messages and exit codes (2 for bad input), never a traceback."""
+
+from __future__ import annotations
+
+import math
+import sys
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from sarbot.core.grid import MapFormatError
+from sarbot.world.scenario import ScenarioError, builtin_names, load_scenario
+
+app = typer.Typer(
+    add_completion=False,
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    help="sarbot: autonomous search-and-rescue robot stack (MuJoCo simulation).",
+)
+console = Console()
+err_console = Console(stderr=True)
+
+USER_ERRORS: tuple[type[Exception], ...] = (ScenarioError, MapFormatError, FileNotFoundError, ValueError)
+
+
+def _fail(message: str) -> None:
+    err_console.print(f"[bold red]error:[/] {message}", highlight=False, soft_wrap=True)
+    raise typer.Exit(2)
+
+
+ScenarioOpt = Annotated[str, typer.Option("--scenario", "-s", help="built-in name or path to a scenario YAML")]
+
+
+@app.command()
+def run(
+    scenario: ScenarioOpt = "warehouse",
+    strategy: Annotated[str, typer.Option(help="exploration strategy (scripted until exploration lands)")] = "scripted",
+    seed: Annotated[int, typer.Option(help="seed of every random draw")] = 1,
+    max_time: Annotated[float, typer.Option("--max-time", help="sim-time limit (s)")] = 600.0,
+    out: Annotated[Path | None, typer.Option(help="output folder (default runs/<timestamp>/)")] = None,
+    no_camera: Annotated[bool, typer.Option("--no-camera", help="skip camera frames")] = False,
+) -> None:
+    """Run one mission in the simulator and write its output folder."""
+    from sarbot.mission.output import default_run_dir
+    from sarbot.mission.scripted_run import run_scripted
+    from sarbot.sim.camera import RenderError
+
+    if strategy != "scripted":
+        _fail(f"--strategy {strategy!r}: only 'scripted' is available in this version")
+    if not (max_time > 0 and math.isfinite(max_time)):
+        _fail("--max-time must be a positive number of seconds")
+    try:
+        scn = load_scenario(scenario)
+    except ScenarioError as exc:
+        _fail(str(exc))
+    out_dir = out or default_run_dir()
+    console.print(f"[bold]sarbot run[/] scenario={scn.name} strategy={strategy} seed={seed} -> {out_dir}")
+    with Progress(
+        TextColumn("[progress.description]{task.description}"),
+        BarColumn(),
+        TextColumn("{task.fields[info]}"),
+        TimeElapsedColumn(),
+        console=console,
+        transient=False,
+    ) as progress:
+        task = progress.add_task("sim time", total=max_time, info="")
+
+        def on_tick(t: float, info: dict[str, Any]) -> None:
+            progress.update(
+                task,
+                completed=t,
+                info=f"t={t:6.1f} s  waypoint {info['waypoint']}/{info['waypoints']}  collisions {info['collisions']}",
+            )
+
+        try:
+            report = run_scripted(scn, seed, max_time, out_dir, camera=not no_camera, on_tick=on_tick)
+        except RenderError as exc:
+            _fail(str(exc))
+        except KeyboardInterrupt:
+            _fail("interrupted")
+        progress.update(task, completed=max_time)
+    table = Table(title=f"mission {scn.name} (seed {seed})")
+    table.add_column("figure")
+    table.add_column("value", justify="right")
+    for key in ("termination", "sim_time_s", "wall_time_s", "path_length_m"):
+        table.add_row(key, str(report[key]))
+    table.add_row("collisions", str(report["navigation"]["collisions"]))
+    table.add_row("odometry drift (final, m)", str(report["odometry"]["drift_final_m"]))
+    table.add_row("real-time factor", f"{report['sim_time_s'] / max(report['wall_time_s'], 1e-9):.1f}x")
+    console.print(table)
+    console.print(f"report: {out_dir / 'report.json'}")
+
+
+@app.command()
+def render(
+    scenario: ScenarioOpt = "warehouse",
+    out: Annotated[Path, typer.Option(help="output folder")] = Path("runs/render"),
+    x: Annotated[float | None, typer.Option(help="camera pose x (m); default the robot start")] = None,
+    y: Annotated[float | None, typer.Option(help="camera pose y (m)")] = None,
+    yaw_deg: Annotated[float | None, typer.Option("--yaw-deg", help="camera pose yaw (degrees)")] = None,
+) -> None:
+    """Write a top-down picture of a scenario and an onboard camera snapshot (RGB + depth)."""
+    import numpy as np
+
+    from sarbot.core.transforms import Pose2D
+    from sarbot.sim.backend import MujocoRobot
+    from sarbot.sim.camera import RenderError
+    from sarbot.viz.maps import save_png
+
+    try:
+        scn = load_scenario(scenario)
+    except ScenarioError as exc:
+        _fail(str(exc))
+    sx, sy, syaw = scn.robot.start
+    pose = Pose2D(sx if x is None else x, sy if y is None else y, syaw if yaw_deg is None else math.radians(yaw_deg))
+    robot = MujocoRobot(scn)
+    robot.teleport(pose)
+    try:
+        top = robot.render_topdown()
+        rgb, depth = robot.capture()
+    except RenderError as exc:
+        _fail(str(exc))
+    d = depth.depth_m
+    finite = np.isfinite(d)
+    vis = np.zeros(d.shape, dtype=np.uint8)
+    if finite.any():
+        vis[finite] = (255 * (1 - np.clip(d[finite] / 8.0, 0, 1))).astype(np.uint8)
+    save_png(out / "topdown.png", top)
+    save_png(out / "camera.png", rgb.rgb)
+    save_png(out / "depth.png", np.repeat(vis[..., None], 3, axis=2))
+    robot.close()
+    console.print(f"wrote {out / 'topdown.png'}, {out / 'camera.png'}, {out / 'depth.png'}")
+
+
+@app.command()
+def scenarios() -> None:
+    """List the built-in scenarios."""
+    for name in builtin_names():
+        s = load_scenario(name)
+        console.print(
+            f"{name:10s} {s.size[0]:g} x {s.size[1]:g} m, {len(s.walls)} walls, "
+            f"{len(s.obstacles)} obstacles, {len(s.fires)} fires, {len(s.victims)} victims"
+        )
+
+
+def main() -> None:
+    try:
+        app()
+    except USER_ERRORS as exc:  # a bad input that slipped past a command's own checks
+        err_console.print(f"[bold red]error:[/] {exc}", highlight=False)
+        sys.exit(2)
+
+
+if __name__ == "__main__":
+    main()

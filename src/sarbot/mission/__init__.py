@@ -1,0 +1,1 @@
+"""Control and coordination: mission runners, metrics and reports."""

@@ -1,0 +1,1 @@
+"""Visualization and monitoring: map images, overlays, figures."""

@@ -1,0 +1,72 @@
+"""Driving the simulated Waffle: commanded twists, wheel odometry, collisions (issue 2's 'what must hold')."""
+
+import math
+
+import numpy as np
+import pytest
+
+from sarbot.core.messages import Twist
+from sarbot.core.robot import Robot
+from sarbot.core.transforms import Pose2D, wrap_angle
+from sarbot.sim.backend import MujocoRobot
+from sarbot.sim.config import OdometryConfig, SimConfig
+from sarbot.world.scenario import Scenario
+
+
+def test_implements_robot_protocol(robot: MujocoRobot) -> None:
+    assert isinstance(robot, Robot)
+
+
+def test_straight_drive_one_metre(robot: MujocoRobot) -> None:
+    robot.command(Twist(0.2, 0.0))
+    robot.advance(5.0)
+    gt = robot.ground_truth().pose
+    assert robot.time_s == pytest.approx(5.0)
+    assert math.hypot(gt.x, gt.y) == pytest.approx(1.0, rel=0.05)
+    assert abs(gt.y) < 0.02 and abs(gt.theta) < 0.02
+    odom = robot.observe().odometry.pose
+    assert math.hypot(odom.x - gt.x, odom.y - gt.y) <= 0.02 * math.hypot(gt.x, gt.y)
+    assert not robot.ground_truth().in_collision and robot.ground_truth().collisions == 0
+
+
+def test_turn_in_place(robot: MujocoRobot) -> None:
+    robot.command(Twist(0.0, 1.0))
+    robot.advance(2.0)
+    gt = robot.ground_truth().pose
+    expected = 2.0 - 1.0**2 / (2 * 3.2)  # minus the acceleration ramp
+    assert gt.theta == pytest.approx(expected, rel=0.05)
+    assert math.hypot(gt.x, gt.y) < 0.02
+    odom = robot.observe().odometry
+    assert abs(wrap_angle(odom.pose.theta - gt.theta)) <= 0.02 * expected
+    assert odom.angular_radps == pytest.approx(1.0, rel=0.05)
+
+
+def test_velocity_and_acceleration_limits(robot: MujocoRobot) -> None:
+    robot.command(Twist(5.0, 0.0))
+    robot.advance(0.05)
+    assert robot.observe().odometry.linear_mps <= 2.5 * 0.05 + 0.02  # still ramping up
+    robot.advance(2.0)
+    assert robot.observe().odometry.linear_mps == pytest.approx(0.26, rel=0.05)
+    with pytest.raises(ValueError, match="non-finite"):
+        robot.command(Twist(float("nan"), 0.0))
+
+
+def test_odometry_diverges_when_pushing_a_wall(warehouse: Scenario) -> None:
+    robot = MujocoRobot(warehouse, rng=np.random.default_rng(0))
+    robot.reset(Pose2D(7.5, 0.0, 0.0))  # front edge 0.325 m from the wall face at x = 7.9
+    robot.command(Twist(0.2, 0.0))
+    robot.advance(6.0)
+    gt = robot.ground_truth()
+    odom = robot.observe().odometry.pose
+    assert gt.pose.x < 7.9 - 0.075 + 0.01  # stopped by the wall
+    assert gt.in_collision and gt.collisions >= 1
+    assert odom.x - (gt.pose.x - 7.5) > 0.3  # the wheels kept turning: odometry ran on
+
+
+def test_odometry_noise_is_configurable(warehouse: Scenario) -> None:
+    cfg = SimConfig(odometry=OdometryConfig(wheel_noise_frac=0.0, wheel_radius_error_frac=0.05))
+    robot = MujocoRobot(warehouse, cfg, rng=np.random.default_rng(0))
+    robot.command(Twist(0.2, 0.0))
+    robot.advance(5.0)
+    gt, odom = robot.ground_truth().pose, robot.observe().odometry.pose
+    assert odom.x / gt.x == pytest.approx(1.05, abs=0.01)

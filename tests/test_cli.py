@@ -1,0 +1,102 @@
+"""The sarbot command as a user meets it: real subprocesses, exit codes, one-line errors, no tracebacks."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+import yaml
+
+GOOD = {
+    "name": "tiny",
+    "size": [4, 4],
+    "victims": [{"center": [1.2, 1.2]}],
+    "fires": [{"center": [-1.2, 1.2], "size": [0.4, 0.4]}],
+}
+
+
+def sarbot(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "sarbot.cli", *args], capture_output=True, text=True, timeout=300, cwd=cwd
+    )
+
+
+@pytest.mark.parametrize(
+    ("patch", "needle"),
+    [
+        ({"lights": 3}, "lights: unknown key"),
+        ({"size": ["a", 4]}, "size.0"),
+        ({"victims": [{"center": [5, 0]}]}, "victims.0: lies outside the walls"),
+        ({"robot": {"start": [1.2, 1.2, 0]}}, "robot.start: (1.2, 1.2) collides with victims.0"),
+    ],
+)
+def test_bad_scenario_one_line_error(tmp_path: Path, patch: dict[str, object], needle: str) -> None:
+    path = tmp_path / "bad.yaml"
+    path.write_text(yaml.safe_dump(GOOD | patch))
+    out = tmp_path / "out"
+    res = sarbot("run", "--scenario", str(path), "--out", str(out), "--max-time", "1")
+    assert res.returncode == 2
+    assert "Traceback" not in res.stderr + res.stdout
+    lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "bad.yaml" in lines[0] and needle in lines[0]
+    assert not out.exists()
+
+
+def test_unknown_builtin_and_bad_option(tmp_path: Path) -> None:
+    res = sarbot("run", "--scenario", "moon", "--out", str(tmp_path / "o"))
+    assert res.returncode == 2 and "unknown scenario 'moon'" in res.stderr and "Traceback" not in res.stderr
+    res = sarbot("run", "--max-time", "-3", "--out", str(tmp_path / "o"))
+    assert res.returncode == 2 and "--max-time" in res.stderr
+
+
+def test_run_writes_outputs(tmp_path: Path) -> None:
+    path = tmp_path / "tiny.yaml"
+    path.write_text(yaml.safe_dump(GOOD))
+    out = tmp_path / "run"
+    res = sarbot("run", "--scenario", str(path), "--out", str(out), "--max-time", "90", "--seed", "4")
+    assert res.returncode == 0, res.stderr
+    report = json.loads((out / "report.json").read_text())
+    for key in (
+        "scenario",
+        "strategy",
+        "seed",
+        "sim_time_s",
+        "wall_time_s",
+        "coverage",
+        "time_to_75_s",
+        "time_to_90_s",
+        "path_length_m",
+        "termination",
+        "slam",
+        "navigation",
+        "hazards",
+        "hazard_summary",
+        "resources",
+    ):
+        assert key in report
+    assert report["scenario"] == "tiny" and report["seed"] == 4
+    assert report["termination"] == "route_complete" and report["navigation"]["collisions"] == 0
+    assert 3.0 < report["path_length_m"] < 6.0  # the 1 m square route: 4.5 m plus turns
+    assert report["hazard_summary"]["victim"]["truth"] == 1
+    for name in (
+        "trajectory.tum",
+        "groundtruth.tum",
+        "world.pgm",
+        "world.yaml",
+        "trajectory.png",
+        "camera_start.png",
+        "topdown.png",
+        "config.yaml",
+        "scenario.yaml",
+    ):
+        assert (out / name).stat().st_size > 0, name
+    assert not list(out.glob(".*.tmp"))
+
+
+def test_render_and_scenarios(tmp_path: Path) -> None:
+    res = sarbot("render", "--scenario", "office", "--out", str(tmp_path), "--yaw-deg", "90")
+    assert res.returncode == 0, res.stderr
+    assert all((tmp_path / n).stat().st_size > 1000 for n in ("topdown.png", "camera.png", "depth.png"))
+    res = sarbot("scenarios")
+    assert res.returncode == 0 and "warehouse" in res.stdout and "hall" in res.stdout
