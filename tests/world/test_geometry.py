@@ -2,7 +2,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from sarbot.core.grid import OCCUPIED
@@ -41,6 +41,7 @@ def _brute(origin: tuple[float, float], angle: float, s: Shape2D, max_r: float) 
 
 
 @settings(max_examples=60, deadline=None)
+@example(cx=0.0, cy=1.0, hx=1.0, hy=1.0, yaw=0.0, angle=0.0)  # a ray along a face: touching is a hit
 @given(
     st.floats(-2, 2),
     st.floats(-2, 2),

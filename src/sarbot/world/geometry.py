@@ -155,18 +155,27 @@ def scenario_shapes(scenario: Scenario, include_outer_walls: bool = True) -> lis
     return shapes
 
 
+def _slab(p: float, u: FloatArray, h: float) -> tuple[FloatArray, FloatArray]:
+    """Parameter interval where p + t u lies in [-h, h]; a ray parallel to the slab is inside it for all t
+    (touching counts) or never."""
+    parallel = np.abs(u) < 1e-15
+    safe = np.where(parallel, 1.0, u)
+    t1, t2 = (-h - p) / safe, (h - p) / safe
+    inside = abs(p) <= h
+    lo = np.where(parallel, -np.inf if inside else np.inf, np.minimum(t1, t2))
+    hi = np.where(parallel, np.inf if inside else -np.inf, np.maximum(t1, t2))
+    return lo, hi
+
+
 def _ray_box(ox: float, oy: float, dx: FloatArray, dy: FloatArray, s: Shape2D) -> FloatArray:
     """Distance along unit rays (ox, oy) + t (dx, dy) to an oriented box; inf where missed (slab method)."""
     c, sn = math.cos(s.yaw), math.sin(s.yaw)
     px, py = c * (ox - s.cx) + sn * (oy - s.cy), -sn * (ox - s.cx) + c * (oy - s.cy)
     ux, uy = c * dx + sn * dy, -sn * dx + c * dy
-    with np.errstate(divide="ignore", invalid="ignore"):
-        tx1, tx2 = (-s.hx - px) / ux, (s.hx - px) / ux
-        ty1, ty2 = (-s.hy - py) / uy, (s.hy - py) / uy
-    tmin = np.maximum(np.minimum(tx1, tx2), np.minimum(ty1, ty2))
-    tmax = np.minimum(np.maximum(tx1, tx2), np.maximum(ty1, ty2))
-    # A ray parallel to a slab it lies outside of yields nan: no hit.
-    hit = (tmax >= np.maximum(tmin, 0.0)) & ~np.isnan(tmin) & ~np.isnan(tmax)
+    tmin_x, tmax_x = _slab(px, ux, s.hx)
+    tmin_y, tmax_y = _slab(py, uy, s.hy)
+    tmin, tmax = np.maximum(tmin_x, tmin_y), np.minimum(tmax_x, tmax_y)
+    hit = tmax >= np.maximum(tmin, 0.0)
     t = np.where(tmin >= 0.0, tmin, 0.0)  # origin inside: distance 0
     return np.asarray(np.where(hit, t, np.inf), dtype=np.float64)
 
