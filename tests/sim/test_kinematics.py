@@ -32,3 +32,19 @@ def test_integrate_arc_quarter_circle() -> None:
     assert (p.x, p.y, p.theta) == pytest.approx((1.0, 1.0, math.pi / 2))
     s = integrate_arc(Pose2D(1, 1, math.pi / 2), 0.5, 0.0)
     assert (s.x, s.y) == pytest.approx((1.0, 1.5))
+
+
+def test_rotation_can_reverse_at_the_wheel_limit() -> None:
+    # at the wheels' limit while turning left, a command to turn right must start reversing the turn at once
+    v, w = 0.117, 1.0
+    for _ in range(10):
+        nv, nw = limit_twist(0.2, -0.5, v, w, 0.01, LIM, R, L)
+        assert nw == pytest.approx(w - 3.2 * 0.01)
+        v, w = nv, nw
+
+
+def test_feasible_target_is_reached() -> None:
+    v, w = 0.0, 0.0
+    for _ in range(200):
+        v, w = limit_twist(0.1, 0.5, v, w, 0.01, LIM, R, L)
+    assert (v, w) == pytest.approx((0.1, 0.5))

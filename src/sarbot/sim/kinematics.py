@@ -34,32 +34,33 @@ def limit_twist(
     wheel_radius_m: float,
     wheel_separation_m: float,
 ) -> tuple[float, float]:
-    """The admissible twist closest to the target along the straight line from the previous one.
+    """An admissible twist near the target: within the velocity limits, within what the acceleration limits
+    allow in ``dt_s`` from the previous twist, and with neither wheel above its top speed.
 
-    Clamp to the velocity limits and to what the acceleration limits allow within ``dt_s``; if a wheel would
-    then exceed its top speed, stop on the segment from the previous (feasible) twist towards it where the
-    fastest wheel reaches its limit. Both sets are convex, so the result satisfies every limit.
+    When the wheels' limit binds, rotation has priority (as in Nav2's velocity smoother with a kinematic limit):
+    the linear speed gives way first; only if it cannot slow down fast enough does the turn rate give way too.
     """
-    v = min(max(target_v, -limits.max_linear_mps), limits.max_linear_mps)
-    w = min(max(target_w, -limits.max_angular_radps), limits.max_angular_radps)
+    half = wheel_separation_m / 2.0
+    edge = limits.max_wheel_speed_radps * wheel_radius_m  # top wheel rim speed (m/s): |v| + |w| half <= edge
     dv, dw = limits.max_linear_accel_mps2 * dt_s, limits.max_angular_accel_radps2 * dt_s
-    v = min(max(v, prev_v - dv), prev_v + dv)
-    w = min(max(w, prev_w - dw), prev_w + dw)
-    top = limits.max_wheel_speed_radps
-    end = wheel_speeds(v, w, wheel_radius_m, wheel_separation_m)
-    if max(abs(end[0]), abs(end[1])) <= top:
+    v_lo, v_hi = max(-limits.max_linear_mps, prev_v - dv), min(limits.max_linear_mps, prev_v + dv)
+    w_lo, w_hi = max(-limits.max_angular_radps, prev_w - dw), min(limits.max_angular_radps, prev_w + dw)
+    v = min(max(target_v, v_lo), v_hi)
+    w = min(max(target_w, w_lo), w_hi)
+    if abs(v) + abs(w) * half <= edge + 1e-12:
         return v, w
-    start = wheel_speeds(prev_v, prev_w, wheel_radius_m, wheel_separation_m)
-    if max(abs(start[0]), abs(start[1])) > top:  # previous twist already infeasible: scale the target down
-        scale = top / max(abs(end[0]), abs(end[1]))
-        return v * scale, w * scale
-    s = 1.0
-    for a, b in zip(start, end, strict=True):
-        step = b - a
-        if abs(b) > top and step != 0.0:
-            s = min(s, ((top if step > 0 else -top) - a) / step)
-    s = max(0.0, s)
-    return prev_v + s * (v - prev_v), prev_w + s * (w - prev_w)
+    # 1) keep the turn rate, slow the linear speed as far as its window allows
+    room = max(edge - abs(w) * half, 0.0)
+    v = min(max(math.copysign(min(abs(v), room), v), v_lo), v_hi)
+    if abs(v) + abs(w) * half <= edge + 1e-12:
+        return v, w
+    # 2) the linear speed is at its window's edge: the turn rate gives way
+    room_w = max(edge - abs(v), 0.0) / half
+    w = min(max(math.copysign(min(abs(w), room_w), w), w_lo), w_hi)
+    if abs(v) + abs(w) * half > edge + 1e-9:  # previous twist was infeasible: scale down
+        scale = edge / (abs(v) + abs(w) * half)
+        v, w = v * scale, w * scale
+    return v, w
 
 
 def wheel_speeds(v_mps: float, w_radps: float, wheel_radius_m: float, wheel_separation_m: float) -> tuple[float, float]:

@@ -1,0 +1,48 @@
+"""SLAM parameters (validated, unknown keys rejected). Defaults suit the Waffle's LDS-01 (3.5 m) in sim; the Carmen
+runner overrides the range-dependent ones for 50-80 m SICK logs."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+from pydantic import BaseModel, ConfigDict, Field
+
+Pos = Annotated[float, Field(gt=0)]
+
+
+class SlamConfig(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+    resolution_m: Pos = 0.05
+    # keyframes: a new node once the robot moved this far or turned this much since the last one
+    keyframe_distance_m: Pos = 0.2
+    keyframe_angle_rad: Pos = 0.2
+    # mapping
+    max_range_m: Pos = 3.5  # returns beyond are treated as misses
+    free_range_m: Pos = 3.5  # how far a beam with no return clears space
+    # scan-to-local-map matching
+    local_map_keyframes: Annotated[int, Field(ge=1)] = 15
+    match_range_m: Pos = 3.5
+    match_points: Annotated[int, Field(ge=10)] = 360  # at most this many points per scan (even stride)
+    min_match_points: Annotated[int, Field(ge=3)] = 25
+    field_sigma_m: Pos = 0.05
+    window_xy_m: Pos = 0.25
+    window_theta_rad: Pos = 0.17
+    min_match_score: Annotated[float, Field(ge=0, le=1)] = 0.35
+    match_sigma_floor_xy_m: Pos = 0.01
+    match_sigma_floor_theta_rad: Pos = 0.005
+    # odometry edge noise: sigma_xy = a_t d + floor, sigma_theta = a_r |dtheta| + a_rt d + floor
+    odom_trans_frac: Pos = 0.05
+    odom_rot_frac: Pos = 0.05
+    odom_rot_per_m: Pos = 0.01
+    odom_sigma_floor_xy_m: Pos = 0.005
+    odom_sigma_floor_theta_rad: Pos = 0.002
+    # loop closure
+    loop_search_radius_m: Pos = 2.0
+    loop_min_travel_m: Pos = 6.0  # a candidate must lie this much path length back
+    loop_window_xy_m: Pos = 1.0
+    loop_window_theta_rad: Pos = 0.35
+    loop_min_score: Annotated[float, Field(ge=0, le=1)] = 0.55
+    loop_neighbours: Annotated[int, Field(ge=0)] = 6  # keyframes either side of the candidate in its local map
+    loop_every_keyframes: Annotated[int, Field(ge=1)] = 3  # try a closure at most once per this many keyframes
+    loop_kernel_scale: Pos = 1.0  # Cauchy kernel width (whitened units)

@@ -1,0 +1,102 @@
+"""The pose graph (Lu and Milios 1997; GTSAM Pose2 factors): minimise the sum of squared odometry residuals and
+scan-match / loop-closure residuals, each weighted by its covariance (DESIGN.md section 1, SLAM). Loop closures
+carry a Cauchy robust kernel so that a wrong closure is down-weighted instead of bending the whole map.
+Optimised incrementally with iSAM2; exported in g2o format."""
+
+from __future__ import annotations
+
+import os
+from dataclasses import dataclass
+from pathlib import Path
+
+import gtsam
+import numpy as np
+import numpy.typing as npt
+
+from sarbot.core.transforms import Pose2D
+
+FloatArray = npt.NDArray[np.float64]
+PRIOR_SIGMAS = np.array([1e-3, 1e-3, 1e-4])  # the first node anchors the map frame
+
+
+@dataclass(frozen=True, slots=True)
+class Edge:
+    kind: str  # "odometry", "scan_match" or "loop"
+    i: int
+    j: int
+    measured: Pose2D  # pose of j in i's frame
+    covariance: FloatArray
+
+
+def _gtsam_pose(p: Pose2D) -> gtsam.Pose2:
+    return gtsam.Pose2(p.x, p.y, p.theta)
+
+
+def _pose(p: gtsam.Pose2) -> Pose2D:
+    return Pose2D(float(p.x()), float(p.y()), float(p.theta()))
+
+
+class PoseGraph:
+    """Nodes are keyframe poses; edges are relative-pose measurements with covariances."""
+
+    def __init__(self, loop_kernel_scale: float = 1.0) -> None:
+        self._isam = gtsam.ISAM2(gtsam.ISAM2Params())
+        self._pending = gtsam.NonlinearFactorGraph()
+        self._pending_values = gtsam.Values()
+        self._poses: list[Pose2D] = []
+        self.edges: list[Edge] = []
+        self._kernel = loop_kernel_scale
+
+    def __len__(self) -> int:
+        return len(self._poses)
+
+    @property
+    def poses(self) -> list[Pose2D]:
+        return list(self._poses)
+
+    def pose(self, k: int) -> Pose2D:
+        return self._poses[k]
+
+    def add_node(self, initial: Pose2D) -> int:
+        k = len(self._poses)
+        self._poses.append(initial)
+        self._pending_values.insert(k, _gtsam_pose(initial))
+        if k == 0:
+            noise = gtsam.noiseModel.Diagonal.Sigmas(PRIOR_SIGMAS)
+            self._pending.add(gtsam.PriorFactorPose2(0, _gtsam_pose(initial), noise))
+        return k
+
+    def add_edge(self, kind: str, i: int, j: int, measured: Pose2D, covariance: FloatArray) -> None:
+        cov = np.asarray(covariance, dtype=np.float64)
+        noise = gtsam.noiseModel.Gaussian.Covariance(cov)
+        if kind == "loop":
+            noise = gtsam.noiseModel.Robust.Create(gtsam.noiseModel.mEstimator.Cauchy.Create(self._kernel), noise)
+        self._pending.add(gtsam.BetweenFactorPose2(i, j, _gtsam_pose(measured), noise))
+        self.edges.append(Edge(kind, i, j, measured, cov))
+
+    def optimize(self, extra_iterations: int = 0) -> None:
+        """Fold the new nodes and edges into iSAM2 and update every pose estimate."""
+        self._isam.update(self._pending, self._pending_values)
+        for _ in range(extra_iterations):
+            self._isam.update()
+        self._pending = gtsam.NonlinearFactorGraph()
+        self._pending_values = gtsam.Values()
+        est = self._isam.calculateEstimate()
+        self._poses = [_pose(est.atPose2(k)) for k in range(len(self._poses))]
+
+    def loop_closures(self) -> int:
+        return sum(1 for e in self.edges if e.kind == "loop")
+
+    def write_g2o(self, path: str | os.PathLike[str]) -> Path:
+        """VERTEX_SE2 / EDGE_SE2 lines (information matrix upper triangle), as read by g2o and GTSAM's readG2o."""
+        from sarbot.core.atomic import atomic_write_text
+
+        lines = [f"VERTEX_SE2 {k} {p.x:.6f} {p.y:.6f} {p.theta:.6f}" for k, p in enumerate(self._poses)]
+        for e in self.edges:
+            info = np.linalg.inv(e.covariance)
+            m = e.measured
+            lines.append(
+                f"EDGE_SE2 {e.i} {e.j} {m.x:.6f} {m.y:.6f} {m.theta:.6f} "
+                f"{info[0, 0]:.6g} {info[0, 1]:.6g} {info[0, 2]:.6g} {info[1, 1]:.6g} {info[1, 2]:.6g} {info[2, 2]:.6g}"
+            )
+        return atomic_write_text(path, "\n".join(lines) + "\n")

@@ -1,0 +1,146 @@
+"""Log-odds occupancy grid mapping (Thrun, Burgard, Fox, Probabilistic Robotics, ch. 9, inverse sensor model).
+
+Each beam lowers the log-odds of the cells it passes through (free) and raises the cell at its end point
+(occupied). Beams with no return (+inf) clear space only up to ``free_range_m``, the stretch the caller trusts.
+Within one scan a cell is updated once (as free or as occupied, occupied winning), so that grazing beams do not
+erase walls. The map grows as needed; its export uses the ROS values 100 / 0 / -1.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from sarbot.core.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
+from sarbot.core.transforms import Pose2D
+
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True, slots=True)
+class LogOddsParams:
+    hit: float = 0.9  # log-odds added at an end point (p = 0.71)
+    miss: float = -0.7  # log-odds added along a beam (p = 0.33)
+    clamp: float = 6.0
+    occupied_above: float = 0.5  # export thresholds on the log-odds
+    free_below: float = -0.5
+
+
+def beam_cells(
+    origin_xy: tuple[float, float],
+    angles_rad: FloatArray,
+    ranges_m: FloatArray,
+    hit: npt.NDArray[np.bool_],
+    resolution_m: float,
+    grid_origin: tuple[float, float],
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64], npt.NDArray[np.int64], npt.NDArray[np.int64]]:
+    """Cells crossed by beams (free) and their end cells where ``hit`` (occupied), as (i, j) index arrays relative
+    to ``grid_origin``. Beams are sampled every half cell; the free set excludes the occupied set."""
+    ox, oy = grid_origin
+    r = np.asarray(ranges_m, dtype=np.float64)
+    c, s = np.cos(angles_rad), np.sin(angles_rad)
+    step = resolution_m * 0.5
+    n = np.maximum(np.floor(r / step).astype(np.int64), 0)
+    total = int(n.sum())
+    if total:
+        beam = np.repeat(np.arange(r.size), n)
+        # sample index within its beam: 0 .. n_k - 1
+        first = np.cumsum(n) - n
+        k = np.arange(total) - np.repeat(first, n)
+        t = k * step
+        fx = origin_xy[0] + t * c[beam]
+        fy = origin_xy[1] + t * s[beam]
+        fi = np.floor((fx - ox) / resolution_m).astype(np.int64)
+        fj = np.floor((fy - oy) / resolution_m).astype(np.int64)
+    else:
+        fi = fj = np.zeros(0, dtype=np.int64)
+    ex = origin_xy[0] + r[hit] * c[hit]
+    ey = origin_xy[1] + r[hit] * s[hit]
+    oi = np.floor((ex - ox) / resolution_m).astype(np.int64)
+    oj = np.floor((ey - oy) / resolution_m).astype(np.int64)
+    return fi, fj, oi, oj
+
+
+class LogOddsMap:
+    """A growable log-odds grid. ``data[j, i]`` like :class:`OccupancyGrid`; cells never observed stay unknown."""
+
+    def __init__(self, resolution_m: float = 0.05, params: LogOddsParams | None = None, grow_margin_m: float = 4.0):
+        self.resolution_m = resolution_m
+        self.params = params or LogOddsParams()
+        self._margin_cells = max(1, round(grow_margin_m / resolution_m))
+        self.logodds = np.zeros((0, 0), dtype=np.float32)
+        self.observed = np.zeros((0, 0), dtype=bool)
+        self.origin_i = 0  # world cell index of data[0, 0]
+        self.origin_j = 0
+
+    @property
+    def origin_xy(self) -> tuple[float, float]:
+        return self.origin_i * self.resolution_m, self.origin_j * self.resolution_m
+
+    def _ensure(self, i0: int, j0: int, i1: int, j1: int) -> None:
+        """Grow so that world cells [i0, i1] x [j0, j1] are inside."""
+        h, w = self.logodds.shape
+        if w and i0 >= self.origin_i and j0 >= self.origin_j and i1 < self.origin_i + w and j1 < self.origin_j + h:
+            return
+        m = self._margin_cells
+        if w == 0:
+            ni0, nj0, ni1, nj1 = i0 - m, j0 - m, i1 + m, j1 + m
+        else:
+            ni0 = min(self.origin_i, i0 - m) if i0 < self.origin_i else self.origin_i
+            nj0 = min(self.origin_j, j0 - m) if j0 < self.origin_j else self.origin_j
+            ni1 = max(self.origin_i + w - 1, i1 + m) if i1 >= self.origin_i + w else self.origin_i + w - 1
+            nj1 = max(self.origin_j + h - 1, j1 + m) if j1 >= self.origin_j + h else self.origin_j + h - 1
+        lo = np.zeros((nj1 - nj0 + 1, ni1 - ni0 + 1), dtype=np.float32)
+        ob = np.zeros(lo.shape, dtype=bool)
+        if w:
+            dj, di = self.origin_j - nj0, self.origin_i - ni0
+            lo[dj : dj + h, di : di + w] = self.logodds
+            ob[dj : dj + h, di : di + w] = self.observed
+        self.logodds, self.observed = lo, ob
+        self.origin_i, self.origin_j = ni0, nj0
+
+    def integrate(
+        self,
+        sensor_pose: Pose2D,
+        angles_rad: FloatArray,
+        ranges_m: FloatArray,
+        max_range_m: float,
+        free_range_m: float,
+    ) -> None:
+        """Update with one scan taken from ``sensor_pose`` (world frame); beam angles relative to the sensor.
+        Returns beyond ``max_range_m`` or +inf count as misses cleared up to ``free_range_m``; -inf/nan are skipped."""
+        r = np.asarray(ranges_m, dtype=np.float64)
+        a = np.asarray(angles_rad, dtype=np.float64) + sensor_pose.theta
+        usable = ~np.isnan(r) & (r != -np.inf)
+        hit = usable & np.isfinite(r) & (r <= max_range_m)
+        free_len = np.where(hit, r, np.where(usable, free_range_m, 0.0))
+        if not np.any(free_len > 0):
+            return
+        reach = float(np.max(free_len)) + self.resolution_m
+        res = self.resolution_m
+        ci, cj = math.floor(sensor_pose.x / res), math.floor(sensor_pose.y / res)
+        rc = math.ceil(reach / res)
+        self._ensure(ci - rc, cj - rc, ci + rc, cj + rc)
+        fi, fj, oi, oj = beam_cells((sensor_pose.x, sensor_pose.y), a, free_len, hit, res, self.origin_xy)
+        h, w = self.logodds.shape
+        occ = np.unique(oj * w + oi)
+        free = np.setdiff1d(np.unique(fj * w + fi), occ, assume_unique=True)
+        flat = self.logodds.reshape(-1)
+        p = self.params
+        flat[free] = np.maximum(flat[free] + p.miss, -p.clamp)
+        flat[occ] = np.minimum(flat[occ] + p.hit, p.clamp)
+        obs = self.observed.reshape(-1)
+        obs[free] = True
+        obs[occ] = True
+
+    def to_grid(self) -> OccupancyGrid:
+        """Export with ROS values: 100 above ``occupied_above``, 0 below ``free_below``, -1 otherwise/unseen."""
+        p = self.params
+        data = np.full(self.logodds.shape, UNKNOWN, dtype=np.int8)
+        data[self.observed & (self.logodds < p.free_below)] = FREE
+        data[self.observed & (self.logodds > p.occupied_above)] = OCCUPIED
+        ox, oy = self.origin_xy
+        return OccupancyGrid(data, self.resolution_m, ox, oy)

@@ -1,0 +1,244 @@
+"""Real-time correlative scan matching (Olson, "Real-Time Correlative Scan Matching", ICRA 2009).
+
+The reference points (earlier scans placed in the world) are turned into a likelihood field: each cell holds
+``exp(-d^2 / (2 sigma^2))`` with d the distance to the nearest reference point (a Euclidean distance transform).
+A candidate pose scores the mean field value under the transformed scan points. The search is exhaustive over
+a window of (x, y, theta) around the prior: for each rotation, all translations are scored at once by gathering
+the field at ``point_index + offset`` (vectorised). Wide windows run coarse-to-fine: a max-pooled field (an upper
+bound of the fine one, as in Olson's multi-resolution search) picks candidates that the fine field then checks.
+The best cell is refined below the cell size by Gauss-Newton on the bilinearly interpolated field (as in Hector
+SLAM), and the covariance is Olson's: the second moment of the score distribution over the search volume.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+from scipy import ndimage
+
+from sarbot.core.transforms import Pose2D, wrap_angle
+
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True, slots=True)
+class LikelihoodField:
+    """``values[j, i]`` in [0, 1] on a grid with lower-left corner ``origin`` (m) and cell size ``resolution_m``."""
+
+    values: npt.NDArray[np.float32]
+    origin_x_m: float
+    origin_y_m: float
+    resolution_m: float
+    distance_m: npt.NDArray[np.float32] | None = None  # distance from each cell centre to the nearest point
+
+    def pooled(self, factor: int) -> LikelihoodField:
+        """Field whose cell (i, j) holds the max over the fine cells [i, i + factor) x [j, j + factor), on the same
+        fine lattice: an upper bound for every offset within a coarse step."""
+        v = ndimage.maximum_filter(self.values, size=factor, origin=-(factor // 2), mode="constant", cval=0.0)
+        return LikelihoodField(v.astype(np.float32), self.origin_x_m, self.origin_y_m, self.resolution_m, None)
+
+
+@dataclass(frozen=True, slots=True)
+class MatchResult:
+    pose: Pose2D
+    score: float  # mean field value under the scan points, in [0, 1]
+    covariance: FloatArray  # 3x3 over (x, y, theta)
+    points_used: int
+
+
+def likelihood_field(
+    points_xy: FloatArray, center_xy: tuple[float, float], half_size_m: float, resolution_m: float, sigma_m: float
+) -> LikelihoodField:
+    """Build the field of reference points within a square window around ``center_xy``."""
+    n = max(4, math.ceil(2 * half_size_m / resolution_m))
+    ox = math.floor((center_xy[0] - half_size_m) / resolution_m) * resolution_m
+    oy = math.floor((center_xy[1] - half_size_m) / resolution_m) * resolution_m
+    if len(points_xy):
+        i = np.floor((points_xy[:, 0] - ox) / resolution_m).astype(np.int64)
+        j = np.floor((points_xy[:, 1] - oy) / resolution_m).astype(np.int64)
+        ok = (i >= 0) & (i < n) & (j >= 0) & (j < n)
+        flat = j[ok] * n + i[ok]
+    else:
+        flat = np.zeros(0, dtype=np.int64)
+    if flat.size == 0:
+        return LikelihoodField(np.zeros((n, n), np.float32), ox, oy, resolution_m)
+    # mean reference point per occupied cell: distances are measured to it, not to the cell centre, so the field
+    # keeps sub-cell precision (a wall on a cell boundary would otherwise shift by half a cell)
+    count = np.bincount(flat, minlength=n * n)
+    mx = np.bincount(flat, weights=points_xy[ok, 0], minlength=n * n)
+    my = np.bincount(flat, weights=points_xy[ok, 1], minlength=n * n)
+    occupied = (count > 0).reshape(n, n)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mx, my = (mx / count).reshape(n, n), (my / count).reshape(n, n)
+    nearest = ndimage.distance_transform_edt(~occupied, return_distances=False, return_indices=True)
+    nj, ni = nearest[0], nearest[1]
+    cx = ox + (np.arange(n) + 0.5) * resolution_m
+    cy = oy + (np.arange(n) + 0.5) * resolution_m
+    d2 = (mx[nj, ni] - cx[None, :]) ** 2 + (my[nj, ni] - cy[:, None]) ** 2
+    values = np.exp(-d2 / (2.0 * sigma_m**2)).astype(np.float32)
+    return LikelihoodField(values, ox, oy, resolution_m, np.sqrt(d2).astype(np.float32))
+
+
+def _scores(
+    field: LikelihoodField, points: FloatArray, prior: Pose2D, thetas: FloatArray, offsets_cells: npt.NDArray[np.int64]
+) -> FloatArray:
+    """Mean field value for every (theta, dx, dy) with dx, dy in ``offsets_cells`` (cells): shape (T, A, A)."""
+    v = field.values
+    h, w = v.shape
+    flat = np.concatenate([v.reshape(-1), np.zeros(1, np.float32)])  # a zero cell for points off the field
+    off = offsets_cells
+    a = off.size
+    out = np.empty((thetas.size, a, a))
+    for t, th in enumerate(thetas):
+        c, s = math.cos(th), math.sin(th)
+        wx = prior.x + c * points[:, 0] - s * points[:, 1]
+        wy = prior.y + s * points[:, 0] + c * points[:, 1]
+        ci = np.floor((wx - field.origin_x_m) / field.resolution_m).astype(np.int64)
+        cj = np.floor((wy - field.origin_y_m) / field.resolution_m).astype(np.int64)
+        ii = ci[:, None, None] + off[None, None, :]  # (N, 1, A): x offsets along the last axis
+        jj = cj[:, None, None] + off[None, :, None]  # (N, A, 1): y offsets along the middle axis
+        inside = (ii >= 0) & (ii < w) & (jj >= 0) & (jj < h)
+        idx = np.where(inside, jj * w + ii, h * w)
+        out[t] = flat[idx].mean(axis=0)  # (A_y, A_x)
+    return out
+
+
+def _bilinear(
+    field: LikelihoodField, x: FloatArray, y: FloatArray, layer: npt.NDArray[np.float32] | None = None
+) -> tuple[FloatArray, FloatArray, FloatArray]:
+    """Interpolated value of ``layer`` (default: the likelihood) and its x/y gradient (per metre); cell values sit
+    at cell centres; zero outside the field."""
+    v = field.values if layer is None else layer
+    h, w = v.shape
+    gx = (x - field.origin_x_m) / field.resolution_m - 0.5
+    gy = (y - field.origin_y_m) / field.resolution_m - 0.5
+    i0 = np.floor(gx).astype(np.int64)
+    j0 = np.floor(gy).astype(np.int64)
+    fx, fy = gx - i0, gy - j0
+    ok = (i0 >= 0) & (i0 + 1 < w) & (j0 >= 0) & (j0 + 1 < h)
+    i0c, j0c = np.clip(i0, 0, w - 2), np.clip(j0, 0, h - 2)
+    v00, v10 = v[j0c, i0c], v[j0c, i0c + 1]
+    v01, v11 = v[j0c + 1, i0c], v[j0c + 1, i0c + 1]
+    val = (1 - fy) * ((1 - fx) * v00 + fx * v10) + fy * ((1 - fx) * v01 + fx * v11)
+    dx = ((1 - fy) * (v10 - v00) + fy * (v11 - v01)) / field.resolution_m
+    dy = ((1 - fx) * (v01 - v00) + fx * (v11 - v10)) / field.resolution_m
+    z = np.zeros_like(val)
+    return np.where(ok, val, z), np.where(ok, dx, z), np.where(ok, dy, z)
+
+
+POINT_SIGMA_M = 0.03  # SD of a point's distance to the reference surface (sensor noise + map blur)
+POINT_CORRELATION = 8.0  # neighbouring beams are not independent: each counts as 1/8 of an observation
+TRUNCATE_M = 0.15  # points farther than this from any reference point are outliers (new space, clutter)
+
+
+def refine(
+    field: LikelihoodField,
+    points: FloatArray,
+    start: Pose2D,
+    prior: Pose2D | None = None,
+    prior_information: FloatArray | None = None,
+    iterations: int = 15,
+) -> tuple[Pose2D, FloatArray]:
+    """Point-to-map least squares on the distance field (like ICP against a distance transform), started from the
+    search's answer: minimise sum_k min(d_k, t)^2 / (c s^2) + (x - prior)^T Omega (x - prior) by Gauss-Newton with
+    bilinear interpolation; steps bounded to one cell / 2 degrees.
+
+    Returns the pose and its information matrix J^T J / (c s^2) + Omega, whose inverse is the match covariance:
+    directions the scan does not constrain (along a bare wall) keep the prior's uncertainty.
+    """
+    assert field.distance_m is not None, "refine needs a field with a distance layer"
+    x = np.array([start.x, start.y, start.theta])
+    x0 = np.array([prior.x, prior.y, prior.theta]) if prior is not None else x.copy()
+    omega = np.zeros((3, 3)) if prior_information is None else np.asarray(prior_information, dtype=np.float64)
+    max_step = np.array([field.resolution_m, field.resolution_m, math.radians(2.0)])
+    w = 1.0 / (POINT_CORRELATION * POINT_SIGMA_M**2)
+    H = omega.copy()
+    for _ in range(iterations):
+        c, s = math.cos(x[2]), math.sin(x[2])
+        wx = x[0] + c * points[:, 0] - s * points[:, 1]
+        wy = x[1] + s * points[:, 0] + c * points[:, 1]
+        d, ddx, ddy = _bilinear(field, wx, wy, field.distance_m)
+        inlier = (d < TRUNCATE_M) & ((ddx != 0) | (ddy != 0))
+        dth = ddx * (-s * points[:, 0] - c * points[:, 1]) + ddy * (c * points[:, 0] - s * points[:, 1])
+        J = np.stack([ddx, ddy, dth], axis=1)[inlier]
+        r = d[inlier]
+        dx = x - x0
+        dx[2] = wrap_angle(float(dx[2]))
+        H = w * (J.T @ J) + omega
+        g = -w * (J.T @ r) - omega @ dx
+        step = np.clip(np.linalg.solve(H + 1e-9 * np.eye(3), g), -max_step, max_step)
+        x += step
+        if np.all(np.abs(step) < 1e-5):
+            break
+    return Pose2D(float(x[0]), float(x[1]), wrap_angle(float(x[2]))), H
+
+
+def mean_score(field: LikelihoodField, points: FloatArray, pose: Pose2D) -> float:
+    c, s = math.cos(pose.theta), math.sin(pose.theta)
+    wx = pose.x + c * points[:, 0] - s * points[:, 1]
+    wy = pose.y + s * points[:, 0] + c * points[:, 1]
+    return float(np.mean(_bilinear(field, wx, wy)[0])) if len(points) else 0.0
+
+
+def match(
+    field: LikelihoodField,
+    points: FloatArray,
+    prior: Pose2D,
+    window_xy_m: float,
+    window_theta_rad: float,
+    theta_step_rad: float | None = None,
+    coarse_factor: int = 1,
+    candidates: int = 6,
+    prior_information: FloatArray | None = None,
+) -> MatchResult:
+    """Best pose of ``points`` (Nx2, robot frame) in ``field`` within the window around ``prior``.
+
+    With ``prior_information`` (the inverse covariance of the prior, e.g. from odometry) the result is the
+    posterior: the search penalises distance from the prior (Karto's distance/angle penalty) and the refinement
+    and covariance include it. ``coarse_factor`` > 1 runs a coarse pass on the pooled field with that step (cells)
+    and checks the best ``candidates`` coarse cells at full resolution.
+    """
+    res = field.resolution_m
+    if len(points) == 0:
+        return MatchResult(prior, 0.0, np.diag([1e2, 1e2, 1e2]), 0)
+    reach = float(np.max(np.hypot(points[:, 0], points[:, 1])))
+    if theta_step_rad is None:
+        theta_step_rad = min(math.radians(1.0), res / max(reach, res))
+    nt = max(0, math.ceil(window_theta_rad / theta_step_rad))
+    thetas = prior.theta + theta_step_rad * np.arange(-nt, nt + 1)
+    na = max(0, math.ceil(window_xy_m / res))
+    if coarse_factor > 1 and na > coarse_factor:
+        nc = math.ceil(na / coarse_factor)
+        coarse_off = coarse_factor * np.arange(-nc, nc + 1) - coarse_factor // 2
+        cs = _scores(field.pooled(coarse_factor), points, prior, thetas, coarse_off)
+        order = np.argsort(cs.reshape(-1))[::-1][:candidates]
+        fine_off = np.arange(coarse_factor + 1)  # offsets within one coarse cell
+        best_score, grid_pose = -np.inf, prior
+        for flat_idx in order:
+            t, ay, ax = np.unravel_index(flat_idx, cs.shape)
+            base = Pose2D(prior.x + coarse_off[ax] * res, prior.y + coarse_off[ay] * res, float(thetas[t]))
+            sub_thetas = base.theta + theta_step_rad * np.arange(-1, 2)
+            fs = _scores(field, points, base, sub_thetas, fine_off)
+            k = int(np.argmax(fs))
+            if fs.reshape(-1)[k] > best_score:
+                tt, by, bx = np.unravel_index(k, fs.shape)
+                best_score = float(fs.reshape(-1)[k])
+                grid_pose = Pose2D(base.x + fine_off[bx] * res, base.y + fine_off[by] * res, float(sub_thetas[tt]))
+    else:
+        off = np.arange(-na, na + 1)
+        sc = _scores(field, points, prior, thetas, off)
+        if prior_information is not None:
+            # among near-equal responses prefer the one nearest the prior (Karto's distance/angle penalty)
+            tt, yy, xx = np.meshgrid(thetas - prior.theta, off * res, off * res, indexing="ij")
+            d = np.stack([xx, yy, tt], axis=-1)
+            sc = sc - 0.02 * np.tanh(np.einsum("...i,ij,...j->...", d, prior_information, d) / 18.0)
+        k = int(np.argmax(sc))
+        t, ay, ax = np.unravel_index(k, sc.shape)
+        grid_pose = Pose2D(prior.x + off[ax] * res, prior.y + off[ay] * res, float(thetas[t]))
+    pose, info = refine(field, points, grid_pose, prior, prior_information)
+    score = mean_score(field, points, pose)
+    cov = np.linalg.inv(info + np.diag([1e-4, 1e-4, 1e-4]))  # unconstrained directions: SD 100 m / 100 rad
+    return MatchResult(pose, score, np.asarray(cov, dtype=np.float64), len(points))

@@ -1,0 +1,251 @@
+"""``SlamNode``: the graph SLAM front and back end on any robot (Karto / SLAM Toolbox structure).
+
+Per scan: predict from odometry -> (at keyframes) match against the local map of recent keyframes -> add the node
+with its odometry and scan-match edges -> look for a loop closure among older nodes near the pose -> optimise the
+graph -> update the map (integrate the scan, or rebuild from the optimised keyframes after a closure).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from sarbot.core.grid import OccupancyGrid
+from sarbot.core.messages import LaserScan, Odometry
+from sarbot.core.transforms import Pose2D
+from sarbot.slam.config import SlamConfig
+from sarbot.slam.graph import PoseGraph
+from sarbot.slam.grid_map import LogOddsMap
+from sarbot.slam.matcher import MatchResult, likelihood_field, match
+
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass(slots=True)
+class Keyframe:
+    stamp_s: float
+    points_base: FloatArray  # matching points in base_footprint (Nx2)
+    angles_rad: FloatArray  # beam angles in base_footprint
+    ranges_m: npt.NDArray[np.float32]
+    travelled_m: float  # path length from the start to this keyframe (odometry)
+
+
+def _rotate_cov(cov: FloatArray, theta: float) -> FloatArray:
+    """Covariance of a world-frame pose error expressed in a frame rotated by ``theta``."""
+    c, s = math.cos(theta), math.sin(theta)
+    R = np.array([[c, s, 0.0], [-s, c, 0.0], [0.0, 0.0, 1.0]])
+    return np.asarray(R @ cov @ R.T, dtype=np.float64)
+
+
+class SlamNode:
+    """Feed it scans with odometry; read the map-frame pose, the map and the graph."""
+
+    def __init__(
+        self, config: SlamConfig | None = None, base_T_scan: Pose2D | None = None, start: Pose2D | None = None
+    ) -> None:
+        self.config = config or SlamConfig()
+        self.base_T_scan = base_T_scan or Pose2D.identity()
+        self._start = start or Pose2D.identity()
+        self.graph = PoseGraph(self.config.loop_kernel_scale)
+        self.keyframes: list[Keyframe] = []
+        self._map = LogOddsMap(self.config.resolution_m)
+        self._map_dirty = False
+        self._pose = self._start
+        self._last_kf_odom: Pose2D | None = None
+        self._last_odom: Pose2D | None = None
+        self._travelled_m = 0.0
+        self._since_loop_try = 0
+        self._delta = Pose2D.identity()
+        self.scans_processed = 0
+        self.matches = 0
+        self._score_sum = 0.0
+        self.rejected_matches = 0
+
+    # --- read side ----------------------------------------------------------------------------------------------
+    @property
+    def pose(self) -> Pose2D:
+        """Latest estimate of base_footprint in the map frame."""
+        return self._pose
+
+    @property
+    def loop_closures(self) -> int:
+        return self.graph.loop_closures()
+
+    @property
+    def mean_match_score(self) -> float:
+        return self._score_sum / self.matches if self.matches else 0.0
+
+    def keyframe_poses(self) -> list[Pose2D]:
+        return self.graph.poses
+
+    def map(self) -> OccupancyGrid:
+        """The occupancy grid (rebuilt from the optimised keyframes when a loop closure moved them)."""
+        if self._map_dirty:
+            self._rebuild_map()
+        return self._map.to_grid()
+
+    # --- write side ---------------------------------------------------------------------------------------------
+    def process(self, scan: LaserScan, odom: Odometry) -> Pose2D:
+        """One scan with the odometry at its time; returns the map-frame pose."""
+        self.scans_processed += 1
+        cfg = self.config
+        if self._last_odom is not None:
+            self._travelled_m += self._last_odom.distance_to(odom.pose)
+        self._last_odom = odom.pose
+        if not self.keyframes:
+            self._add_keyframe(scan, self._start, None, None)
+            self._last_kf_odom = odom.pose
+            self._pose = self._start
+            return self._pose
+        assert self._last_kf_odom is not None
+        delta = self._last_kf_odom.between(odom.pose)
+        last = self.graph.pose(len(self.graph) - 1)
+        predicted = last.compose(delta)
+        if math.hypot(delta.x, delta.y) < cfg.keyframe_distance_m and abs(delta.theta) < cfg.keyframe_angle_rad:
+            self._pose = predicted
+            return predicted
+        angles, ranges = self._beams(scan)
+        points = self._points(angles, ranges)
+        self._delta = delta
+        result = self._match_local(points, predicted)
+        pose = result.pose if result is not None else predicted
+        self._add_keyframe(scan, pose, delta, result)
+        self._last_kf_odom = odom.pose
+        self._pose = self.graph.pose(len(self.graph) - 1)
+        return self._pose
+
+    # --- steps ------------------------------------------------------------------------------------------------
+    def _beams(self, scan: LaserScan) -> tuple[FloatArray, FloatArray]:
+        """Beam angles and ranges in base_footprint (the scan's mounting yaw applied)."""
+        return scan.angles_rad + self.base_T_scan.theta, scan.ranges_m
+
+    def _points(self, angles: FloatArray, ranges: FloatArray) -> FloatArray:
+        cfg = self.config
+        ok = np.isfinite(ranges) & (ranges <= min(cfg.match_range_m, cfg.max_range_m)) & (ranges > 0)
+        a, r = angles[ok], ranges[ok]
+        if a.size > cfg.match_points:
+            keep = np.linspace(0, a.size - 1, cfg.match_points).astype(np.int64)
+            a, r = a[keep], r[keep]
+        # the angles already include the mount's yaw: only its translation is left to apply
+        return np.stack([r * np.cos(a) + self.base_T_scan.x, r * np.sin(a) + self.base_T_scan.y], axis=1)
+
+    def _reference_points(self, indices: range | list[int]) -> FloatArray:
+        poses = self.graph.poses
+        chunks = [
+            poses[k].transform_points(self.keyframes[k].points_base)
+            for k in indices
+            if len(self.keyframes[k].points_base)
+        ]
+        return np.concatenate(chunks) if chunks else np.zeros((0, 2))
+
+    def _match_local(self, points: FloatArray, predicted: Pose2D) -> MatchResult | None:
+        cfg = self.config
+        n = len(self.keyframes)
+        ref = self._reference_points(range(max(0, n - cfg.local_map_keyframes), n))
+        if len(points) < cfg.min_match_points or len(ref) < cfg.min_match_points:
+            return None
+        half = cfg.match_range_m + cfg.window_xy_m + 0.5
+        field = likelihood_field(ref, (predicted.x, predicted.y), half, cfg.resolution_m, cfg.field_sigma_m)
+        result = match(
+            field,
+            points,
+            predicted,
+            cfg.window_xy_m,
+            cfg.window_theta_rad,
+            prior_information=np.linalg.inv(self._odometry_covariance(self._delta)),
+        )
+        if result.score < cfg.min_match_score:
+            self.rejected_matches += 1
+            return None
+        self.matches += 1
+        self._score_sum += result.score
+        return result
+
+    def _odometry_covariance(self, delta: Pose2D) -> FloatArray:
+        cfg = self.config
+        d = math.hypot(delta.x, delta.y)
+        sxy = cfg.odom_trans_frac * d + cfg.odom_sigma_floor_xy_m
+        sth = cfg.odom_rot_frac * abs(delta.theta) + cfg.odom_rot_per_m * d + cfg.odom_sigma_floor_theta_rad
+        return np.diag([sxy**2, sxy**2, sth**2])
+
+    def _match_covariance(self, cov: FloatArray, frame_theta: float) -> FloatArray:
+        cfg = self.config
+        floor = np.diag([cfg.match_sigma_floor_xy_m**2] * 2 + [cfg.match_sigma_floor_theta_rad**2])
+        return _rotate_cov(cov, frame_theta) + floor
+
+    def _add_keyframe(self, scan: LaserScan, pose: Pose2D, delta: Pose2D | None, result: MatchResult | None) -> None:
+        angles, ranges = self._beams(scan)
+        kf = Keyframe(scan.stamp_s, self._points(angles, ranges), angles, ranges.astype(np.float32), self._travelled_m)
+        k = self.graph.add_node(pose)
+        self.keyframes.append(kf)
+        closed = False
+        if k > 0:
+            assert delta is not None
+            prev = self.graph.pose(k - 1)
+            if result is not None:
+                # the match is the posterior given odometry (its prior): one edge carries both
+                self.graph.add_edge(
+                    "scan_match", k - 1, k, prev.between(pose), self._match_covariance(result.covariance, prev.theta)
+                )
+            else:
+                self.graph.add_edge("odometry", k - 1, k, delta, self._odometry_covariance(delta))
+            closed = self._try_loop_closure(k, pose)
+        self.graph.optimize(extra_iterations=2 if closed else 0)
+        if closed:
+            self._map_dirty = True
+        elif not self._map_dirty:
+            self._integrate(k)
+
+    def _try_loop_closure(self, k: int, pose: Pose2D) -> bool:
+        cfg = self.config
+        self._since_loop_try += 1
+        if self._since_loop_try < cfg.loop_every_keyframes:
+            return False
+        kf = self.keyframes[k]
+        if len(kf.points_base) < cfg.min_match_points:
+            return False
+        poses = self.graph.poses
+        best, best_d = -1, math.inf
+        for i in range(k):
+            if kf.travelled_m - self.keyframes[i].travelled_m < cfg.loop_min_travel_m:
+                break  # keyframes are in travel order: the rest are too recent
+            d = poses[i].distance_to(pose)
+            if d < best_d:
+                best, best_d = i, d
+        if best < 0 or best_d > cfg.loop_search_radius_m:
+            return False
+        self._since_loop_try = 0
+        lo, hi = max(0, best - cfg.loop_neighbours), min(k, best + cfg.loop_neighbours + 1)
+        # only neighbours that are themselves old enough: the local map must not contain the current chain
+        idx = [i for i in range(lo, hi) if kf.travelled_m - self.keyframes[i].travelled_m >= cfg.loop_min_travel_m]
+        ref = self._reference_points(idx)
+        if len(ref) < cfg.min_match_points:
+            return False
+        half = cfg.match_range_m + cfg.loop_window_xy_m + 0.5
+        field = likelihood_field(ref, (pose.x, pose.y), half, cfg.resolution_m, cfg.field_sigma_m)
+        result = match(
+            field, kf.points_base, pose, cfg.loop_window_xy_m, cfg.loop_window_theta_rad, coarse_factor=4, candidates=8
+        )
+        if result.score < cfg.loop_min_score:
+            return False
+        anchor = poses[best]
+        self.graph.add_edge(
+            "loop", best, k, anchor.between(result.pose), self._match_covariance(result.covariance, anchor.theta)
+        )
+        return True
+
+    def _integrate(self, k: int) -> None:
+        cfg = self.config
+        kf = self.keyframes[k]
+        base = self.graph.pose(k)
+        sensor = base.compose(Pose2D(self.base_T_scan.x, self.base_T_scan.y, 0.0))
+        self._map.integrate(sensor, kf.angles_rad, kf.ranges_m.astype(np.float64), cfg.max_range_m, cfg.free_range_m)
+
+    def _rebuild_map(self) -> None:
+        self._map = LogOddsMap(self.config.resolution_m)
+        for k in range(len(self.keyframes)):
+            self._integrate(k)
+        self._map_dirty = False
