@@ -1,6 +1,7 @@
 """The pose graph (Lu and Milios 1997; GTSAM Pose2 factors): minimise the sum of squared odometry residuals and
 scan-match / loop-closure residuals, each weighted by its covariance (DESIGN.md section 1, SLAM). Loop closures
-carry a Cauchy robust kernel so that a wrong closure is down-weighted instead of bending the whole map.
+carry a Huber robust kernel (and are gated on their Mahalanobis distance before they are added, see
+``SlamNode``) so that a wrong closure is rejected or down-weighted instead of bending the whole map.
 Optimised incrementally with iSAM2; exported in g2o format."""
 
 from __future__ import annotations
@@ -39,7 +40,7 @@ def _pose(p: gtsam.Pose2) -> Pose2D:
 class PoseGraph:
     """Nodes are keyframe poses; edges are relative-pose measurements with covariances."""
 
-    def __init__(self, loop_kernel_scale: float = 1.0) -> None:
+    def __init__(self, loop_kernel_scale: float = 3.0) -> None:
         self._isam = gtsam.ISAM2(gtsam.ISAM2Params())
         self._pending = gtsam.NonlinearFactorGraph()
         self._pending_values = gtsam.Values()
@@ -68,10 +69,14 @@ class PoseGraph:
 
     def add_edge(self, kind: str, i: int, j: int, measured: Pose2D, covariance: FloatArray) -> None:
         cov = np.asarray(covariance, dtype=np.float64)
-        noise = gtsam.noiseModel.Gaussian.Covariance(cov)
+        gaussian = gtsam.noiseModel.Gaussian.Covariance(cov)
         if kind == "loop":
-            noise = gtsam.noiseModel.Robust.Create(gtsam.noiseModel.mEstimator.Cauchy.Create(self._kernel), noise)
-        self._pending.add(gtsam.BetweenFactorPose2(i, j, _gtsam_pose(measured), noise))
+            huber = gtsam.noiseModel.mEstimator.Huber.Create(self._kernel)
+            self._pending.add(
+                gtsam.BetweenFactorPose2(i, j, _gtsam_pose(measured), gtsam.noiseModel.Robust.Create(huber, gaussian))
+            )
+        else:
+            self._pending.add(gtsam.BetweenFactorPose2(i, j, _gtsam_pose(measured), gaussian))
         self.edges.append(Edge(kind, i, j, measured, cov))
 
     def optimize(self, extra_iterations: int = 0) -> None:
@@ -83,6 +88,10 @@ class PoseGraph:
         self._pending_values = gtsam.Values()
         est = self._isam.calculateEstimate()
         self._poses = [_pose(est.atPose2(k)) for k in range(len(self._poses))]
+
+    def marginal_covariance(self, k: int) -> FloatArray:
+        """3x3 marginal covariance of node ``k`` in its own (body) frame, as GTSAM defines it for Pose2."""
+        return np.asarray(self._isam.marginalCovariance(k), dtype=np.float64)
 
     def loop_closures(self) -> int:
         return sum(1 for e in self.edges if e.kind == "loop")

@@ -33,12 +33,14 @@ class LikelihoodField:
     origin_y_m: float
     resolution_m: float
     distance_m: npt.NDArray[np.float32] | None = None  # distance from each cell centre to the nearest point
+    nearest_xy: npt.NDArray[np.float32] | None = None  # (H, W, 2): nearest reference point (cell mean)
+    nearest_normal: npt.NDArray[np.float32] | None = None  # (H, W, 2): unit surface normal there
 
     def pooled(self, factor: int) -> LikelihoodField:
         """Field whose cell (i, j) holds the max over the fine cells [i, i + factor) x [j, j + factor), on the same
         fine lattice: an upper bound for every offset within a coarse step."""
         v = ndimage.maximum_filter(self.values, size=factor, origin=-(factor // 2), mode="constant", cval=0.0)
-        return LikelihoodField(v.astype(np.float32), self.origin_x_m, self.origin_y_m, self.resolution_m, None)
+        return LikelihoodField(v.astype(np.float32), self.origin_x_m, self.origin_y_m, self.resolution_m)
 
 
 @dataclass(frozen=True, slots=True)
@@ -79,7 +81,35 @@ def likelihood_field(
     cy = oy + (np.arange(n) + 0.5) * resolution_m
     d2 = (mx[nj, ni] - cx[None, :]) ** 2 + (my[nj, ni] - cy[:, None]) ** 2
     values = np.exp(-d2 / (2.0 * sigma_m**2)).astype(np.float32)
-    return LikelihoodField(values, ox, oy, resolution_m, np.sqrt(d2).astype(np.float32))
+    normals = _cell_normals(flat, points_xy[ok], count, n)
+    nearest_xy = np.stack([mx[nj, ni], my[nj, ni]], axis=-1).astype(np.float32)
+    nearest_normal = normals[nj, ni].astype(np.float32)
+    return LikelihoodField(values, ox, oy, resolution_m, np.sqrt(d2).astype(np.float32), nearest_xy, nearest_normal)
+
+
+def _cell_normals(flat: npt.NDArray[np.int64], pts: FloatArray, count: npt.NDArray[np.int64], n: int) -> FloatArray:
+    """Surface normal per occupied cell: the minor axis of the scatter of the points in its 3x3 neighbourhood
+    (closed-form 2x2 eigen decomposition of box-filtered moments). Where the scatter is not line-like (corners,
+    small round objects) the normal is set to zero and the refinement measures point-to-point there."""
+
+    def acc(weights: FloatArray | None) -> FloatArray:
+        grid = np.bincount(flat, weights=weights, minlength=n * n).reshape(n, n).astype(np.float64)
+        return np.asarray(ndimage.uniform_filter(grid, size=5, mode="constant"), dtype=np.float64)
+
+    c = acc(None)
+    sx, sy = acc(pts[:, 0]), acc(pts[:, 1])
+    sxx, syy, sxy = acc(pts[:, 0] ** 2), acc(pts[:, 1] ** 2), acc(pts[:, 0] * pts[:, 1])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        mx, my = sx / c, sy / c
+        cxx, cyy, cxy = sxx / c - mx**2, syy / c - my**2, sxy / c - mx * my
+        major = 0.5 * np.arctan2(2 * cxy, cxx - cyy)  # direction of the surface
+        half_trace = 0.5 * (cxx + cyy)
+        spread = np.sqrt(np.maximum(0.25 * (cxx - cyy) ** 2 + cxy**2, 0.0))
+        lam_min, lam_max = half_trace - spread, half_trace + spread
+        linear = lam_min <= lam_max  # every cell with a defined scatter (see the docstring)
+    normal = np.stack([-np.sin(major), np.cos(major)], axis=-1)
+    normal[~linear] = 0.0
+    return np.where(np.isfinite(normal), normal, 0.0)
 
 
 def _scores(
@@ -129,8 +159,8 @@ def _bilinear(
     return np.where(ok, val, z), np.where(ok, dx, z), np.where(ok, dy, z)
 
 
-POINT_SIGMA_M = 0.03  # SD of a point's distance to the reference surface (sensor noise + map blur)
-POINT_CORRELATION = 8.0  # neighbouring beams are not independent: each counts as 1/8 of an observation
+POINT_SIGMA_M = 0.015  # SD of a point's distance to the reference surface (LiDAR noise + map blur)
+POINT_CORRELATION = 4.0  # neighbouring beams are not independent: each counts as a quarter observation
 TRUNCATE_M = 0.15  # points farther than this from any reference point are outliers (new space, clutter)
 
 
@@ -142,29 +172,47 @@ def refine(
     prior_information: FloatArray | None = None,
     iterations: int = 15,
 ) -> tuple[Pose2D, FloatArray]:
-    """Point-to-map least squares on the distance field (like ICP against a distance transform), started from the
-    search's answer: minimise sum_k min(d_k, t)^2 / (c s^2) + (x - prior)^T Omega (x - prior) by Gauss-Newton with
-    bilinear interpolation; steps bounded to one cell / 2 degrees.
+    """Point-to-line least squares (point-to-plane ICP, Chen and Medioni 1991) from the search's answer, with the
+    correspondences read from the field's nearest-point layer: minimise
+    sum_k (n_k . (T p_k - q_k))^2 / (c s^2) + (x - prior)^T Omega (x - prior) by Gauss-Newton; points farther than
+    ``TRUNCATE_M`` from every reference point are outliers. Measuring along the normal keeps the ends of walls
+    from pulling the scan along them.
 
     Returns the pose and its information matrix J^T J / (c s^2) + Omega, whose inverse is the match covariance:
     directions the scan does not constrain (along a bare wall) keep the prior's uncertainty.
     """
-    assert field.distance_m is not None, "refine needs a field with a distance layer"
+    assert field.nearest_xy is not None and field.nearest_normal is not None, "refine needs nearest-point layers"
     x = np.array([start.x, start.y, start.theta])
     x0 = np.array([prior.x, prior.y, prior.theta]) if prior is not None else x.copy()
     omega = np.zeros((3, 3)) if prior_information is None else np.asarray(prior_information, dtype=np.float64)
     max_step = np.array([field.resolution_m, field.resolution_m, math.radians(2.0)])
     w = 1.0 / (POINT_CORRELATION * POINT_SIGMA_M**2)
+    h, wd = field.values.shape
     H = omega.copy()
     for _ in range(iterations):
         c, s = math.cos(x[2]), math.sin(x[2])
-        wx = x[0] + c * points[:, 0] - s * points[:, 1]
-        wy = x[1] + s * points[:, 0] + c * points[:, 1]
-        d, ddx, ddy = _bilinear(field, wx, wy, field.distance_m)
-        inlier = (d < TRUNCATE_M) & ((ddx != 0) | (ddy != 0))
-        dth = ddx * (-s * points[:, 0] - c * points[:, 1]) + ddy * (c * points[:, 0] - s * points[:, 1])
-        J = np.stack([ddx, ddy, dth], axis=1)[inlier]
-        r = d[inlier]
+        rx, ry = c * points[:, 0] - s * points[:, 1], s * points[:, 0] + c * points[:, 1]
+        wx, wy = x[0] + rx, x[1] + ry
+        i = np.floor((wx - field.origin_x_m) / field.resolution_m).astype(np.int64)
+        j = np.floor((wy - field.origin_y_m) / field.resolution_m).astype(np.int64)
+        inside = (i >= 0) & (i < wd) & (j >= 0) & (j < h)
+        i, j = np.clip(i, 0, wd - 1), np.clip(j, 0, h - 1)
+        q = field.nearest_xy[j, i]
+        nrm = field.nearest_normal[j, i]
+        ex, ey = wx - q[:, 0], wy - q[:, 1]
+        inlier = inside & (np.hypot(ex, ey) < TRUNCATE_M)
+        line = inlier & ((nrm[:, 0] != 0) | (nrm[:, 1] != 0))
+        point = inlier & ~line
+        # point-to-line rows where the surface is a line, point-to-point rows (x and y) elsewhere
+        nx, ny = nrm[line, 0], nrm[line, 1]
+        rows_r = [nx * ex[line] + ny * ey[line], ex[point], ey[point]]
+        rows_j = [
+            np.stack([nx, ny, nx * -ry[line] + ny * rx[line]], axis=1),
+            np.stack([np.ones(point.sum()), np.zeros(point.sum()), -ry[point]], axis=1),
+            np.stack([np.zeros(point.sum()), np.ones(point.sum()), rx[point]], axis=1),
+        ]
+        r = np.concatenate(rows_r)
+        J = np.concatenate(rows_j)
         dx = x - x0
         dx[2] = wrap_angle(float(dx[2]))
         H = w * (J.T @ J) + omega

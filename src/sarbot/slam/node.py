@@ -63,6 +63,7 @@ class SlamNode:
         self.matches = 0
         self._score_sum = 0.0
         self.rejected_matches = 0
+        self.rejected_closures = 0
 
     # --- read side ----------------------------------------------------------------------------------------------
     @property
