@@ -25,7 +25,7 @@ app = typer.Typer(
 console = Console()
 err_console = Console(stderr=True)
 
-USER_ERRORS: tuple[type[Exception], ...] = (ScenarioError, MapFormatError, FileNotFoundError, ValueError)
+USER_ERRORS: tuple[type[Exception], ...] = (ScenarioError, MapFormatError, FileNotFoundError)
 
 
 def _fail(message: str) -> None:
@@ -135,6 +135,49 @@ def render(
     save_png(out / "depth.png", np.repeat(vis[..., None], 3, axis=2))
     robot.close()
     console.print(f"wrote {out / 'topdown.png'}, {out / 'camera.png'}, {out / 'depth.png'}")
+
+
+@app.command("slam-log")
+def slam_log(
+    file: Annotated[Path, typer.Argument(help="Carmen log (FLASER lines), plain or .gz")],
+    out: Annotated[Path | None, typer.Option(help="output folder (default runs/slam-<name>/)")] = None,
+    seed: Annotated[int, typer.Option(help="seed of the synthetic odometry noise")] = 1,
+) -> None:
+    """SLAM on a recorded Carmen log: trajectory (TUM), map (PGM/YAML/PNG), pose graph (g2o), metrics.json."""
+    from sarbot.slam.carmen import CarmenFormatError
+    from sarbot.slam.offline import run_carmen
+
+    if not file.is_file():
+        _fail(f"{file}: file not found")
+    out_dir = out or Path("runs") / f"slam-{file.name.split('.')[0]}"
+    with Progress(
+        TextColumn("[progress.description]{task.description}"),
+        BarColumn(),
+        TextColumn("{task.completed}/{task.total} scans"),
+        TimeElapsedColumn(),
+        console=console,
+    ) as bar:
+        task = bar.add_task(f"SLAM {file.name}", total=None)
+        try:
+            m = run_carmen(file, out_dir, seed, on_progress=lambda k, n: bar.update(task, completed=k, total=n))
+        except CarmenFormatError as exc:
+            _fail(str(exc))
+    table = Table(title=f"{m['log']}: {m['scans']} scans, {m['keyframes']} keyframes, seed {seed}")
+    for col in ("", "RPE trans (m)", "RPE rot (deg)", "ATE aligned (m)"):
+        table.add_column(col, justify="right")
+    for name in ("slam", "odometry"):
+        r = m[name]
+        table.add_row(
+            name,
+            f"{r['rpe_trans_m']['mean']:.4f} +- {r['rpe_trans_m']['std']:.4f}",
+            f"{r['rpe_rot_deg']['mean']:.3f} +- {r['rpe_rot_deg']['std']:.3f}",
+            f"{r['ate_aligned_m']['mean']:.3f} (max {r['ate_aligned_m']['max']:.3f})",
+        )
+    console.print(table)
+    console.print(
+        f"loop closures {m['loop_closures']}, malformed lines skipped {m['malformed_lines']}, "
+        f"wall time {m['wall_time_s']} s -> {out_dir / 'metrics.json'}"
+    )
 
 
 @app.command()

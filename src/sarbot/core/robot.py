@@ -16,11 +16,13 @@ from sarbot.core.transforms import FloatArray
 @dataclass(frozen=True, slots=True)
 class Observation:
     """The latest sensor readings at ``stamp_s``. ``scan`` is the newest sweep (compare its stamp to tell whether it
-    is new); ``odometry`` is the current wheel odometry."""
+    is new); ``odometry`` is the current wheel odometry and ``scan_odometry`` the odometry at the scan's stamp (what
+    a ROS node gets from a tf lookup at the scan time)."""
 
     stamp_s: float
     odometry: Odometry
     scan: LaserScan | None
+    scan_odometry: Odometry | None = None
 
 
 @runtime_checkable

@@ -114,6 +114,12 @@ def transform_points3(T: npt.ArrayLike, points: npt.ArrayLike) -> FloatArray:
     return np.asarray(p @ M[:3, :3].T + M[:3, 3], dtype=np.float64)
 
 
+def pose2d_from_se3(T: npt.ArrayLike) -> Pose2D:
+    """The planar part of a 4x4 transform: (x, y) and the yaw of its rotation."""
+    M = np.asarray(T, dtype=np.float64)
+    return Pose2D(float(M[0, 3]), float(M[1, 3]), math.atan2(M[1, 0], M[0, 0]))
+
+
 def yaw_from_quat(wxyz: npt.ArrayLike) -> float:
     """Heading of a unit quaternion (w, x, y, z), i.e. the yaw of its ZYX Euler decomposition."""
     w, x, y, z = (float(v) for v in np.asarray(wxyz, dtype=np.float64).reshape(4))

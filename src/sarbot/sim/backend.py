@@ -104,6 +104,7 @@ class MujocoRobot:
         self._in_collision = False
         self._scan_period_ticks = max(1, round(self.config.control_hz / self.config.lidar.rate_hz))
         self._scan: LaserScan | None = None
+        self._scan_odom: Odometry | None = None
         self._take_scan()
 
     def teleport(self, pose: Pose2D) -> None:
@@ -139,7 +140,7 @@ class MujocoRobot:
 
     def observe(self) -> Observation:
         odom = Odometry(self.time_s, self._odom_pose, self._odom_v, self._odom_w)
-        return Observation(self.time_s, odom, self._scan)
+        return Observation(self.time_s, odom, self._scan, self._scan_odom)
 
     def command(self, cmd: Twist) -> None:
         if not (math.isfinite(cmd.linear_mps) and math.isfinite(cmd.angular_radps)):
@@ -242,3 +243,4 @@ class MujocoRobot:
         exact = lidar.cast(self.model, self.data, origin, rot, self._beam_dirs, lc.range_max_m * 2.0)
         ranges = lidar.measure(exact, lc.range_min_m, lc.range_max_m, lc.noise_sd_m, self._rng)
         self._scan = LaserScan(self.time_s, 0.0, 2.0 * math.pi / lc.beams, lc.range_min_m, lc.range_max_m, ranges)
+        self._scan_odom = Odometry(self.time_s, self._odom_pose, self._odom_v, self._odom_w)

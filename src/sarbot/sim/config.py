@@ -20,6 +20,7 @@ class WaffleConfig(_Model):
     wheel_radius_m: Pos = 0.033
     wheel_separation_m: Pos = 0.287
     wheel_width_m: Pos = 0.018
+    tread_width_m: Pos = 0.006  # width of the tyre's contact with the floor
     footprint_x_m: tuple[float, float] = (-0.206, 0.075)  # rear and front edge, base_footprint frame
     footprint_width_m: Pos = 0.306
     height_m: Pos = 0.141

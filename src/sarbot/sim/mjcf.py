@@ -120,6 +120,8 @@ def _robot(world: ET.Element, cfg: SimConfig) -> None:
                 "damping": "0.0001",
             },
         )
+        # contact through a 6 mm wide tread: a rigid cylinder as wide as the tyre (18 mm) touches the floor at both
+        # rims and scrubs when turning, skewing the turn rate against the odometry model by 0.4 %
         ET.SubElement(
             wb,
             "geom",
@@ -127,7 +129,7 @@ def _robot(world: ET.Element, cfg: SimConfig) -> None:
                 "name": f"wheel_{side}_geom",
                 "type": "cylinder",
                 "zaxis": "0 1 0",
-                "size": _fmt(r, rc.wheel_width_m / 2),
+                "size": _fmt(r, rc.tread_width_m / 2),
                 "mass": _fmt(wheel_mass),
                 "group": str(GROUP_ROBOT),
                 "friction": "1.0 0.005 0.0001",
@@ -136,26 +138,42 @@ def _robot(world: ET.Element, cfg: SimConfig) -> None:
                 "rgba": "0.1 0.1 0.1 1",
             },
         )
-    caster_r = 0.01
-    for k, y in enumerate((0.064, -0.064)):
-        # ball casters: frictionless point contacts (condim 1)
         ET.SubElement(
-            body,
+            wb,
             "geom",
             {
-                "name": f"caster_{k}",
-                "type": "sphere",
-                "size": _fmt(caster_r),
-                "pos": _fmt(-0.177, y, caster_r),
-                "condim": "1",
-                "priority": "1",
-                "friction": "0 0 0",
-                "mass": _fmt(caster_mass),
-                "solref": "0.005 1",
+                "name": f"wheel_{side}_tyre",
+                "type": "cylinder",
+                "zaxis": "0 1 0",
+                "size": _fmt(r * 0.999, rc.wheel_width_m / 2),
+                "mass": "0",
+                "contype": "0",
+                "conaffinity": "0",
                 "group": str(GROUP_ROBOT),
-                "rgba": "0.6 0.6 0.6 1",
+                "rgba": "0.1 0.1 0.1 1",
             },
         )
+    caster_r = 0.01
+    # The Waffle has two rear ball casters; one on the centre line gives the same support polygon's depth with a
+    # statically determinate three-point stance, so both drive wheels always carry load (with four stiff
+    # contacts the body rocks onto three and a wheel lifts, which skews turning).
+    ET.SubElement(
+        body,
+        "geom",
+        {
+            "name": "caster",
+            "type": "sphere",
+            "size": _fmt(caster_r),
+            "pos": _fmt(-0.177, 0.0, caster_r),
+            "condim": "1",
+            "priority": "1",
+            "friction": "0 0 0",
+            "mass": _fmt(2 * caster_mass),
+            "solref": "0.005 1",
+            "group": str(GROUP_ROBOT),
+            "rgba": "0.6 0.6 0.6 1",
+        },
+    )
     lx, ly, lz = rc.lidar_mount_m
     ET.SubElement(body, "site", {"name": SCAN_SITE, "pos": _fmt(lx, ly, lz), "size": "0.02", "group": str(GROUP_ROBOT)})
     ET.SubElement(

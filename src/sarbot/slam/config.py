@@ -45,5 +45,5 @@ class SlamConfig(BaseModel):
     loop_min_score: Annotated[float, Field(ge=0, le=1)] = 0.55
     loop_neighbours: Annotated[int, Field(ge=0)] = 6  # keyframes either side of the candidate in its local map
     loop_every_keyframes: Annotated[int, Field(ge=1)] = 3  # try a closure at most once per this many keyframes
-    loop_kernel_scale: Pos = 3.0  # Huber kernel threshold (whitened units)
+    loop_kernel_scale: Pos = 3.0  # Cauchy kernel scale (whitened units)
     loop_chi2_gate: Pos = 16.27  # chi-square, 3 degrees of freedom, 99.9 %

@@ -1,6 +1,6 @@
 """The pose graph (Lu and Milios 1997; GTSAM Pose2 factors): minimise the sum of squared odometry residuals and
 scan-match / loop-closure residuals, each weighted by its covariance (DESIGN.md section 1, SLAM). Loop closures
-carry a Huber robust kernel (and are gated on their Mahalanobis distance before they are added, see
+carry a Cauchy robust kernel (and are gated on their Mahalanobis distance before they are added, see
 ``SlamNode``) so that a wrong closure is rejected or down-weighted instead of bending the whole map.
 Optimised incrementally with iSAM2; exported in g2o format."""
 
@@ -71,23 +71,35 @@ class PoseGraph:
         cov = np.asarray(covariance, dtype=np.float64)
         gaussian = gtsam.noiseModel.Gaussian.Covariance(cov)
         if kind == "loop":
-            huber = gtsam.noiseModel.mEstimator.Huber.Create(self._kernel)
+            kernel = gtsam.noiseModel.mEstimator.Cauchy.Create(self._kernel)
             self._pending.add(
-                gtsam.BetweenFactorPose2(i, j, _gtsam_pose(measured), gtsam.noiseModel.Robust.Create(huber, gaussian))
+                gtsam.BetweenFactorPose2(i, j, _gtsam_pose(measured), gtsam.noiseModel.Robust.Create(kernel, gaussian))
             )
         else:
             self._pending.add(gtsam.BetweenFactorPose2(i, j, _gtsam_pose(measured), gaussian))
         self.edges.append(Edge(kind, i, j, measured, cov))
 
-    def optimize(self, extra_iterations: int = 0) -> None:
-        """Fold the new nodes and edges into iSAM2 and update every pose estimate."""
+    def optimize(self, extra_iterations: int = 0, refresh_last: int | None = None) -> None:
+        """Fold the new nodes and edges into iSAM2 and update the pose estimates: all of them, or only the last
+        ``refresh_last`` (cheap; older ones barely move without a loop closure)."""
         self._isam.update(self._pending, self._pending_values)
         for _ in range(extra_iterations):
             self._isam.update()
         self._pending = gtsam.NonlinearFactorGraph()
         self._pending_values = gtsam.Values()
-        est = self._isam.calculateEstimate()
-        self._poses = [_pose(est.atPose2(k)) for k in range(len(self._poses))]
+        n = len(self._poses)
+        if refresh_last is None or refresh_last >= n:
+            est = self._isam.calculateEstimate()
+            self._poses = [_pose(est.atPose2(k)) for k in range(n)]
+        else:
+            for k in range(n - refresh_last, n):
+                self._poses[k] = _pose(self._isam.calculateEstimatePose2(k))
+
+    def refresh(self) -> None:
+        """Re-read every pose estimate from iSAM2."""
+        if len(self._poses):
+            est = self._isam.calculateEstimate()
+            self._poses = [_pose(est.atPose2(k)) for k in range(len(self._poses))]
 
     def marginal_covariance(self, k: int) -> FloatArray:
         """3x3 marginal covariance of node ``k`` in its own (body) frame, as GTSAM defines it for Pose2."""

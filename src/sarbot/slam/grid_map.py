@@ -125,7 +125,7 @@ class LogOddsMap:
         rc = math.ceil(reach / res)
         self._ensure(ci - rc, cj - rc, ci + rc, cj + rc)
         fi, fj, oi, oj = beam_cells((sensor_pose.x, sensor_pose.y), a, free_len, hit, res, self.origin_xy)
-        h, w = self.logodds.shape
+        w = self.logodds.shape[1]
         occ = np.unique(oj * w + oi)
         free = np.setdiff1d(np.unique(fj * w + fi), occ, assume_unique=True)
         flat = self.logodds.reshape(-1)

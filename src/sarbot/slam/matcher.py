@@ -55,61 +55,71 @@ def likelihood_field(
     points_xy: FloatArray, center_xy: tuple[float, float], half_size_m: float, resolution_m: float, sigma_m: float
 ) -> LikelihoodField:
     """Build the field of reference points within a square window around ``center_xy``."""
-    n = max(4, math.ceil(2 * half_size_m / resolution_m))
-    ox = math.floor((center_xy[0] - half_size_m) / resolution_m) * resolution_m
-    oy = math.floor((center_xy[1] - half_size_m) / resolution_m) * resolution_m
+    # the window, shrunk to the reference points' bounding box (plus a margin): cells far from every point
+    # contribute nothing, and the transforms below cost in proportion to the area
+    margin = 0.5
+    x0, y0 = center_xy[0] - half_size_m, center_xy[1] - half_size_m
+    x1, y1 = center_xy[0] + half_size_m, center_xy[1] + half_size_m
+    if len(points_xy):
+        x0, y0 = max(x0, float(points_xy[:, 0].min()) - margin), max(y0, float(points_xy[:, 1].min()) - margin)
+        x1, y1 = min(x1, float(points_xy[:, 0].max()) + margin), min(y1, float(points_xy[:, 1].max()) + margin)
+    ox = math.floor(x0 / resolution_m) * resolution_m
+    oy = math.floor(y0 / resolution_m) * resolution_m
+    nx_cells = max(4, math.ceil((x1 - ox) / resolution_m))
+    ny_cells = max(4, math.ceil((y1 - oy) / resolution_m))
     if len(points_xy):
         i = np.floor((points_xy[:, 0] - ox) / resolution_m).astype(np.int64)
         j = np.floor((points_xy[:, 1] - oy) / resolution_m).astype(np.int64)
-        ok = (i >= 0) & (i < n) & (j >= 0) & (j < n)
-        flat = j[ok] * n + i[ok]
+        ok = (i >= 0) & (i < nx_cells) & (j >= 0) & (j < ny_cells)
+        flat = j[ok] * nx_cells + i[ok]
     else:
         flat = np.zeros(0, dtype=np.int64)
     if flat.size == 0:
-        return LikelihoodField(np.zeros((n, n), np.float32), ox, oy, resolution_m)
+        return LikelihoodField(np.zeros((ny_cells, nx_cells), np.float32), ox, oy, resolution_m)
     # mean reference point per occupied cell: distances are measured to it, not to the cell centre, so the field
     # keeps sub-cell precision (a wall on a cell boundary would otherwise shift by half a cell)
-    count = np.bincount(flat, minlength=n * n)
-    mx = np.bincount(flat, weights=points_xy[ok, 0], minlength=n * n)
-    my = np.bincount(flat, weights=points_xy[ok, 1], minlength=n * n)
-    occupied = (count > 0).reshape(n, n)
+    shape = (ny_cells, nx_cells)
+    size = nx_cells * ny_cells
+    count = np.bincount(flat, minlength=size).astype(np.float64)
+    sum_x = np.bincount(flat, weights=points_xy[ok, 0], minlength=size)
+    sum_y = np.bincount(flat, weights=points_xy[ok, 1], minlength=size)
+    occupied = (count > 0).reshape(shape)
     with np.errstate(invalid="ignore", divide="ignore"):
-        mx, my = (mx / count).reshape(n, n), (my / count).reshape(n, n)
+        mx, my = (sum_x / count).reshape(shape), (sum_y / count).reshape(shape)
     nearest = ndimage.distance_transform_edt(~occupied, return_distances=False, return_indices=True)
     nj, ni = nearest[0], nearest[1]
-    cx = ox + (np.arange(n) + 0.5) * resolution_m
-    cy = oy + (np.arange(n) + 0.5) * resolution_m
+    cx = ox + (np.arange(nx_cells) + 0.5) * resolution_m
+    cy = oy + (np.arange(ny_cells) + 0.5) * resolution_m
     d2 = (mx[nj, ni] - cx[None, :]) ** 2 + (my[nj, ni] - cy[:, None]) ** 2
     values = np.exp(-d2 / (2.0 * sigma_m**2)).astype(np.float32)
-    normals = _cell_normals(flat, points_xy[ok], count, n)
+    normals = _cell_normals(flat, points_xy[ok], occupied)
     nearest_xy = np.stack([mx[nj, ni], my[nj, ni]], axis=-1).astype(np.float32)
     nearest_normal = normals[nj, ni].astype(np.float32)
     return LikelihoodField(values, ox, oy, resolution_m, np.sqrt(d2).astype(np.float32), nearest_xy, nearest_normal)
 
 
-def _cell_normals(flat: npt.NDArray[np.int64], pts: FloatArray, count: npt.NDArray[np.int64], n: int) -> FloatArray:
-    """Surface normal per occupied cell: the minor axis of the scatter of the points in its 3x3 neighbourhood
-    (closed-form 2x2 eigen decomposition of box-filtered moments). Where the scatter is not line-like (corners,
-    small round objects) the normal is set to zero and the refinement measures point-to-point there."""
+def _cell_normals(flat: npt.NDArray[np.int64], pts: FloatArray, occupied: npt.NDArray[np.bool_]) -> FloatArray:
+    """Surface normal per occupied cell: the minor axis of the scatter of the points in its 13x13 neighbourhood
+    (65 cm: with fewer points 1 cm range noise tilts normals by degrees, which lends a bare wall spurious
+    information along itself; box-filtered moments, closed-form 2x2 eigen decomposition); zero where undefined."""
+    shape = occupied.shape
+    size = occupied.size
+    cells = np.flatnonzero(occupied)
 
     def acc(weights: FloatArray | None) -> FloatArray:
-        grid = np.bincount(flat, weights=weights, minlength=n * n).reshape(n, n).astype(np.float64)
-        return np.asarray(ndimage.uniform_filter(grid, size=5, mode="constant"), dtype=np.float64)
+        grid = np.bincount(flat, weights=weights, minlength=size).reshape(shape).astype(np.float64)
+        return np.asarray(ndimage.uniform_filter(grid, size=13, mode="constant"), dtype=np.float64).reshape(-1)[cells]
 
     c = acc(None)
     sx, sy = acc(pts[:, 0]), acc(pts[:, 1])
     sxx, syy, sxy = acc(pts[:, 0] ** 2), acc(pts[:, 1] ** 2), acc(pts[:, 0] * pts[:, 1])
-    with np.errstate(invalid="ignore", divide="ignore"):
-        mx, my = sx / c, sy / c
-        cxx, cyy, cxy = sxx / c - mx**2, syy / c - my**2, sxy / c - mx * my
-        major = 0.5 * np.arctan2(2 * cxy, cxx - cyy)  # direction of the surface
-        half_trace = 0.5 * (cxx + cyy)
-        spread = np.sqrt(np.maximum(0.25 * (cxx - cyy) ** 2 + cxy**2, 0.0))
-        lam_min, lam_max = half_trace - spread, half_trace + spread
-        linear = lam_min <= lam_max  # every cell with a defined scatter (see the docstring)
-    normal = np.stack([-np.sin(major), np.cos(major)], axis=-1)
-    normal[~linear] = 0.0
-    return np.where(np.isfinite(normal), normal, 0.0)
+    mx, my = sx / c, sy / c
+    cxx, cyy, cxy = sxx / c - mx**2, syy / c - my**2, sxy / c - mx * my
+    major = 0.5 * np.arctan2(2 * cxy, cxx - cyy)  # direction of the surface
+    out = np.zeros((size, 2))
+    out[cells, 0], out[cells, 1] = -np.sin(major), np.cos(major)
+    out[~np.isfinite(out)] = 0.0
+    return out.reshape(*shape, 2)
 
 
 def _scores(
@@ -119,15 +129,15 @@ def _scores(
     v = field.values
     h, w = v.shape
     flat = np.concatenate([v.reshape(-1), np.zeros(1, np.float32)])  # a zero cell for points off the field
-    off = offsets_cells
+    off = offsets_cells.astype(np.int32)
     a = off.size
     out = np.empty((thetas.size, a, a))
     for t, th in enumerate(thetas):
         c, s = math.cos(th), math.sin(th)
         wx = prior.x + c * points[:, 0] - s * points[:, 1]
         wy = prior.y + s * points[:, 0] + c * points[:, 1]
-        ci = np.floor((wx - field.origin_x_m) / field.resolution_m).astype(np.int64)
-        cj = np.floor((wy - field.origin_y_m) / field.resolution_m).astype(np.int64)
+        ci = np.floor((wx - field.origin_x_m) / field.resolution_m).astype(np.int32)
+        cj = np.floor((wy - field.origin_y_m) / field.resolution_m).astype(np.int32)
         ii = ci[:, None, None] + off[None, None, :]  # (N, 1, A): x offsets along the last axis
         jj = cj[:, None, None] + off[None, :, None]  # (N, A, 1): y offsets along the middle axis
         inside = (ii >= 0) & (ii < w) & (jj >= 0) & (jj < h)
@@ -254,9 +264,10 @@ def match(
         return MatchResult(prior, 0.0, np.diag([1e2, 1e2, 1e2]), 0)
     reach = float(np.max(np.hypot(points[:, 0], points[:, 1])))
     if theta_step_rad is None:
-        theta_step_rad = min(math.radians(1.0), res / max(reach, res))
+        # the farthest point moves about two cells per step: the refinement converges from within a step
+        theta_step_rad = min(math.radians(1.0), 2.0 * res / max(reach, res))
     nt = max(0, math.ceil(window_theta_rad / theta_step_rad))
-    thetas = prior.theta + theta_step_rad * np.arange(-nt, nt + 1)
+    thetas = prior.theta + theta_step_rad * np.arange(-nt, nt + 1, dtype=np.float64)
     na = max(0, math.ceil(window_xy_m / res))
     if coarse_factor > 1 and na > coarse_factor:
         nc = math.ceil(na / coarse_factor)
@@ -267,14 +278,18 @@ def match(
         best_score, grid_pose = -np.inf, prior
         for flat_idx in order:
             t, ay, ax = np.unravel_index(flat_idx, cs.shape)
-            base = Pose2D(prior.x + coarse_off[ax] * res, prior.y + coarse_off[ay] * res, float(thetas[t]))
-            sub_thetas = base.theta + theta_step_rad * np.arange(-1, 2)
+            base = Pose2D(
+                prior.x + float(coarse_off[ax]) * res, prior.y + float(coarse_off[ay]) * res, float(thetas[t])
+            )
+            sub_thetas = base.theta + theta_step_rad * np.arange(-1, 2, dtype=np.float64)
             fs = _scores(field, points, base, sub_thetas, fine_off)
             k = int(np.argmax(fs))
             if fs.reshape(-1)[k] > best_score:
                 tt, by, bx = np.unravel_index(k, fs.shape)
                 best_score = float(fs.reshape(-1)[k])
-                grid_pose = Pose2D(base.x + fine_off[bx] * res, base.y + fine_off[by] * res, float(sub_thetas[tt]))
+                grid_pose = Pose2D(
+                    base.x + float(fine_off[bx]) * res, base.y + float(fine_off[by]) * res, float(sub_thetas[tt])
+                )
     else:
         off = np.arange(-na, na + 1)
         sc = _scores(field, points, prior, thetas, off)

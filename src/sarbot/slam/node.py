@@ -80,6 +80,8 @@ class SlamNode:
         return self._score_sum / self.matches if self.matches else 0.0
 
     def keyframe_poses(self) -> list[Pose2D]:
+        """Every keyframe's current (optimised) pose."""
+        self.graph.refresh()
         return self.graph.poses
 
     def map(self) -> OccupancyGrid:
@@ -156,7 +158,7 @@ class SlamNode:
             predicted,
             cfg.window_xy_m,
             cfg.window_theta_rad,
-            prior_information=np.linalg.inv(self._odometry_covariance(self._delta)),
+            prior_information=np.asarray(np.linalg.inv(self._odometry_covariance(self._delta)), dtype=np.float64),
         )
         if result.score < cfg.min_match_score:
             self.rejected_matches += 1
@@ -246,6 +248,7 @@ class SlamNode:
         self._map.integrate(sensor, kf.angles_rad, kf.ranges_m.astype(np.float64), cfg.max_range_m, cfg.free_range_m)
 
     def _rebuild_map(self) -> None:
+        self.graph.refresh()
         self._map = LogOddsMap(self.config.resolution_m)
         for k in range(len(self.keyframes)):
             self._integrate(k)

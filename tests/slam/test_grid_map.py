@@ -1,0 +1,63 @@
+import math
+
+import numpy as np
+
+from sarbot.core.grid import FREE, OCCUPIED, UNKNOWN
+from sarbot.core.transforms import Pose2D
+from sarbot.slam.grid_map import LogOddsMap
+from sarbot.world.geometry import Shape2D
+
+from .conftest import ANGLES, scan_at
+
+
+def test_values_are_ros_only_and_walls_are_occupied(shapes: list[Shape2D]) -> None:
+    m = LogOddsMap(0.05)
+    for x in (-2.0, 0.0, 2.0):
+        pose = Pose2D(x, 0.5, 0.3)
+        m.integrate(pose, ANGLES, scan_at(pose, shapes).ranges_m, 3.5, 3.5)
+    g = m.to_grid()
+    assert set(np.unique(g.data).tolist()) <= {-1, 0, 100}
+    i, j = g.world_to_cell(np.array([0.0, 3.9 + 0.025]), np.array([2.9 + 0.025, 0.0]))  # cells holding wall faces
+    assert list(g.data[j, i]) == [OCCUPIED, OCCUPIED]
+    i, j = g.world_to_cell(np.array([0.0, -1.0]), np.array([0.5, 1.5]))  # open floor
+    assert list(g.data[j, i]) == [FREE, FREE]
+    i, j = g.world_to_cell(np.array([0.0]), np.array([3.5]))  # behind the wall: never seen
+    assert g.data[j, i][0] == UNKNOWN if g.in_bounds(i, j)[0] else True
+
+
+def test_no_return_beams_clear_up_to_free_range() -> None:
+    m = LogOddsMap(0.05)
+    ranges = np.full(360, np.inf)
+    m.integrate(Pose2D(0, 0, 0), ANGLES, ranges, 3.5, 2.0)
+    g = m.to_grid()
+    i, j = g.world_to_cell(np.array([1.9, 2.1, 0.0]), np.array([0.0, 0.0, -1.9]))
+    inb = g.in_bounds(i, j)
+    vals = [int(g.data[jj, ii]) if ok else -1 for ii, jj, ok in zip(i, j, inb, strict=True)]
+    assert vals == [0, -1, 0]
+    assert not np.any(g.data == OCCUPIED)
+
+
+def test_map_grows_in_every_direction(shapes: list[Shape2D]) -> None:
+    m = LogOddsMap(0.05, grow_margin_m=0.5)
+    m.integrate(Pose2D(0, 0, 0), ANGLES, np.full(360, 1.02), 3.5, 3.5)
+    w0 = m.logodds.shape
+    m.integrate(Pose2D(30.0, -20.0, 0), ANGLES, np.full(360, 1.02), 3.5, 3.5)
+    g = m.to_grid()
+    assert m.logodds.shape[0] > w0[0] and m.logodds.shape[1] > w0[1]
+    for x, y in ((1.0, 0.0), (31.0, -20.0)):  # both rings of hits survive the growth
+        i, j = g.world_to_cell(np.array([x + 0.025]), np.array([y + 0.001]))
+        assert g.data[j, i][0] == OCCUPIED
+
+
+def test_grazing_beams_do_not_erase_a_wall() -> None:
+    wall = [Shape2D("wall", "w", "box", 0.0, 1.0, 1.0, hx=5.0, hy=0.05)]
+    m = LogOddsMap(0.05)
+    for x in np.linspace(-2, 2, 21):
+        pose = Pose2D(float(x), 0.0, 0.0)
+        m.integrate(pose, ANGLES, scan_at(pose, wall).ranges_m, 3.5, 3.5)
+    g = m.to_grid()
+    xs = np.linspace(-1.5, 1.5, 31)
+    i, j = g.world_to_cell(xs, np.full(xs.shape, 0.95 + 0.001 - 0.05 * 0.0))
+    occ = g.data[j, i] == OCCUPIED
+    assert occ.mean() > 0.95
+    assert math.isclose(float(g.cell_to_world(0, j[0])[1]), 0.975, abs_tol=1e-9)
