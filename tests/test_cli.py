@@ -79,12 +79,15 @@ def test_run_writes_outputs(tmp_path: Path) -> None:
     assert report["termination"] == "route_complete" and report["navigation"]["collisions"] == 0
     assert 3.0 < report["path_length_m"] < 6.0  # the 1 m square route: 4.5 m plus turns
     assert report["hazard_summary"]["victim"]["truth"] == 1
+    assert 0.5 < report["coverage"] <= 1.0
+    assert report["slam"]["ate_mean_m"] < 0.05
     for name in (
         "trajectory.tum",
         "groundtruth.tum",
-        "world.pgm",
-        "world.yaml",
-        "trajectory.png",
+        "map.pgm",
+        "map.yaml",
+        "map.png",
+        "coverage.csv",
         "camera_start.png",
         "topdown.png",
         "config.yaml",

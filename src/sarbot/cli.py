@@ -89,8 +89,12 @@ def run(
     table.add_column("value", justify="right")
     for key in ("termination", "sim_time_s", "wall_time_s", "path_length_m"):
         table.add_row(key, str(report[key]))
+    table.add_row("coverage", f"{report['coverage']:.3f}")
+    table.add_row("time to 75 % / 90 % (s)", f"{report['time_to_75_s']} / {report['time_to_90_s']}")
     table.add_row("collisions", str(report["navigation"]["collisions"]))
-    table.add_row("odometry drift (final, m)", str(report["odometry"]["drift_final_m"]))
+    slam = report["slam"]
+    table.add_row("SLAM error mean / max (m)", f"{slam['ate_mean_m']} / {slam['ate_max_m']}")
+    table.add_row("loop closures", str(slam["loop_closures"]))
     table.add_row("real-time factor", f"{report['sim_time_s'] / max(report['wall_time_s'], 1e-9):.1f}x")
     console.print(table)
     console.print(f"report: {out_dir / 'report.json'}")

@@ -30,4 +30,4 @@ def test_drive_completes_warehouse_route_on_odometry() -> None:
     assert drive.run(robot, 200.0) == "route_complete"
     gt = robot.ground_truth()
     assert gt.collisions == 0
-    assert gt.pose.distance_to(Pose2D(-2.5, 2.5, 0)) < 0.25  # odometry drift after ~10 m stays small
+    assert gt.pose.distance_to(Pose2D(-6.0, 6.0, 0)) < 0.25  # odometry drift after ~25 m stays small

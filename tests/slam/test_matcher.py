@@ -47,8 +47,8 @@ def test_corridor_is_uncertain_along_its_axis() -> None:
         field, points_of(scan_at(b, corridor, rng)), Pose2D(0.21, 0.0, 0.0), 0.25, 0.1, prior_information=prior_info
     )
     sd = np.sqrt(np.diag(result.covariance))
-    assert sd[0] > 5 * sd[1]  # along the corridor the scan says nothing: the prior's uncertainty remains
-    assert sd[0] == pytest.approx(0.02, rel=0.1)
+    assert sd[1] < 0.4 * 0.02  # across the corridor the scan is far more certain than the prior
+    assert sd[0] == pytest.approx(0.02, rel=0.1)  # along it the scan says nothing: the prior's uncertainty remains
     assert abs(result.pose.y - b.y) < 0.01  # across it the scan decides
     assert abs(result.pose.x - 0.21) < 0.01  # along it the prior does
 

@@ -17,7 +17,7 @@ from sarbot.core.transforms import Pose2D, wrap_angle
 
 # Routes in the scenario's world frame (the robot starts at the scenario's start pose; odometry starts at zero).
 BUILTIN_ROUTES: dict[str, list[tuple[float, float]]] = {
-    "warehouse": [(2.5, 0.0), (2.5, 2.5), (-2.5, 2.5), (-2.5, -1.5), (1.5, -1.5), (1.5, 0.0), (0.0, 0.0)],
+    "warehouse": [(6.3, 0.0), (6.3, 6.0), (-6.0, 6.0), (-6.0, -6.3), (6.3, -6.3), (6.3, 0.0), (0.0, 0.0)],
     "office": [
         (-3.0, 0.0),
         (0.0, 0.0),
@@ -78,18 +78,23 @@ class ScriptedDrive:
     def done(self) -> bool:
         return self.index >= len(self.waypoints_world)
 
+    def step(self, pose: Pose2D) -> Twist:
+        """The command for the robot at ``pose`` (world frame); advances past reached waypoints."""
+        while not self.done and pose.distance_to(Pose2D(*self.waypoints_world[self.index], 0.0)) < self.tolerance_m:
+            self.index += 1
+        return Twist() if self.done else goto_twist(pose, self.waypoints_world[self.index])
+
     def run(self, robot: Robot, max_time_s: float, on_tick: Callable[[float], None] | None = None) -> str:
-        """Drive until the route is done (returns "route_complete") or ``max_time_s`` passes ("time_limit")."""
+        """Drive on wheel odometry until the route is done ("route_complete") or ``max_time_s`` passes
+        ("time_limit")."""
         while robot.time_s < max_time_s - 1e-9:
             obs = robot.observe()
             pose = self.start.compose(obs.odometry.pose)
             self.log.append((obs.stamp_s, pose))
-            while not self.done and pose.distance_to(Pose2D(*self.waypoints_world[self.index], 0.0)) < self.tolerance_m:
-                self.index += 1
+            cmd = self.step(pose)
+            robot.command(cmd)
             if self.done:
-                robot.command(Twist())
                 return "route_complete"
-            robot.command(goto_twist(pose, self.waypoints_world[self.index]))
             robot.advance(self.control_period_s)
             if on_tick is not None:
                 on_tick(robot.time_s)

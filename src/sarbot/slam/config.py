@@ -29,6 +29,8 @@ class SlamConfig(BaseModel):
     window_xy_m: Pos = 0.25
     window_theta_rad: Pos = 0.17
     min_match_score: Annotated[float, Field(ge=0, le=1)] = 0.35
+    point_sigma_m: Pos = 0.05  # SD of a point's distance to the reference surface (refinement weights)
+    point_correlation: Annotated[float, Field(ge=1)] = 4.0  # beams per independent observation
     match_sigma_floor_xy_m: Pos = 0.01
     match_sigma_floor_theta_rad: Pos = 0.005
     # odometry edge noise: sigma_xy = a_t d + floor, sigma_theta = a_r |dtheta| + a_rt d + floor

@@ -169,7 +169,7 @@ def _bilinear(
     return np.where(ok, val, z), np.where(ok, dx, z), np.where(ok, dy, z)
 
 
-POINT_SIGMA_M = 0.015  # SD of a point's distance to the reference surface (LiDAR noise + map blur)
+POINT_SIGMA_M = 0.05  # SD of a point's distance to the reference surface (noise, mixed pixels, map blur)
 POINT_CORRELATION = 4.0  # neighbouring beams are not independent: each counts as a quarter observation
 TRUNCATE_M = 0.15  # points farther than this from any reference point are outliers (new space, clutter)
 
@@ -181,6 +181,8 @@ def refine(
     prior: Pose2D | None = None,
     prior_information: FloatArray | None = None,
     iterations: int = 15,
+    point_sigma_m: float = POINT_SIGMA_M,
+    point_correlation: float = POINT_CORRELATION,
 ) -> tuple[Pose2D, FloatArray]:
     """Point-to-line least squares (point-to-plane ICP, Chen and Medioni 1991) from the search's answer, with the
     correspondences read from the field's nearest-point layer: minimise
@@ -196,7 +198,7 @@ def refine(
     x0 = np.array([prior.x, prior.y, prior.theta]) if prior is not None else x.copy()
     omega = np.zeros((3, 3)) if prior_information is None else np.asarray(prior_information, dtype=np.float64)
     max_step = np.array([field.resolution_m, field.resolution_m, math.radians(2.0)])
-    w = 1.0 / (POINT_CORRELATION * POINT_SIGMA_M**2)
+    w = 1.0 / (point_correlation * point_sigma_m**2)
     h, wd = field.values.shape
     H = omega.copy()
     for _ in range(iterations):
@@ -251,6 +253,8 @@ def match(
     coarse_factor: int = 1,
     candidates: int = 6,
     prior_information: FloatArray | None = None,
+    point_sigma_m: float = POINT_SIGMA_M,
+    point_correlation: float = POINT_CORRELATION,
 ) -> MatchResult:
     """Best pose of ``points`` (Nx2, robot frame) in ``field`` within the window around ``prior``.
 
@@ -301,7 +305,15 @@ def match(
         k = int(np.argmax(sc))
         t, ay, ax = np.unravel_index(k, sc.shape)
         grid_pose = Pose2D(prior.x + off[ax] * res, prior.y + off[ay] * res, float(thetas[t]))
-    pose, info = refine(field, points, grid_pose, prior, prior_information)
+    pose, info = refine(
+        field,
+        points,
+        grid_pose,
+        prior,
+        prior_information,
+        point_sigma_m=point_sigma_m,
+        point_correlation=point_correlation,
+    )
     score = mean_score(field, points, pose)
     cov = np.linalg.inv(info + np.diag([1e-4, 1e-4, 1e-4]))  # unconstrained directions: SD 100 m / 100 rad
     return MatchResult(pose, score, np.asarray(cov, dtype=np.float64), len(points))

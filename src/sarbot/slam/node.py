@@ -159,6 +159,8 @@ class SlamNode:
             cfg.window_xy_m,
             cfg.window_theta_rad,
             prior_information=np.asarray(np.linalg.inv(self._odometry_covariance(self._delta)), dtype=np.float64),
+            point_sigma_m=cfg.point_sigma_m,
+            point_correlation=cfg.point_correlation,
         )
         if result.score < cfg.min_match_score:
             self.rejected_matches += 1
@@ -230,7 +232,15 @@ class SlamNode:
         half = cfg.match_range_m + cfg.loop_window_xy_m + 0.5
         field = likelihood_field(ref, (pose.x, pose.y), half, cfg.resolution_m, cfg.field_sigma_m)
         result = match(
-            field, kf.points_base, pose, cfg.loop_window_xy_m, cfg.loop_window_theta_rad, coarse_factor=4, candidates=8
+            field,
+            kf.points_base,
+            pose,
+            cfg.loop_window_xy_m,
+            cfg.loop_window_theta_rad,
+            coarse_factor=4,
+            candidates=8,
+            point_sigma_m=cfg.point_sigma_m,
+            point_correlation=cfg.point_correlation,
         )
         if result.score < cfg.loop_min_score:
             return False

@@ -1,0 +1,61 @@
+"""Mission metrics from ground truth (DESIGN.md section 4). Metrics code may read the simulator's truth; nothing
+here feeds back into the autonomy stack.
+
+Coverage: the ground-truth free cells (0.05 m grid) connected to the start cell through free cells
+(4-connected); coverage is the fraction of them that the SLAM map marks known (free or occupied), the SLAM map
+being placed in the world through the start pose.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+import numpy.typing as npt
+from scipy import ndimage
+
+from sarbot.core.grid import FREE, UNKNOWN, OccupancyGrid
+from sarbot.core.transforms import Pose2D
+
+FOUR_CONNECTED = np.array([[0, 1, 0], [1, 1, 1], [0, 1, 0]], dtype=bool)
+
+
+class CoverageMeter:
+    """Precomputes the reachable free cells of the truth; :meth:`measure` scores a SLAM map against them."""
+
+    def __init__(self, truth: OccupancyGrid, start: Pose2D, map_T_world: Pose2D | None = None) -> None:
+        free = truth.data == FREE
+        labels, _ = ndimage.label(free, structure=FOUR_CONNECTED)
+        i, j = truth.world_to_cell(start.x, start.y)
+        start_label = labels[int(j), int(i)]
+        if start_label == 0:
+            raise ValueError(f"start ({start.x:.2f}, {start.y:.2f}) is not in free space")
+        jj, ii = np.nonzero(labels == start_label)
+        x, y = truth.cell_to_world(ii, jj)
+        # cell centres of the truth, expressed in the SLAM map frame (identity when the map starts at the start pose)
+        pts = np.stack([x, y], axis=1)
+        self._pts = (map_T_world or Pose2D.identity()).transform_points(pts)
+        self.reachable_cells = len(pts)
+        self.reachable_area_m2 = self.reachable_cells * truth.resolution_m**2
+
+    def measure(self, slam_map: OccupancyGrid) -> float:
+        """Fraction of reachable truth cells that the map marks known."""
+        i, j = slam_map.world_to_cell(self._pts[:, 0], self._pts[:, 1])
+        inside = slam_map.in_bounds(i, j)
+        known = np.zeros(len(self._pts), dtype=bool)
+        known[inside] = slam_map.data[j[inside], i[inside]] != UNKNOWN
+        return float(known.mean()) if len(known) else 0.0
+
+
+def time_to(samples: Sequence[tuple[float, float]], level: float) -> float | None:
+    """First time (s) at which the sampled value reaches ``level``; None if never."""
+    for t, v in samples:
+        if v >= level - 1e-12:
+            return t
+    return None
+
+
+def pose_errors(est: Sequence[Pose2D], truth: Sequence[Pose2D]) -> npt.NDArray[np.float64]:
+    """Position error per pair (m), in the shared start frame (no alignment, DESIGN.md section 4)."""
+    return np.array([math.hypot(a.x - b.x, a.y - b.y) for a, b in zip(est, truth, strict=True)], dtype=np.float64)
