@@ -1,0 +1,1 @@
+"""Navigation and planning: costmap, global planners, local planner (DWA), recovery behaviours, navigator."""

@@ -1,0 +1,99 @@
+"""Costmap from an occupancy grid plus the obstacles in the latest scan (Nav2's static + obstacle + inflation
+layers, Lu et al. "Layered costmaps", IROS 2014).
+
+Inflation (Nav2 ``InflationLayer``): 254 on obstacles, 253 within the inscribed radius of the footprint,
+``252 exp(-k (d - r_inscribed))`` beyond it up to the inflation radius, 0 farther; d from a Euclidean distance
+transform. Unknown cells get a configurable cost (free for optimistic planning into the unknown, or lethal).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+from scipy import ndimage
+
+from sarbot.core.grid import OCCUPIED, UNKNOWN, OccupancyGrid
+
+LETHAL = np.uint8(254)
+INSCRIBED = np.uint8(253)
+MAX_NON_OBSTACLE = 252
+
+CostArray = npt.NDArray[np.uint8]
+
+
+def inflate(
+    obstacles: npt.NDArray[np.bool_],
+    resolution_m: float,
+    inscribed_radius_m: float,
+    inflation_radius_m: float,
+    cost_scaling: float,
+) -> CostArray:
+    """Cost per cell from an obstacle mask (Nav2's inflation formula)."""
+    if not obstacles.any():
+        return np.zeros(obstacles.shape, dtype=np.uint8)
+    d = ndimage.distance_transform_edt(~obstacles) * resolution_m
+    cost = np.zeros(obstacles.shape, dtype=np.float64)
+    ring = (d > inscribed_radius_m) & (d <= inflation_radius_m)
+    cost[ring] = MAX_NON_OBSTACLE * np.exp(-cost_scaling * (d[ring] - inscribed_radius_m))
+    out = np.floor(cost).astype(np.uint8)
+    out[d <= inscribed_radius_m] = INSCRIBED
+    out[obstacles] = LETHAL
+    return out
+
+
+@dataclass(frozen=True, slots=True)
+class Costmap:
+    """Costs on the grid of the map they came from (``costs[j, i]``, same origin and resolution)."""
+
+    costs: CostArray
+    resolution_m: float
+    origin_x_m: float
+    origin_y_m: float
+
+    @property
+    def shape(self) -> tuple[int, int]:
+        return (int(self.costs.shape[0]), int(self.costs.shape[1]))
+
+    def world_to_cell(self, x: npt.ArrayLike, y: npt.ArrayLike) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:
+        i = np.floor((np.asarray(x, dtype=np.float64) - self.origin_x_m) / self.resolution_m).astype(np.int64)
+        j = np.floor((np.asarray(y, dtype=np.float64) - self.origin_y_m) / self.resolution_m).astype(np.int64)
+        return i, j
+
+    def cell_to_world(
+        self, i: npt.ArrayLike, j: npt.ArrayLike
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        x = self.origin_x_m + (np.asarray(i, dtype=np.float64) + 0.5) * self.resolution_m
+        y = self.origin_y_m + (np.asarray(j, dtype=np.float64) + 0.5) * self.resolution_m
+        return x, y
+
+    def cost_at(self, x: npt.ArrayLike, y: npt.ArrayLike, outside: int = int(LETHAL)) -> npt.NDArray[np.uint8]:
+        """Cost at world points (``outside`` beyond the grid)."""
+        i, j = self.world_to_cell(x, y)
+        h, w = self.shape
+        ok = (i >= 0) & (i < w) & (j >= 0) & (j < h)
+        out = np.full(np.shape(i), outside, dtype=np.uint8)
+        out[ok] = self.costs[j[ok], i[ok]]
+        return out
+
+
+def build_costmap(
+    grid: OccupancyGrid,
+    inscribed_radius_m: float,
+    inflation_radius_m: float,
+    cost_scaling: float,
+    scan_points_xy: npt.NDArray[np.float64] | None = None,
+    unknown_is_lethal: bool = False,
+) -> Costmap:
+    """Inflated costs of the map's occupied cells plus scan end points (world frame) falling inside the map."""
+    obstacles = grid.data == OCCUPIED
+    if scan_points_xy is not None and len(scan_points_xy):
+        i, j = grid.world_to_cell(scan_points_xy[:, 0], scan_points_xy[:, 1])
+        ok = grid.in_bounds(i, j)
+        obstacles = obstacles.copy()
+        obstacles[j[ok], i[ok]] = True
+    if unknown_is_lethal:
+        obstacles = obstacles | (grid.data == UNKNOWN)
+    costs = inflate(obstacles, grid.resolution_m, inscribed_radius_m, inflation_radius_m, cost_scaling)
+    return Costmap(costs, grid.resolution_m, grid.origin_x_m, grid.origin_y_m)

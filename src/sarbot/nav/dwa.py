@@ -1,0 +1,117 @@
+"""Dynamic Window Approach local planner (Fox, Burgard, Thrun, "The Dynamic Window Approach to Collision
+Avoidance", IEEE RAM 1997), with Nav2 DWB-style critics.
+
+Samples (v, omega) inside the admissible velocities and the window reachable within one control period under the
+acceleration limits, rolls each out for a horizon as a constant-twist arc, discards rollouts whose footprint
+circle meets the costmap's inscribed zone or a current scan point, and scores the rest on: distance of the
+rollout's end to a look-ahead point on the global path, its distance to the path, heading to the look-ahead
+point, obstacle cost along it, and speed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+
+from sarbot.core.transforms import Pose2D, wrap_angles
+from sarbot.nav.costmap import INSCRIBED, MAX_NON_OBSTACLE, Costmap
+
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True, slots=True)
+class DwaParams:
+    max_linear_mps: float = 0.26
+    min_linear_mps: float = -0.1  # slow reversing is allowed
+    max_angular_radps: float = 1.82
+    linear_accel_mps2: float = 2.5
+    angular_accel_radps2: float = 3.2
+    control_period_s: float = 0.1
+    horizon_s: float = 1.5
+    step_s: float = 0.1
+    linear_samples: int = 9
+    angular_samples: int = 21
+    footprint_offset_m: float = -0.065  # footprint centre in base_footprint (x)
+    footprint_radius_m: float = 0.21
+    scan_clearance_m: float = 0.03  # extra margin to current scan points
+    w_goal: float = 2.0
+    w_path: float = 1.5
+    w_heading: float = 0.4
+    w_obstacle: float = 0.6
+    w_speed: float = 0.5
+    lookahead_m: float = 0.7
+
+
+@dataclass(frozen=True, slots=True)
+class DwaResult:
+    linear_mps: float
+    angular_radps: float
+    valid: bool  # False: every sample collides (the caller should recover)
+    trajectory_xy: FloatArray  # the chosen rollout (K x 2), world frame
+
+
+def rollout(pose: Pose2D, v: FloatArray, w: FloatArray, horizon_s: float, step_s: float) -> FloatArray:
+    """Poses along constant-twist arcs: (S, K, 3) for S samples and K steps (exact unicycle integration)."""
+    t = np.arange(1, int(round(horizon_s / step_s)) + 1) * step_s
+    th = pose.theta + w[:, None] * t[None, :]
+    straight = np.abs(w) < 1e-6
+    wsafe = np.where(straight, 1.0, w)
+    x = np.where(straight[:, None], pose.x + v[:, None] * t[None, :] * np.cos(pose.theta),
+                 pose.x + (v / wsafe)[:, None] * (np.sin(th) - np.sin(pose.theta)))
+    y = np.where(straight[:, None], pose.y + v[:, None] * t[None, :] * np.sin(pose.theta),
+                 pose.y - (v / wsafe)[:, None] * (np.cos(th) - np.cos(pose.theta)))
+    return np.stack([x, y, th], axis=-1)
+
+
+def lookahead_point(path_xy: FloatArray, xy: tuple[float, float], distance_m: float) -> tuple[FloatArray, int]:
+    """The path point ``distance_m`` along the path past the point nearest to ``xy``; and that nearest index."""
+    d = np.hypot(path_xy[:, 0] - xy[0], path_xy[:, 1] - xy[1])
+    k = int(np.argmin(d))
+    seg = np.hypot(*np.diff(path_xy[k:], axis=0).T) if len(path_xy) - k > 1 else np.zeros(0)
+    acc = np.concatenate([[0.0], np.cumsum(seg)])
+    m = int(np.searchsorted(acc, distance_m))
+    return path_xy[min(k + m, len(path_xy) - 1)], k
+
+
+def dwa_step(
+    pose: Pose2D,
+    v0: float,
+    w0: float,
+    path_xy: FloatArray,
+    costmap: Costmap,
+    scan_xy: FloatArray | None,
+    p: DwaParams,
+) -> DwaResult:
+    """One DWA decision for the robot at ``pose`` moving at (v0, w0) along the global path ``path_xy``."""
+    dv, dw = p.linear_accel_mps2 * p.control_period_s, p.angular_accel_radps2 * p.control_period_s
+    vs = np.linspace(max(p.min_linear_mps, v0 - dv), min(p.max_linear_mps, v0 + dv), p.linear_samples)
+    ws = np.linspace(max(-p.max_angular_radps, w0 - dw), min(p.max_angular_radps, w0 + dw), p.angular_samples)
+    ws = np.unique(np.concatenate([ws, [0.0]])) if ws[0] <= 0.0 <= ws[-1] else ws
+    V, W = (a.ravel() for a in np.meshgrid(vs, ws))
+    traj = rollout(pose, V, W, p.horizon_s, p.step_s)  # (S, K, 3)
+    # footprint circle centres
+    cx = traj[..., 0] + p.footprint_offset_m * np.cos(traj[..., 2])
+    cy = traj[..., 1] + p.footprint_offset_m * np.sin(traj[..., 2])
+    cost = costmap.cost_at(cx, cy).astype(np.float64)
+    valid = np.all(cost < INSCRIBED, axis=1)
+    if scan_xy is not None and len(scan_xy):
+        near = scan_xy[np.hypot(scan_xy[:, 0] - pose.x, scan_xy[:, 1] - pose.y) < p.horizon_s * p.max_linear_mps + 0.6]
+        if len(near):
+            d2 = (cx[..., None] - near[None, None, :, 0]) ** 2 + (cy[..., None] - near[None, None, :, 1]) ** 2
+            valid &= np.all(d2.min(axis=2) > (p.footprint_radius_m + p.scan_clearance_m) ** 2, axis=1)
+    target, nearest = lookahead_point(path_xy, (pose.x, pose.y), p.lookahead_m)
+    end = traj[:, -1, :]
+    goal_d = np.hypot(end[:, 0] - target[0], end[:, 1] - target[1])
+    rest = path_xy[nearest:]
+    path_d = np.min(np.hypot(end[:, None, 0] - rest[None, :, 0], end[:, None, 1] - rest[None, :, 1]), axis=1)
+    heading = np.abs(wrap_angles(np.arctan2(target[1] - end[:, 1], target[0] - end[:, 0]) - end[:, 2]))
+    # heading only matters once near the look-ahead point's direction; far off it, turning first is right
+    score = (p.w_goal * goal_d + p.w_path * path_d + p.w_heading * heading
+             + p.w_obstacle * cost.mean(axis=1) / MAX_NON_OBSTACLE - p.w_speed * V)
+    if not valid.any():
+        return DwaResult(0.0, 0.0, False, traj[0, :, :2])
+    score[~valid] = np.inf
+    k = int(np.argmin(score))
+    return DwaResult(float(V[k]), float(W[k]), True, traj[k, :, :2])

@@ -1,0 +1,245 @@
+"""The navigator: goal handles, global replanning at 1 Hz, DWA at the control rate, progress and goal checks,
+and recovery behaviours (Nav2's behaviour tree "NavigateToPose with recovery", as a small state machine).
+
+States of a goal: active -> succeeded | failed(reason) | cancelled. While active, a failed plan or no progress
+(less than ``progress_m`` in ``progress_window_s``) starts the recovery sequence: clear the scan obstacles from
+the costmap and replan, spin in place, back up, wait; a goal whose recoveries are exhausted fails with a reason,
+so the robot never spins forever.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from dataclasses import dataclass, field
+from enum import Enum
+
+import numpy as np
+import numpy.typing as npt
+
+from sarbot.core.grid import OccupancyGrid
+from sarbot.core.messages import Twist
+from sarbot.core.transforms import Pose2D, wrap_angle
+from sarbot.nav.costmap import Costmap, build_costmap
+from sarbot.nav.dwa import DwaParams, dwa_step
+from sarbot.nav.planner import Path, PlanningError, plan
+
+FloatArray = npt.NDArray[np.float64]
+
+
+class GoalStatus(Enum):
+    ACTIVE = "active"
+    SUCCEEDED = "succeeded"
+    FAILED = "failed"
+    CANCELLED = "cancelled"
+
+
+@dataclass
+class GoalHandle:
+    id: int
+    goal_xy: tuple[float, float]
+    sent_s: float
+    status: GoalStatus = GoalStatus.ACTIVE
+    reason: str = ""
+    recoveries: int = 0
+
+    @property
+    def done(self) -> bool:
+        return self.status is not GoalStatus.ACTIVE
+
+
+@dataclass(frozen=True, slots=True)
+class NavParams:
+    planner: str = "dijkstra"
+    replan_period_s: float = 1.0
+    goal_tolerance_m: float = 0.15
+    goal_snap_m: float = 0.6
+    inscribed_radius_m: float = 0.21  # the footprint's covering circle (see DwaParams)
+    inflation_radius_m: float = 0.8
+    cost_scaling: float = 4.0
+    cost_weight: float = 3.0
+    unknown_is_lethal: bool = False
+    progress_m: float = 0.5
+    progress_window_s: float = 10.0
+    max_recoveries: int = 4
+    spin_rad: float = math.pi
+    spin_speed_radps: float = 1.2
+    backup_m: float = 0.2
+    backup_speed_mps: float = 0.08
+    wait_s: float = 1.0
+    goal_timeout_s: float = 180.0
+    dwa: DwaParams = field(default_factory=DwaParams)
+
+
+@dataclass
+class NavStats:
+    goals_sent: int = 0
+    goals_succeeded: int = 0
+    goals_failed: int = 0
+    goals_cancelled: int = 0
+    recovery_events: int = 0
+    goal_distance_sum_m: float = 0.0
+    plans: int = 0
+    failures: dict[str, int] = field(default_factory=dict)
+
+    @property
+    def mean_goal_distance_m(self) -> float:
+        return self.goal_distance_sum_m / self.goals_sent if self.goals_sent else 0.0
+
+
+@dataclass
+class _Recovery:
+    kind: str  # "spin", "backup", "wait"
+    until_s: float
+    start_pose: Pose2D
+    direction: float = 1.0
+
+
+class Navigator:
+    """Call :meth:`navigate_to`, then :meth:`update` every control period with the latest pose and map."""
+
+    def __init__(self, params: NavParams | None = None) -> None:
+        self.p = params or NavParams()
+        self.stats = NavStats()
+        self._ids = itertools.count(1)
+        self.goal: GoalHandle | None = None
+        self.path: Path | None = None
+        self.costmap: Costmap | None = None
+        self._last_plan_s = -math.inf
+        self._progress_ref: tuple[float, Pose2D] | None = None
+        self._recovery: _Recovery | None = None
+        self._recovery_step = 0
+        self._v = self._w = 0.0
+        self._clear_scan = False
+
+    # --- goals ----------------------------------------------------------------------------------------------
+    def navigate_to(self, goal_xy: tuple[float, float], now_s: float, pose: Pose2D) -> GoalHandle:
+        if self.goal is not None and not self.goal.done:
+            self._finish(GoalStatus.CANCELLED, "preempted by a new goal")
+        self.goal = GoalHandle(next(self._ids), goal_xy, now_s)
+        self.stats.goals_sent += 1
+        self.stats.goal_distance_sum_m += math.hypot(goal_xy[0] - pose.x, goal_xy[1] - pose.y)
+        self.path = None
+        self._last_plan_s = -math.inf
+        self._progress_ref = (now_s, pose)
+        self._recovery = None
+        self._recovery_step = 0
+        return self.goal
+
+    def cancel(self) -> None:
+        if self.goal is not None and not self.goal.done:
+            self._finish(GoalStatus.CANCELLED, "cancelled")
+
+    def _finish(self, status: GoalStatus, reason: str = "") -> None:
+        assert self.goal is not None
+        self.goal.status, self.goal.reason = status, reason
+        if status is GoalStatus.SUCCEEDED:
+            self.stats.goals_succeeded += 1
+        elif status is GoalStatus.FAILED:
+            self.stats.goals_failed += 1
+            key = reason.split(":")[0]
+            self.stats.failures[key] = self.stats.failures.get(key, 0) + 1
+        elif status is GoalStatus.CANCELLED:
+            self.stats.goals_cancelled += 1
+        self.path = None
+        self._recovery = None
+
+    # --- the control loop -----------------------------------------------------------------------------------
+    def update(self, now_s: float, pose: Pose2D, grid: OccupancyGrid, scan_xy: FloatArray | None) -> Twist:
+        """The velocity command for this control period."""
+        g = self.goal
+        if g is None or g.done:
+            return self._out(0.0, 0.0)
+        if math.hypot(g.goal_xy[0] - pose.x, g.goal_xy[1] - pose.y) <= self.p.goal_tolerance_m or (
+            self.path is not None and math.hypot(self.path.goal_xy[0] - pose.x, self.path.goal_xy[1] - pose.y)
+            <= self.p.goal_tolerance_m
+        ):
+            self._finish(GoalStatus.SUCCEEDED)
+            return self._out(0.0, 0.0)
+        if now_s - g.sent_s > self.p.goal_timeout_s:
+            self._finish(GoalStatus.FAILED, f"timeout: not reached within {self.p.goal_timeout_s:.0f} s")
+            return self._out(0.0, 0.0)
+        if self._recovery is not None:
+            return self._run_recovery(now_s, pose)
+        if self.path is None or now_s - self._last_plan_s >= self.p.replan_period_s - 1e-9:
+            if not self._replan(now_s, pose, grid, scan_xy):
+                return self._start_recovery(now_s, pose, "planning")
+        assert self.path is not None and self.costmap is not None
+        result = dwa_step(pose, self._v, self._w, self.path.points_xy, self.costmap, scan_xy, self.p.dwa)
+        if not result.valid:
+            # replan with the current obstacles before giving up on this path
+            if not self._replan(now_s, pose, grid, scan_xy):
+                return self._start_recovery(now_s, pose, "planning")
+            result = dwa_step(pose, self._v, self._w, self.path.points_xy, self.costmap, scan_xy, self.p.dwa)
+            if not result.valid:
+                return self._start_recovery(now_s, pose, "blocked")
+        # progress check
+        assert self._progress_ref is not None
+        t_ref, p_ref = self._progress_ref
+        if pose.distance_to(p_ref) >= self.p.progress_m:
+            self._progress_ref = (now_s, pose)
+        elif now_s - t_ref > self.p.progress_window_s:
+            return self._start_recovery(now_s, pose, "no progress")
+        return self._out(result.linear_mps, result.angular_radps)
+
+    def _replan(self, now_s: float, pose: Pose2D, grid: OccupancyGrid, scan_xy: FloatArray | None) -> bool:
+        assert self.goal is not None
+        use_scan = None if self._clear_scan else scan_xy
+        self._clear_scan = False
+        self.costmap = build_costmap(grid, self.p.inscribed_radius_m, self.p.inflation_radius_m, self.p.cost_scaling,
+                                     use_scan, self.p.unknown_is_lethal)
+        self._last_plan_s = now_s
+        self.stats.plans += 1
+        try:
+            self.path = plan(self.costmap, (pose.x, pose.y), self.goal.goal_xy, self.p.planner, self.p.cost_weight,
+                             self.p.goal_snap_m)
+        except PlanningError as exc:
+            self.path = None
+            self._plan_error = str(exc)
+            return False
+        return True
+
+    # --- recovery -------------------------------------------------------------------------------------------
+    def _start_recovery(self, now_s: float, pose: Pose2D, why: str) -> Twist:
+        assert self.goal is not None
+        if self.goal.recoveries >= self.p.max_recoveries:
+            detail = getattr(self, "_plan_error", "") if why == "planning" else ""
+            self._finish(GoalStatus.FAILED, f"{why}: recoveries exhausted" + (f" ({detail})" if detail else ""))
+            return self._out(0.0, 0.0)
+        self.goal.recoveries += 1
+        self.stats.recovery_events += 1
+        self._clear_scan = True  # first behaviour: clear the costmap's scan obstacles at the next plan
+        kind = ("spin", "backup", "spin", "wait")[self._recovery_step % 4]
+        self._recovery_step += 1
+        p = self.p
+        duration = {"spin": p.spin_rad / p.spin_speed_radps, "backup": p.backup_m / p.backup_speed_mps,
+                    "wait": p.wait_s}[kind]
+        direction = 1.0 if self._recovery_step % 2 else -1.0
+        self._recovery = _Recovery(kind, now_s + duration, pose, direction)
+        self.path = None
+        return self._run_recovery(now_s, pose)
+
+    def _run_recovery(self, now_s: float, pose: Pose2D) -> Twist:
+        r = self._recovery
+        assert r is not None
+        if now_s >= r.until_s - 1e-9:
+            self._recovery = None
+            self._progress_ref = (now_s, pose)
+            return self._out(0.0, 0.0)
+        if r.kind == "spin":
+            return self._out(0.0, r.direction * self.p.spin_speed_radps)
+        if r.kind == "backup":
+            return self._out(-self.p.backup_speed_mps, 0.0)
+        return self._out(0.0, 0.0)
+
+    def _out(self, v: float, w: float) -> Twist:
+        self._v, self._w = v, w
+        return Twist(v, w)
+
+    @property
+    def recovering(self) -> bool:
+        return self._recovery is not None
+
+
+def heading_error(pose: Pose2D, target_xy: tuple[float, float]) -> float:
+    return wrap_angle(math.atan2(target_xy[1] - pose.y, target_xy[0] - pose.x) - pose.theta)

@@ -1,0 +1,190 @@
+"""Global planners on the 8-connected costmap, behind a small registry.
+
+Edge cost: step length x (1 + weight x cost / 252), so that paths keep to the middle of passages (Nav2
+NavFn/Smac's cost-aware search). Cells at or above the inscribed cost are not traversable.
+- ``dijkstra``: the reference's planner, by scikit-image's minimum-cost-path search (``MCP_Geometric``, a
+  Dijkstra in Cython), stopped at the goal.
+- ``astar``: A* (Hart, Nilsson, Raphael 1968) with the octile-distance heuristic, in Python (heapq); slower per
+  expanded cell, expands fewer.
+A goal in an obstacle or unknown space snaps to the nearest traversable cell within a tolerance; a goal that
+cannot be reached fails at once with a reason.
+"""
+
+from __future__ import annotations
+
+import heapq
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+from scipy import ndimage
+from skimage.graph import MCP_Geometric
+
+from sarbot.nav.costmap import INSCRIBED, MAX_NON_OBSTACLE, Costmap
+
+
+class PlanningError(RuntimeError):
+    """No path: the message says why (start blocked, goal unreachable, ...)."""
+
+
+@dataclass(frozen=True, slots=True)
+class Path:
+    """World-frame waypoints (Nx2) from start to goal, and the goal actually used (after snapping)."""
+
+    points_xy: npt.NDArray[np.float64]
+    goal_xy: tuple[float, float]
+
+    @property
+    def length_m(self) -> float:
+        d = np.diff(self.points_xy, axis=0)
+        return float(np.hypot(d[:, 0], d[:, 1]).sum()) if len(d) else 0.0
+
+
+Cell = tuple[int, int]  # (j, i): row, column
+PlannerFn = Callable[[npt.NDArray[np.float64], Cell, Cell], list[Cell]]
+_PLANNERS: dict[str, PlannerFn] = {}
+
+
+def register_planner(name: str) -> Callable[[PlannerFn], PlannerFn]:
+    def deco(fn: PlannerFn) -> PlannerFn:
+        if name in _PLANNERS:
+            raise ValueError(f"planner {name!r} is already registered")
+        _PLANNERS[name] = fn
+        return fn
+
+    return deco
+
+
+def planner_names() -> list[str]:
+    return sorted(_PLANNERS)
+
+
+def traversal_cost(costmap: Costmap, cost_weight: float) -> npt.NDArray[np.float64]:
+    """Per-cell multiplier of step length; inf where not traversable."""
+    c = costmap.costs.astype(np.float64)
+    out = 1.0 + cost_weight * c / MAX_NON_OBSTACLE
+    out[costmap.costs >= INSCRIBED] = np.inf
+    return out
+
+
+@register_planner("dijkstra")
+def dijkstra(cost: npt.NDArray[np.float64], start: Cell, goal: Cell) -> list[Cell]:
+    mcp = MCP_Geometric(cost, fully_connected=True)
+    acc, _ = mcp.find_costs([start], [goal])
+    if not np.isfinite(acc[goal]):
+        return []
+    return [(int(j), int(i)) for j, i in mcp.traceback(goal)]
+
+
+_NEIGHBOURS = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)]
+
+
+@register_planner("astar")
+def astar(cost: npt.NDArray[np.float64], start: Cell, goal: Cell) -> list[Cell]:
+    h, w = cost.shape
+    gj, gi = goal
+    sqrt2 = math.sqrt(2.0)
+
+    def heuristic(j: int, i: int) -> float:
+        dj, di = abs(j - gj), abs(i - gi)
+        return (dj + di) + (sqrt2 - 2.0) * min(dj, di)  # octile distance, admissible (cost >= 1 per step)
+
+    g = {start: 0.0}
+    parent: dict[Cell, Cell] = {}
+    openq = [(heuristic(*start), 0.0, start)]
+    closed: set[Cell] = set()
+    while openq:
+        _, gc, cur = heapq.heappop(openq)
+        if cur in closed:
+            continue
+        if cur == goal:
+            path = [cur]
+            while cur in parent:
+                cur = parent[cur]
+                path.append(cur)
+            return path[::-1]
+        closed.add(cur)
+        cj, ci = cur
+        for dj, di in _NEIGHBOURS:
+            nj, ni = cj + dj, ci + di
+            if not (0 <= nj < h and 0 <= ni < w):
+                continue
+            c = cost[nj, ni]
+            if not math.isfinite(c):
+                continue
+            step = (sqrt2 if dj and di else 1.0) * 0.5 * (c + cost[cj, ci])
+            ng = gc + step
+            nxt = (nj, ni)
+            if ng < g.get(nxt, math.inf):
+                g[nxt] = ng
+                parent[nxt] = cur
+                heapq.heappush(openq, (ng + heuristic(nj, ni), ng, nxt))
+    return []
+
+
+def snap_goal(cost: npt.NDArray[np.float64], goal: Cell, tolerance_cells: int) -> Cell | None:
+    """The traversable cell nearest to ``goal`` within the tolerance (the goal itself when traversable)."""
+    h, w = cost.shape
+    j, i = goal
+    j0, j1 = max(0, j - tolerance_cells), min(h, j + tolerance_cells + 1)
+    i0, i1 = max(0, i - tolerance_cells), min(w, i + tolerance_cells + 1)
+    if j0 >= j1 or i0 >= i1:
+        return None
+    window = np.isfinite(cost[j0:j1, i0:i1])
+    if not window.any():
+        return None
+    jj, ii = np.nonzero(window)
+    d2 = (jj + j0 - j) ** 2 + (ii + i0 - i) ** 2
+    k = int(np.argmin(d2))
+    if d2[k] > tolerance_cells**2:
+        return None
+    return int(jj[k] + j0), int(ii[k] + i0)
+
+
+def plan(
+    costmap: Costmap,
+    start_xy: tuple[float, float],
+    goal_xy: tuple[float, float],
+    planner: str = "dijkstra",
+    cost_weight: float = 3.0,
+    goal_tolerance_m: float = 0.5,
+    start_tolerance_m: float = 0.3,
+) -> Path:
+    """A path from start to goal (snapped), or :class:`PlanningError` saying why there is none."""
+    if planner not in _PLANNERS:
+        raise PlanningError(f"unknown planner {planner!r}; known: {', '.join(planner_names())}")
+    cost = traversal_cost(costmap, cost_weight)
+    h, w = cost.shape
+    si, sj = (int(v) for v in costmap.world_to_cell(*start_xy))
+    gi, gj = (int(v) for v in costmap.world_to_cell(*goal_xy))
+    if not (0 <= si < w and 0 <= sj < h):
+        raise PlanningError(f"start ({start_xy[0]:.2f}, {start_xy[1]:.2f}) is outside the map")
+    res = costmap.resolution_m
+    start = snap_goal(cost, (sj, si), max(1, round(start_tolerance_m / res)))
+    if start is None:
+        raise PlanningError(f"start ({start_xy[0]:.2f}, {start_xy[1]:.2f}) is inside an obstacle")
+    goal = snap_goal(cost, (min(max(gj, 0), h - 1), min(max(gi, 0), w - 1)), max(1, round(goal_tolerance_m / res)))
+    if goal is None:
+        raise PlanningError(f"goal ({goal_xy[0]:.2f}, {goal_xy[1]:.2f}) has no free cell within {goal_tolerance_m} m")
+    reach = reachable(cost, start)
+    if not reach[goal]:
+        raise PlanningError(f"goal ({goal_xy[0]:.2f}, {goal_xy[1]:.2f}) is not reachable from the start")
+    cells = _PLANNERS[planner](cost, start, goal)
+    if not cells:
+        raise PlanningError(f"goal ({goal_xy[0]:.2f}, {goal_xy[1]:.2f}) is not reachable from the start")
+    jj = np.array([c[0] for c in cells])
+    ii = np.array([c[1] for c in cells])
+    x, y = costmap.cell_to_world(ii, jj)
+    pts = np.stack([x, y], axis=1)
+    pts[0] = start_xy
+    gx, gy = costmap.cell_to_world(goal[1], goal[0])
+    return Path(pts, (float(gx), float(gy)))
+
+
+def reachable(cost: npt.NDArray[np.float64], start: Cell) -> npt.NDArray[np.bool_]:
+    """Traversable cells 8-connected to ``start`` (a flood fill: fails fast for enclosed goals)."""
+    labels, _ = ndimage.label(np.isfinite(cost), structure=np.ones((3, 3), dtype=bool))
+    lab = labels[start]
+    return np.asarray(labels == lab) if lab else np.zeros(cost.shape, dtype=bool)
