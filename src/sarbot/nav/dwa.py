@@ -96,11 +96,16 @@ def dwa_step(
     cy = traj[..., 1] + p.footprint_offset_m * np.sin(traj[..., 2])
     cost = costmap.cost_at(cx, cy).astype(np.float64)
     valid = np.all(cost < INSCRIBED, axis=1)
+    scan_pen = np.zeros(len(V))
     if scan_xy is not None and len(scan_xy):
         near = scan_xy[np.hypot(scan_xy[:, 0] - pose.x, scan_xy[:, 1] - pose.y) < p.horizon_s * p.max_linear_mps + 0.6]
         if len(near):
             d2 = (cx[..., None] - near[None, None, :, 0]) ** 2 + (cy[..., None] - near[None, None, :, 1]) ** 2
-            valid &= np.all(d2.min(axis=2) > (p.footprint_radius_m + p.scan_clearance_m) ** 2, axis=1)
+            dmin = np.sqrt(d2.min(axis=2))  # (S, K)
+            # touching a point seen now is a collision; coming within the clearance margin only costs
+            valid &= np.all(dmin > p.footprint_radius_m, axis=1)
+            scan_pen = np.clip((p.footprint_radius_m + p.scan_clearance_m - dmin.min(axis=1)) / p.scan_clearance_m,
+                               0.0, 1.0)
     target, nearest = lookahead_point(path_xy, (pose.x, pose.y), p.lookahead_m)
     end = traj[:, -1, :]
     goal_d = np.hypot(end[:, 0] - target[0], end[:, 1] - target[1])
@@ -109,8 +114,17 @@ def dwa_step(
     heading = np.abs(wrap_angles(np.arctan2(target[1] - end[:, 1], target[0] - end[:, 0]) - end[:, 2]))
     # heading only matters once near the look-ahead point's direction; far off it, turning first is right
     score = (p.w_goal * goal_d + p.w_path * path_d + p.w_heading * heading
-             + p.w_obstacle * cost.mean(axis=1) / MAX_NON_OBSTACLE - p.w_speed * V)
+             + p.w_obstacle * (cost.mean(axis=1) / MAX_NON_OBSTACLE + scan_pen) - p.w_speed * V)
     if not valid.any():
+        here = float(costmap.cost_at(pose.x + p.footprint_offset_m * np.cos(pose.theta),
+                                     pose.y + p.footprint_offset_m * np.sin(pose.theta)))
+        if here >= INSCRIBED:
+            # already inside the inscribed zone (pushed, or the map changed): take the rollout that gets out
+            # fastest, provided it never gets closer to an obstacle than the robot is now
+            escape = np.all(cost <= here, axis=1)
+            if escape.any():
+                k = int(np.argmin(np.where(escape, cost[:, -1] + 0.01 * goal_d, np.inf)))
+                return DwaResult(float(V[k]), float(W[k]), True, traj[k, :, :2])
         return DwaResult(0.0, 0.0, False, traj[0, :, :2])
     score[~valid] = np.inf
     k = int(np.argmin(score))

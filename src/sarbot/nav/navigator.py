@@ -54,7 +54,8 @@ class NavParams:
     replan_period_s: float = 1.0
     goal_tolerance_m: float = 0.15
     goal_snap_m: float = 0.6
-    inscribed_radius_m: float = 0.21  # the footprint's covering circle (see DwaParams)
+    inscribed_radius_m: float = 0.23  # the footprint's covering circle (0.21 m, see DwaParams) + 2 cm for the grid
+    plan_max_cost: int = 220  # the planner keeps out of cells at or above this cost (about 3.5 cm more margin)
     inflation_radius_m: float = 0.8
     cost_scaling: float = 4.0
     cost_weight: float = 3.0
@@ -111,6 +112,7 @@ class Navigator:
         self._recovery_step = 0
         self._v = self._w = 0.0
         self._clear_scan = False
+        self._scan_xy: FloatArray | None = None
 
     # --- goals ----------------------------------------------------------------------------------------------
     def navigate_to(self, goal_xy: tuple[float, float], now_s: float, pose: Pose2D) -> GoalHandle:
@@ -147,6 +149,7 @@ class Navigator:
     # --- the control loop -----------------------------------------------------------------------------------
     def update(self, now_s: float, pose: Pose2D, grid: OccupancyGrid, scan_xy: FloatArray | None) -> Twist:
         """The velocity command for this control period."""
+        self._scan_xy = scan_xy
         g = self.goal
         if g is None or g.done:
             return self._out(0.0, 0.0)
@@ -192,7 +195,7 @@ class Navigator:
         self.stats.plans += 1
         try:
             self.path = plan(self.costmap, (pose.x, pose.y), self.goal.goal_xy, self.p.planner, self.p.cost_weight,
-                             self.p.goal_snap_m)
+                             self.p.goal_snap_m, max_cost=self.p.plan_max_cost)
         except PlanningError as exc:
             self.path = None
             self._plan_error = str(exc)
@@ -211,6 +214,12 @@ class Navigator:
         self._clear_scan = True  # first behaviour: clear the costmap's scan obstacles at the next plan
         kind = ("spin", "backup", "spin", "wait")[self._recovery_step % 4]
         self._recovery_step += 1
+        # a behaviour must not itself hit something: spin only where the swept footprint is clear, back up only
+        # where the way back is, else wait (for the map to change, or for the next recovery)
+        if kind == "spin" and not self._spin_is_clear(pose):
+            kind = "backup"
+        if kind == "backup" and not self._backup_is_clear(pose):
+            kind = "spin" if self._spin_is_clear(pose) else "wait"
         p = self.p
         duration = {"spin": p.spin_rad / p.spin_speed_radps, "backup": p.backup_m / p.backup_speed_mps,
                     "wait": p.wait_s}[kind]
@@ -218,6 +227,27 @@ class Navigator:
         self._recovery = _Recovery(kind, now_s + duration, pose, direction)
         self.path = None
         return self._run_recovery(now_s, pose)
+
+    def _footprint_clear(self, centres_xy: FloatArray) -> bool:
+        d = self.p.dwa
+        if self.costmap is not None:
+            if np.any(self.costmap.cost_at(centres_xy[:, 0], centres_xy[:, 1]) >= 253):
+                return False
+        if self._scan_xy is not None and len(self._scan_xy):
+            d2 = ((centres_xy[:, None, :] - self._scan_xy[None, :, :]) ** 2).sum(axis=2)
+            if np.any(d2 < (d.footprint_radius_m + d.scan_clearance_m) ** 2):
+                return False
+        return True
+
+    def _spin_is_clear(self, pose: Pose2D) -> bool:
+        a = pose.theta + np.linspace(0.0, 2 * math.pi, 24, endpoint=False)
+        off = self.p.dwa.footprint_offset_m
+        return self._footprint_clear(np.stack([pose.x + off * np.cos(a), pose.y + off * np.sin(a)], axis=1))
+
+    def _backup_is_clear(self, pose: Pose2D) -> bool:
+        s = -np.linspace(0.0, self.p.backup_m, 6) + self.p.dwa.footprint_offset_m
+        return self._footprint_clear(np.stack([pose.x + s * math.cos(pose.theta), pose.y + s * math.sin(pose.theta)],
+                                              axis=1))
 
     def _run_recovery(self, now_s: float, pose: Pose2D) -> Twist:
         r = self._recovery

@@ -61,11 +61,11 @@ def planner_names() -> list[str]:
     return sorted(_PLANNERS)
 
 
-def traversal_cost(costmap: Costmap, cost_weight: float) -> npt.NDArray[np.float64]:
-    """Per-cell multiplier of step length; inf where not traversable."""
+def traversal_cost(costmap: Costmap, cost_weight: float, max_cost: int = int(INSCRIBED)) -> npt.NDArray[np.float64]:
+    """Per-cell multiplier of step length; inf where not traversable (cost >= ``max_cost``)."""
     c = costmap.costs.astype(np.float64)
     out = 1.0 + cost_weight * c / MAX_NON_OBSTACLE
-    out[costmap.costs >= INSCRIBED] = np.inf
+    out[costmap.costs >= max_cost] = np.inf
     return out
 
 
@@ -151,11 +151,12 @@ def plan(
     cost_weight: float = 3.0,
     goal_tolerance_m: float = 0.5,
     start_tolerance_m: float = 0.3,
+    max_cost: int = int(INSCRIBED),
 ) -> Path:
     """A path from start to goal (snapped), or :class:`PlanningError` saying why there is none."""
     if planner not in _PLANNERS:
         raise PlanningError(f"unknown planner {planner!r}; known: {', '.join(planner_names())}")
-    cost = traversal_cost(costmap, cost_weight)
+    cost = traversal_cost(costmap, cost_weight, max_cost)
     h, w = cost.shape
     si, sj = (int(v) for v in costmap.world_to_cell(*start_xy))
     gi, gj = (int(v) for v in costmap.world_to_cell(*goal_xy))
