@@ -54,14 +54,20 @@ class DwaResult:
 
 def rollout(pose: Pose2D, v: FloatArray, w: FloatArray, horizon_s: float, step_s: float) -> FloatArray:
     """Poses along constant-twist arcs: (S, K, 3) for S samples and K steps (exact unicycle integration)."""
-    t = np.arange(1, int(round(horizon_s / step_s)) + 1) * step_s
+    t = np.arange(1, round(horizon_s / step_s) + 1) * step_s
     th = pose.theta + w[:, None] * t[None, :]
     straight = np.abs(w) < 1e-6
     wsafe = np.where(straight, 1.0, w)
-    x = np.where(straight[:, None], pose.x + v[:, None] * t[None, :] * np.cos(pose.theta),
-                 pose.x + (v / wsafe)[:, None] * (np.sin(th) - np.sin(pose.theta)))
-    y = np.where(straight[:, None], pose.y + v[:, None] * t[None, :] * np.sin(pose.theta),
-                 pose.y - (v / wsafe)[:, None] * (np.cos(th) - np.cos(pose.theta)))
+    x = np.where(
+        straight[:, None],
+        pose.x + v[:, None] * t[None, :] * np.cos(pose.theta),
+        pose.x + (v / wsafe)[:, None] * (np.sin(th) - np.sin(pose.theta)),
+    )
+    y = np.where(
+        straight[:, None],
+        pose.y + v[:, None] * t[None, :] * np.sin(pose.theta),
+        pose.y - (v / wsafe)[:, None] * (np.cos(th) - np.cos(pose.theta)),
+    )
     return np.stack([x, y, th], axis=-1)
 
 
@@ -104,8 +110,9 @@ def dwa_step(
             dmin = np.sqrt(d2.min(axis=2))  # (S, K)
             # touching a point seen now is a collision; coming within the clearance margin only costs
             valid &= np.all(dmin > p.footprint_radius_m, axis=1)
-            scan_pen = np.clip((p.footprint_radius_m + p.scan_clearance_m - dmin.min(axis=1)) / p.scan_clearance_m,
-                               0.0, 1.0)
+            scan_pen = np.clip(
+                (p.footprint_radius_m + p.scan_clearance_m - dmin.min(axis=1)) / p.scan_clearance_m, 0.0, 1.0
+            )
     target, nearest = lookahead_point(path_xy, (pose.x, pose.y), p.lookahead_m)
     end = traj[:, -1, :]
     goal_d = np.hypot(end[:, 0] - target[0], end[:, 1] - target[1])
@@ -113,11 +120,19 @@ def dwa_step(
     path_d = np.min(np.hypot(end[:, None, 0] - rest[None, :, 0], end[:, None, 1] - rest[None, :, 1]), axis=1)
     heading = np.abs(wrap_angles(np.arctan2(target[1] - end[:, 1], target[0] - end[:, 0]) - end[:, 2]))
     # heading only matters once near the look-ahead point's direction; far off it, turning first is right
-    score = (p.w_goal * goal_d + p.w_path * path_d + p.w_heading * heading
-             + p.w_obstacle * (cost.mean(axis=1) / MAX_NON_OBSTACLE + scan_pen) - p.w_speed * V)
+    score = (
+        p.w_goal * goal_d
+        + p.w_path * path_d
+        + p.w_heading * heading
+        + p.w_obstacle * (cost.mean(axis=1) / MAX_NON_OBSTACLE + scan_pen)
+        - p.w_speed * V
+    )
     if not valid.any():
-        here = float(costmap.cost_at(pose.x + p.footprint_offset_m * np.cos(pose.theta),
-                                     pose.y + p.footprint_offset_m * np.sin(pose.theta)))
+        here = float(
+            costmap.cost_at(
+                pose.x + p.footprint_offset_m * np.cos(pose.theta), pose.y + p.footprint_offset_m * np.sin(pose.theta)
+            )
+        )
         if here >= INSCRIBED:
             # already inside the inscribed zone (pushed, or the map changed): take the rollout that gets out
             # fastest, provided it never gets closer to an obstacle than the robot is now

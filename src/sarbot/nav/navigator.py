@@ -154,8 +154,8 @@ class Navigator:
         if g is None or g.done:
             return self._out(0.0, 0.0)
         if math.hypot(g.goal_xy[0] - pose.x, g.goal_xy[1] - pose.y) <= self.p.goal_tolerance_m or (
-            self.path is not None and math.hypot(self.path.goal_xy[0] - pose.x, self.path.goal_xy[1] - pose.y)
-            <= self.p.goal_tolerance_m
+            self.path is not None
+            and math.hypot(self.path.goal_xy[0] - pose.x, self.path.goal_xy[1] - pose.y) <= self.p.goal_tolerance_m
         ):
             self._finish(GoalStatus.SUCCEEDED)
             return self._out(0.0, 0.0)
@@ -164,9 +164,9 @@ class Navigator:
             return self._out(0.0, 0.0)
         if self._recovery is not None:
             return self._run_recovery(now_s, pose)
-        if self.path is None or now_s - self._last_plan_s >= self.p.replan_period_s - 1e-9:
-            if not self._replan(now_s, pose, grid, scan_xy):
-                return self._start_recovery(now_s, pose, "planning")
+        due = self.path is None or now_s - self._last_plan_s >= self.p.replan_period_s - 1e-9
+        if due and not self._replan(now_s, pose, grid, scan_xy):
+            return self._start_recovery(now_s, pose, "planning")
         assert self.path is not None and self.costmap is not None
         result = dwa_step(pose, self._v, self._w, self.path.points_xy, self.costmap, scan_xy, self.p.dwa)
         if not result.valid:
@@ -189,13 +189,26 @@ class Navigator:
         assert self.goal is not None
         use_scan = None if self._clear_scan else scan_xy
         self._clear_scan = False
-        self.costmap = build_costmap(grid, self.p.inscribed_radius_m, self.p.inflation_radius_m, self.p.cost_scaling,
-                                     use_scan, self.p.unknown_is_lethal)
+        self.costmap = build_costmap(
+            grid,
+            self.p.inscribed_radius_m,
+            self.p.inflation_radius_m,
+            self.p.cost_scaling,
+            use_scan,
+            self.p.unknown_is_lethal,
+        )
         self._last_plan_s = now_s
         self.stats.plans += 1
         try:
-            self.path = plan(self.costmap, (pose.x, pose.y), self.goal.goal_xy, self.p.planner, self.p.cost_weight,
-                             self.p.goal_snap_m, max_cost=self.p.plan_max_cost)
+            self.path = plan(
+                self.costmap,
+                (pose.x, pose.y),
+                self.goal.goal_xy,
+                self.p.planner,
+                self.p.cost_weight,
+                self.p.goal_snap_m,
+                max_cost=self.p.plan_max_cost,
+            )
         except PlanningError as exc:
             self.path = None
             self._plan_error = str(exc)
@@ -221,8 +234,11 @@ class Navigator:
         if kind == "backup" and not self._backup_is_clear(pose):
             kind = "spin" if self._spin_is_clear(pose) else "wait"
         p = self.p
-        duration = {"spin": p.spin_rad / p.spin_speed_radps, "backup": p.backup_m / p.backup_speed_mps,
-                    "wait": p.wait_s}[kind]
+        duration = {
+            "spin": p.spin_rad / p.spin_speed_radps,
+            "backup": p.backup_m / p.backup_speed_mps,
+            "wait": p.wait_s,
+        }[kind]
         direction = 1.0 if self._recovery_step % 2 else -1.0
         self._recovery = _Recovery(kind, now_s + duration, pose, direction)
         self.path = None
@@ -230,9 +246,8 @@ class Navigator:
 
     def _footprint_clear(self, centres_xy: FloatArray) -> bool:
         d = self.p.dwa
-        if self.costmap is not None:
-            if np.any(self.costmap.cost_at(centres_xy[:, 0], centres_xy[:, 1]) >= 253):
-                return False
+        if self.costmap is not None and np.any(self.costmap.cost_at(centres_xy[:, 0], centres_xy[:, 1]) >= 253):
+            return False
         if self._scan_xy is not None and len(self._scan_xy):
             d2 = ((centres_xy[:, None, :] - self._scan_xy[None, :, :]) ** 2).sum(axis=2)
             if np.any(d2 < (d.footprint_radius_m + d.scan_clearance_m) ** 2):
@@ -246,8 +261,9 @@ class Navigator:
 
     def _backup_is_clear(self, pose: Pose2D) -> bool:
         s = -np.linspace(0.0, self.p.backup_m, 6) + self.p.dwa.footprint_offset_m
-        return self._footprint_clear(np.stack([pose.x + s * math.cos(pose.theta), pose.y + s * math.sin(pose.theta)],
-                                              axis=1))
+        return self._footprint_clear(
+            np.stack([pose.x + s * math.cos(pose.theta), pose.y + s * math.sin(pose.theta)], axis=1)
+        )
 
     def _run_recovery(self, now_s: float, pose: Pose2D) -> Twist:
         r = self._recovery

@@ -1,0 +1,92 @@
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from sarbot.core.grid import OccupancyGrid
+from sarbot.nav.costmap import INSCRIBED, LETHAL, build_costmap, inflate
+from sarbot.nav.planner import PlanningError, plan, planner_names, register_planner
+
+
+def test_inflation_matches_nav2_formula() -> None:
+    occ = np.zeros((41, 41), dtype=bool)
+    occ[20, 20] = True
+    c = inflate(occ, 0.05, 0.2, 1.0, 3.0)
+    assert c[20, 20] == LETHAL
+    assert c[20, 23] == INSCRIBED  # 0.15 m away
+    d = 0.5  # 10 cells away
+    assert c[20, 30] == math.floor(252 * math.exp(-3.0 * (d - 0.2)))
+    assert c[20, 40] == math.floor(252 * math.exp(-3.0 * 0.8))
+    assert c[0, 0] == 0  # beyond the inflation radius (1.41 m)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(5, 35), st.integers(5, 35))
+def test_cost_never_increases_away_from_obstacle(j: int, i: int) -> None:
+    occ = np.zeros((41, 41), dtype=bool)
+    occ[j, i] = True
+    c = inflate(occ, 0.05, 0.2, 0.8, 4.0).astype(int)
+    row = c[j, i:]
+    assert np.all(np.diff(row) <= 0)
+
+
+def corridor_grid() -> OccupancyGrid:
+    """10 m x 4 m free box with a wall across x = 5 m that has a 1 m gap at y in [2.5, 3.5]."""
+    data = np.zeros((80, 200), dtype=np.int8)
+    data[0, :] = data[-1, :] = 100
+    data[:, 0] = data[:, -1] = 100
+    data[:, 100] = 100
+    data[50:70, 100] = 0
+    return OccupancyGrid(data, 0.05, 0.0, 0.0)
+
+
+@pytest.mark.parametrize("name", ["dijkstra", "astar"])
+def test_plans_through_the_gap_in_its_middle(name: str) -> None:
+    cm = build_costmap(corridor_grid(), 0.2, 0.8, 4.0)
+    path = plan(cm, (1.0, 1.0), (9.0, 1.0), name)
+    at_wall = path.points_xy[np.argmin(np.abs(path.points_xy[:, 0] - 5.025))]
+    assert 2.9 <= at_wall[1] <= 3.1  # the middle of the 1 m gap, not its edge
+    assert path.points_xy[0].tolist() == [1.0, 1.0]
+    assert np.hypot(*(path.points_xy[-1] - (9.0, 1.0))) < 0.05
+    straight = 2 * math.hypot(4.0, 2.0)
+    assert straight < path.length_m < 1.25 * straight
+
+
+def test_dijkstra_and_astar_agree() -> None:
+    cm = build_costmap(corridor_grid(), 0.2, 0.8, 4.0)
+    a = plan(cm, (1.0, 3.5), (8.0, 0.6), "dijkstra")
+    b = plan(cm, (1.0, 3.5), (8.0, 0.6), "astar")
+    assert a.length_m == pytest.approx(b.length_m, rel=0.03)
+
+
+def test_goal_in_obstacle_snaps_and_unreachable_fails_fast() -> None:
+    g = corridor_grid()
+    cm = build_costmap(g, 0.2, 0.8, 4.0)
+    path = plan(cm, (1.0, 1.0), (5.0, 1.0), goal_tolerance_m=0.5)  # on the wall: snaps beside it
+    assert abs(path.goal_xy[0] - 5.0) <= 0.5 and path.goal_xy[0] < 5.0
+    closed = g.data.copy()
+    closed[50:70, 100] = 100  # shut the gap
+    cm2 = build_costmap(OccupancyGrid(closed, 0.05, 0.0, 0.0), 0.2, 0.8, 4.0)
+    with pytest.raises(PlanningError, match="not reachable"):
+        plan(cm2, (1.0, 1.0), (9.0, 1.0))
+    with pytest.raises(PlanningError, match="no free cell"):
+        plan(cm, (1.0, 1.0), (5.0, 2.0), goal_tolerance_m=0.1)
+    with pytest.raises(PlanningError, match="unknown planner"):
+        plan(cm, (1.0, 1.0), (9.0, 1.0), "teleport")
+
+
+def test_scan_points_become_obstacles_and_unknown_policy() -> None:
+    g = corridor_grid()
+    cm = build_costmap(g, 0.2, 0.8, 4.0, scan_points_xy=np.array([[2.0, 2.0]]))
+    assert cm.cost_at(2.0, 2.0) == LETHAL
+    unknown = OccupancyGrid(np.full((20, 20), -1, np.int8), 0.05, 0.0, 0.0)
+    assert build_costmap(unknown, 0.2, 0.8, 4.0).costs.max() == 0
+    assert build_costmap(unknown, 0.2, 0.8, 4.0, unknown_is_lethal=True).costs.min() == LETHAL
+
+
+def test_registry_rejects_duplicates() -> None:
+    assert {"dijkstra", "astar"} <= set(planner_names())
+    with pytest.raises(ValueError, match="already registered"):
+        register_planner("dijkstra")(lambda c, s, g: [])
