@@ -10,7 +10,7 @@ export MUJOCO_GL ?= egl
 .PHONY: run test lint typecheck unit bench system-deps clean
 
 run: $(STAMP)
-	$(BIN)/sarbot run --scenario warehouse --seed 1 --out runs/warehouse
+	$(BIN)/sarbot run --scenario warehouse --strategy gain --seed 1 --out runs/warehouse
 
 test: lint typecheck unit
 

@@ -39,24 +39,31 @@ ScenarioOpt = Annotated[str, typer.Option("--scenario", "-s", help="built-in nam
 @app.command()
 def run(
     scenario: ScenarioOpt = "warehouse",
-    strategy: Annotated[str, typer.Option(help="exploration strategy (scripted until exploration lands)")] = "scripted",
+    strategy: Annotated[
+        str, typer.Option(help="exploration strategy: gain (sarbot), largest (reference), nearest, random; or scripted")
+    ] = "gain",
     seed: Annotated[int, typer.Option(help="seed of every random draw")] = 1,
-    max_time: Annotated[float, typer.Option("--max-time", help="sim-time limit (s)")] = 600.0,
+    max_time: Annotated[float, typer.Option("--max-time", help="sim-time limit (s)")] = 900.0,
     out: Annotated[Path | None, typer.Option(help="output folder (default runs/<timestamp>/)")] = None,
+    config: Annotated[
+        Path | None, typer.Option(help="YAML overriding any part of the defaults (sarbot config)")
+    ] = None,
     no_camera: Annotated[bool, typer.Option("--no-camera", help="skip camera frames")] = False,
 ) -> None:
-    """Run one mission in the simulator and write its output folder."""
+    """Run one mission in the simulator (explore, map, report) and write its output folder."""
+    from sarbot.explore.strategies import strategy_names
+    from sarbot.mission.config import ConfigError, load_config
     from sarbot.mission.output import default_run_dir
-    from sarbot.mission.scripted_run import run_scripted
     from sarbot.sim.camera import RenderError
 
-    if strategy != "scripted":
-        _fail(f"--strategy {strategy!r}: only 'scripted' is available in this version")
+    if strategy not in [*strategy_names(), "scripted"]:
+        _fail(f"--strategy {strategy!r}: choose one of {', '.join([*strategy_names(), 'scripted'])}")
     if not (max_time > 0 and math.isfinite(max_time)):
         _fail("--max-time must be a positive number of seconds")
     try:
         scn = load_scenario(scenario)
-    except ScenarioError as exc:
+        cfg = load_config(config)
+    except (ScenarioError, ConfigError) as exc:
         _fail(str(exc))
     out_dir = out or default_run_dir()
     console.print(f"[bold]sarbot run[/] scenario={scn.name} strategy={strategy} seed={seed} -> {out_dir}")
@@ -69,35 +76,66 @@ def run(
         transient=False,
     ) as progress:
         task = progress.add_task("sim time", total=max_time, info="")
-
-        def on_tick(t: float, info: dict[str, Any]) -> None:
-            progress.update(
-                task,
-                completed=t,
-                info=f"t={t:6.1f} s  waypoint {info['waypoint']}/{info['waypoints']}  collisions {info['collisions']}",
-            )
-
         try:
-            report = run_scripted(scn, seed, max_time, out_dir, camera=not no_camera, on_tick=on_tick)
+            if strategy == "scripted":
+                from sarbot.mission.scripted_run import run_scripted
+
+                def on_scripted(t: float, info: dict[str, Any]) -> None:
+                    progress.update(
+                        task,
+                        completed=t,
+                        info=f"t={t:6.1f} s  waypoint {info['waypoint']}/"
+                        f"{info['waypoints']}  coverage {100 * info['coverage']:5.1f} %",
+                    )
+
+                report = run_scripted(scn, seed, max_time, out_dir, cfg.sim, cfg.slam, not no_camera, on_scripted)
+            else:
+                from sarbot.mission.run import run_mission
+                from sarbot.mission.runner import Mission
+
+                def on_tick(m: Mission) -> None:
+                    t = m.robot.time_s
+                    if int(t * 10) % 10:
+                        return
+                    cov = m.log.coverage[-1][1] if m.log.coverage else 0.0
+                    progress.update(
+                        task,
+                        completed=t,
+                        info=f"t={t:6.1f} s  coverage {100 * cov:5.1f} %  "
+                        f"goals {m.nav.stats.goals_sent}  collisions {m.robot.ground_truth().collisions}",
+                    )
+
+                report = run_mission(scn, strategy, seed, max_time, out_dir, cfg, not no_camera, on_tick)
         except RenderError as exc:
             _fail(str(exc))
-        except KeyboardInterrupt:
-            _fail("interrupted")
         progress.update(task, completed=max_time)
-    table = Table(title=f"mission {scn.name} (seed {seed})")
+    table = Table(title=f"mission {scn.name} ({strategy}, seed {seed})")
     table.add_column("figure")
     table.add_column("value", justify="right")
     for key in ("termination", "sim_time_s", "wall_time_s", "path_length_m"):
         table.add_row(key, str(report[key]))
-    table.add_row("coverage", f"{report['coverage']:.3f}")
-    table.add_row("time to 75 % / 90 % (s)", f"{report['time_to_75_s']} / {report['time_to_90_s']}")
-    table.add_row("collisions", str(report["navigation"]["collisions"]))
+    table.add_row("coverage", f"{report['coverage']:.4f}")
+    table.add_row(
+        "time to 75 % / 90 % / 99 % (s)",
+        f"{report['time_to_75_s']} / {report['time_to_90_s']} / {report.get('time_to_99_s')}",
+    )
+    nav = report["navigation"]
+    table.add_row("goals sent / succeeded", f"{nav['goals_sent']} / {nav['goals_succeeded']}")
+    table.add_row("collisions / recoveries", f"{nav['collisions']} / {nav['recovery_events']}")
     slam = report["slam"]
     table.add_row("SLAM error mean / max (m)", f"{slam['ate_mean_m']} / {slam['ate_max_m']}")
     table.add_row("loop closures", str(slam["loop_closures"]))
     table.add_row("real-time factor", f"{report['sim_time_s'] / max(report['wall_time_s'], 1e-9):.1f}x")
     console.print(table)
     console.print(f"report: {out_dir / 'report.json'}")
+
+
+@app.command("config")
+def config_cmd() -> None:
+    """Print the default mission configuration as YAML (edit a copy and pass it to run --config)."""
+    from sarbot.mission.config import defaults_yaml
+
+    typer.echo(defaults_yaml(), nl=False)
 
 
 @app.command()

@@ -24,7 +24,7 @@ class SlamConfig(BaseModel):
     local_map_keyframes: Annotated[int, Field(ge=1)] = 15
     match_range_m: Pos = 3.5
     match_points: Annotated[int, Field(ge=10)] = 360  # at most this many points per scan (even stride)
-    min_match_points: Annotated[int, Field(ge=3)] = 25
+    min_match_points: Annotated[int, Field(ge=3)] = 120  # fewer returns (open space, one small object): odometry only
     field_sigma_m: Pos = 0.05
     window_xy_m: Pos = 0.25
     window_theta_rad: Pos = 0.17

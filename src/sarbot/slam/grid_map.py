@@ -126,12 +126,15 @@ class LogOddsMap:
         self._ensure(ci - rc, cj - rc, ci + rc, cj + rc)
         fi, fj, oi, oj = beam_cells((sensor_pose.x, sensor_pose.y), a, free_len, hit, res, self.origin_xy)
         w = self.logodds.shape[1]
-        occ = np.unique(oj * w + oi)
-        free = np.setdiff1d(np.unique(fj * w + fi), occ, assume_unique=True)
+        occ = oj * w + oi
+        free = fj * w + fi
         flat = self.logodds.reshape(-1)
         p = self.params
+        # fancy assignment writes each repeated index once, from its value before the update: one update per cell
+        # and scan without sorting; occupied wins over free for cells that are both
+        before = flat[occ]
         flat[free] = np.maximum(flat[free] + p.miss, -p.clamp)
-        flat[occ] = np.minimum(flat[occ] + p.hit, p.clamp)
+        flat[occ] = np.minimum(before + p.hit, p.clamp)
         obs = self.observed.reshape(-1)
         obs[free] = True
         obs[occ] = True

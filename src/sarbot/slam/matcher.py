@@ -264,7 +264,7 @@ def match(
     and checks the best ``candidates`` coarse cells at full resolution.
     """
     res = field.resolution_m
-    if len(points) == 0:
+    if len(points) == 0 or field.nearest_xy is None:  # nothing to match (no points, or none in the window)
         return MatchResult(prior, 0.0, np.diag([1e2, 1e2, 1e2]), 0)
     reach = float(np.max(np.hypot(points[:, 0], points[:, 1])))
     if theta_step_rad is None:

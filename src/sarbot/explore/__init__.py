@@ -1,0 +1,1 @@
+"""Frontier exploration: the reference's Algorithm 2, its baselines, and sarbot's information-gain strategy."""

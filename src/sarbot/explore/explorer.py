@@ -1,0 +1,101 @@
+"""The explorer node: picks frontier goals with a strategy, hands them to the navigator, and decides when
+exploration is complete, and why (no frontiers, all blacklisted, time limit); optionally returns to start."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from sarbot.core.grid import UNKNOWN, OccupancyGrid
+from sarbot.core.transforms import Pose2D
+from sarbot.explore.strategies import Context, Goal, make_strategy
+from sarbot.nav.costmap import Costmap
+
+
+@dataclass(frozen=True, slots=True)
+class ExplorerParams:
+    strategy: str = "gain"
+    period_s: float = 1.0  # how often a running goal is reconsidered
+    empty_searches_to_stop: int = 3  # the reference stops after 3 consecutive searches without a cluster
+    blacklist_s: float = 60.0
+    sensor_range_m: float = 3.5
+    goal_known_fraction: float = 0.9  # drop a goal once this much of the area around it is known (gain only)
+    return_to_start: bool = False
+
+
+@dataclass
+class ExplorerState:
+    goals: list[Goal] = field(default_factory=list)
+    empty_searches: int = 0
+    done_reason: str | None = None
+
+
+class Explorer:
+    def __init__(self, params: ExplorerParams, rng: np.random.Generator) -> None:
+        self.p = params
+        self.strategy = make_strategy(params.strategy)
+        self.rng = rng
+        self.blacklist: dict[tuple[float, float], float] = {}
+        self.state = ExplorerState()
+        self.current: Goal | None = None
+        self._last_s = -math.inf
+        self.returning = False
+
+    @property
+    def done(self) -> bool:
+        return self.state.done_reason is not None
+
+    def goal_failed(self, now_s: float) -> None:
+        """The navigator gave up on the current goal: blacklist it for a while."""
+        if self.current is not None:
+            self.blacklist[self.current.xy] = now_s + self.p.blacklist_s
+        self.current = None
+
+    def goal_reached(self) -> None:
+        self.current = None
+
+    def due(self, now_s: float, idle: bool) -> bool:
+        """Whether :meth:`step` would search now (so the caller builds the costmap only then)."""
+        if self.done:
+            return False
+        if now_s - self._last_s < self.p.period_s - 1e-9 and (not idle or self.state.empty_searches > 0):
+            return False  # one search per period (idle searches that found nothing wait for the next period)
+        # the reference and the baselines finish each goal before choosing the next
+        return idle or self.p.strategy == "gain"
+
+    def step(self, now_s: float, pose: Pose2D, grid: OccupancyGrid, costmap: Costmap, idle: bool) -> Goal | None:
+        """A new goal to send, or None (keep going / finished: see :attr:`done`)."""
+        if not self.due(now_s, idle):
+            return None
+        self._last_s = now_s
+        if not idle and self.current is not None and not self._still_useful(grid, self.current):
+            self.current = None  # its frontier has been seen: choose again now
+        ctx = Context(grid, costmap, pose, now_s, self.rng, self.p.sensor_range_m, self.blacklist, self.current)
+        goal = self.strategy.choose(ctx)
+        if goal is None:
+            if not idle:
+                return None
+            self.state.empty_searches += 1
+            if self.state.empty_searches >= self.p.empty_searches_to_stop:
+                bl = any(t > now_s for t in self.blacklist.values())
+                self.state.done_reason = "all_blacklisted" if bl and self._frontiers_left(grid) else "no_frontiers"
+            return None
+        self.state.empty_searches = 0
+        if self.current is not None and not idle and goal.xy == self.current.xy:
+            return None  # keep the running goal
+        self.current = goal
+        self.state.goals.append(goal)
+        return goal
+
+    def _still_useful(self, grid: OccupancyGrid, goal: Goal) -> bool:
+        r = max(1, round(self.p.sensor_range_m * 0.5 / grid.resolution_m))
+        i, j = (int(v) for v in grid.world_to_cell(*goal.xy))
+        window = grid.data[max(0, j - r) : j + r + 1, max(0, i - r) : i + r + 1]
+        return bool(window.size) and float(np.mean(window == UNKNOWN)) > 1.0 - self.p.goal_known_fraction
+
+    def _frontiers_left(self, grid: OccupancyGrid) -> bool:
+        from sarbot.explore.frontier import find_frontiers
+
+        return bool(find_frontiers(grid, 4))

@@ -1,0 +1,79 @@
+"""Frontier kernels (Yamauchi 1997; the reference's Algorithm 2), vectorised.
+
+- frontier cells: free cells (0) with at least one 4-neighbour unknown (-1);
+- safety filter: keep cells farther than ``d_safe`` cells from every occupied cell (a distance transform);
+- clusters: 8-connected components (scipy.ndimage.label), those under ``min_size`` cells dropped;
+- centroid -> world: x = x_origin + (i + 0.5) r, y = y_origin + (j + 0.5) r.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+from scipy import ndimage
+
+from sarbot.core.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
+
+BoolGrid = npt.NDArray[np.bool_]
+EIGHT = np.ones((3, 3), dtype=bool)
+
+
+def frontier_cells(data: npt.NDArray[np.int8]) -> BoolGrid:
+    """Free cells with an unknown 4-neighbour (cells beyond the grid's edge do not count as unknown)."""
+    unknown = data == UNKNOWN
+    near = np.zeros_like(unknown)
+    near[1:, :] |= unknown[:-1, :]
+    near[:-1, :] |= unknown[1:, :]
+    near[:, 1:] |= unknown[:, :-1]
+    near[:, :-1] |= unknown[:, 1:]
+    return np.asarray((data == FREE) & near)
+
+
+def safe(frontier: BoolGrid, data: npt.NDArray[np.int8], d_safe_cells: float) -> BoolGrid:
+    """Frontier cells farther than ``d_safe_cells`` from every occupied cell."""
+    occupied = data == OCCUPIED
+    if not occupied.any():
+        return frontier.copy()
+    d = ndimage.distance_transform_edt(~occupied)
+    return np.asarray(frontier & (d > d_safe_cells))
+
+
+@dataclass(frozen=True, slots=True)
+class Cluster:
+    cells_ij: npt.NDArray[np.int64]  # (N, 2): i (column), j (row)
+    centroid_ij: tuple[float, float]
+
+    @property
+    def size(self) -> int:
+        return len(self.cells_ij)
+
+
+def clusters(mask: BoolGrid, min_size: int = 5) -> list[Cluster]:
+    """8-connected clusters of at least ``min_size`` cells, largest first (ties by centroid for determinism)."""
+    labels, n = ndimage.label(mask, structure=EIGHT)
+    if n == 0:
+        return []
+    jj, ii = np.nonzero(labels)
+    lab = labels[jj, ii]
+    order = np.argsort(lab, kind="stable")
+    lab, jj, ii = lab[order], jj[order], ii[order]
+    bounds = np.flatnonzero(np.diff(lab)) + 1
+    out = []
+    for j_part, i_part in zip(np.split(jj, bounds), np.split(ii, bounds), strict=True):
+        if len(j_part) >= min_size:
+            cells = np.stack([i_part, j_part], axis=1).astype(np.int64)
+            out.append(Cluster(cells, (float(i_part.mean()), float(j_part.mean()))))
+    out.sort(key=lambda c: (-c.size, c.centroid_ij))
+    return out
+
+
+def to_world(grid: OccupancyGrid, i: float, j: float) -> tuple[float, float]:
+    """Cell coordinates (possibly fractional, e.g. a centroid) to world, with the +0.5 cell-centre convention."""
+    return (grid.origin_x_m + (i + 0.5) * grid.resolution_m, grid.origin_y_m + (j + 0.5) * grid.resolution_m)
+
+
+def find_frontiers(grid: OccupancyGrid, d_safe_cells: float = 10, min_size: int = 5) -> list[Cluster]:
+    """The reference's whole pipeline: frontier cells -> safety filter -> clusters."""
+    return clusters(safe(frontier_cells(grid.data), grid.data, d_safe_cells), min_size)

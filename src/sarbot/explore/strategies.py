@@ -1,0 +1,211 @@
+"""Exploration strategies behind a small registry (``--strategy``).
+
+- ``largest`` (the reference, Algorithm 2): the centroid of the largest safe frontier cluster.
+- ``nearest`` (baseline): the frontier cluster with the smallest path cost from the robot.
+- ``random`` (baseline): a random reachable free cell 1-4 m away (a seeded random walk).
+- ``gain`` (sarbot): for each cluster, the reachable frontier cell with the best information gain per metre:
+  gain = unknown area within 80 % of the sensor range of the cell (a disc count on the grid, a cheap stand-in
+  for ray casting), cost = path length from the robot + a turn penalty; goals that failed are blacklisted for a while;
+  the current goal is kept unless another is clearly better (hysteresis), and dropped as soon as the area
+  around it has become known.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+from scipy import signal
+from skimage.graph import MCP_Geometric
+
+from sarbot.core.grid import FREE, UNKNOWN, OccupancyGrid
+from sarbot.core.transforms import Pose2D, wrap_angles
+from sarbot.explore.frontier import Cluster, find_frontiers, to_world
+from sarbot.nav.costmap import Costmap
+from sarbot.nav.planner import traversal_cost
+
+
+@dataclass(frozen=True, slots=True)
+class Goal:
+    xy: tuple[float, float]
+    score: float = 0.0
+    reason: str = ""
+
+
+@dataclass
+class Context:
+    """What a strategy may look at: the map, the costmap, the pose, time, a seeded generator, and the explorer's
+    memory (blacklist of failed goals with their expiry times, the current goal)."""
+
+    grid: OccupancyGrid
+    costmap: Costmap
+    pose: Pose2D
+    now_s: float
+    rng: np.random.Generator
+    sensor_range_m: float
+    blacklist: dict[tuple[float, float], float] = field(default_factory=dict)
+    current: Goal | None = None
+    _dist: npt.NDArray[np.float64] | None = None
+
+    def path_cost(self) -> npt.NDArray[np.float64]:
+        """Path length (m) from the robot to every cell over traversable space (inf where unreachable)."""
+        if self._dist is None:
+            cost = traversal_cost(self.costmap, 0.0, max_cost=253)
+            i, j = (int(v) for v in self.costmap.world_to_cell(self.pose.x, self.pose.y))
+            h, w = cost.shape
+            start = (min(max(j, 0), h - 1), min(max(i, 0), w - 1))
+            if not np.isfinite(cost[start]):
+                cost = cost.copy()
+                cost[start] = 1.0
+            dist, _ = MCP_Geometric(cost, fully_connected=True).find_costs([start])
+            self._dist = np.asarray(dist, dtype=np.float64) * self.grid.resolution_m
+        return self._dist
+
+    def blacklisted(self, xy: tuple[float, float], radius_m: float = 0.6) -> bool:
+        return any(
+            math.hypot(xy[0] - b[0], xy[1] - b[1]) < radius_m and t > self.now_s for b, t in self.blacklist.items()
+        )
+
+
+Strategy = Callable[[Context], Goal | None]
+_STRATEGIES: dict[str, type[StrategyBase]] = {}
+
+
+class StrategyBase:
+    """One method: :meth:`choose` returns the next goal or None (nothing left to explore)."""
+
+    def choose(self, ctx: Context) -> Goal | None:  # pragma: no cover - interface
+        raise NotImplementedError
+
+
+def register_strategy(name: str) -> Callable[[type[StrategyBase]], type[StrategyBase]]:
+    def deco(cls: type[StrategyBase]) -> type[StrategyBase]:
+        if name in _STRATEGIES:
+            raise ValueError(f"strategy {name!r} is already registered")
+        _STRATEGIES[name] = cls
+        return cls
+
+    return deco
+
+
+def strategy_names() -> list[str]:
+    return sorted(_STRATEGIES)
+
+
+def make_strategy(name: str) -> StrategyBase:
+    if name not in _STRATEGIES:
+        raise ValueError(f"unknown strategy {name!r}; choose one of {', '.join(strategy_names())}")
+    return _STRATEGIES[name]()
+
+
+@register_strategy("largest")
+class LargestFrontier(StrategyBase):
+    """The reference: centroid of the largest cluster after the safety filter (d_safe = 10 cells)."""
+
+    d_safe_cells = 10
+
+    def choose(self, ctx: Context) -> Goal | None:
+        for c in find_frontiers(ctx.grid, self.d_safe_cells):
+            xy = to_world(ctx.grid, *c.centroid_ij)
+            if not ctx.blacklisted(xy):
+                return Goal(xy, float(c.size), "largest cluster")
+        return None
+
+
+def _reachable_cells(ctx: Context, c: Cluster) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.float64]]:
+    dist = ctx.path_cost()
+    d = dist[c.cells_ij[:, 1], c.cells_ij[:, 0]]
+    ok = np.isfinite(d)
+    return c.cells_ij[ok], d[ok]
+
+
+@register_strategy("nearest")
+class NearestFrontier(StrategyBase):
+    """Baseline: the cluster whose nearest reachable cell has the smallest path cost (goal: that cell)."""
+
+    d_safe_cells = 10
+
+    def choose(self, ctx: Context) -> Goal | None:
+        best: tuple[float, tuple[float, float]] | None = None
+        for c in find_frontiers(ctx.grid, self.d_safe_cells):
+            cells, d = _reachable_cells(ctx, c)
+            if not len(cells):
+                continue
+            k = int(np.argmin(d))
+            xy = to_world(ctx.grid, float(cells[k, 0]), float(cells[k, 1]))
+            if ctx.blacklisted(xy):
+                continue
+            if best is None or d[k] < best[0]:
+                best = (float(d[k]), xy)
+        return None if best is None else Goal(best[1], -best[0], "nearest frontier")
+
+
+@register_strategy("random")
+class RandomWalk(StrategyBase):
+    """Baseline: a random reachable free cell 1-4 m (path) away, while any frontier is left."""
+
+    def choose(self, ctx: Context) -> Goal | None:
+        if not find_frontiers(ctx.grid, 10):
+            return None
+        dist = ctx.path_cost()
+        jj, ii = np.nonzero((ctx.grid.data == FREE) & (dist >= 1.0) & (dist <= 4.0) & (ctx.costmap.costs < 100))
+        if not len(jj):
+            return None
+        k = int(ctx.rng.integers(len(jj)))
+        return Goal(to_world(ctx.grid, float(ii[k]), float(jj[k])), 0.0, "random walk")
+
+
+@register_strategy("gain")
+class InformationGain(StrategyBase):
+    """sarbot's strategy: best unknown-area-in-range per metre, with hysteresis and blacklisting."""
+
+    turn_cost_m_per_rad = 0.35  # turning in place at 1 rad/s costs about what 0.35 m of driving does
+    hysteresis = 1.5  # a new goal must be this much better than the current one
+    min_gain_m2 = 0.5
+    d_safe_cells = 4  # the costmap already keeps goals off walls; a small margin keeps frontiers honest
+
+    def choose(self, ctx: Context) -> Goal | None:
+        grid = ctx.grid
+        res = grid.resolution_m
+        unknown = (grid.data == UNKNOWN).astype(np.float32)
+        r = max(1, round(ctx.sensor_range_m * 0.8 / res))
+        yy, xx = np.mgrid[-r : r + 1, -r : r + 1]
+        disc = (xx**2 + yy**2 <= r * r).astype(np.float32)
+        if not unknown.any():
+            return None
+        # unknown area (m^2) within range of every cell: the unknown mask convolved with a disc (FFT)
+        gain_map = signal.fftconvolve(unknown, disc, mode="same") * res * res
+        best: Goal | None = None
+        current_score = -math.inf
+        for c in find_frontiers(grid, self.d_safe_cells, min_size=5):
+            cells, d = _reachable_cells(ctx, c)
+            if not len(cells):
+                continue
+            ok = ctx.costmap.costs[cells[:, 1], cells[:, 0]] < 200
+            cells, d = cells[ok], d[ok]
+            if not len(cells):
+                continue
+            g = gain_map[cells[:, 1], cells[:, 0]]
+            x = grid.origin_x_m + (cells[:, 0] + 0.5) * res
+            y = grid.origin_y_m + (cells[:, 1] + 0.5) * res
+            turn = np.abs(wrap_angles(np.arctan2(y - ctx.pose.y, x - ctx.pose.x) - ctx.pose.theta))
+            score = g / (d + self.turn_cost_m_per_rad * turn + 0.5)
+            k = int(np.argmax(score))
+            if g[k] < self.min_gain_m2:
+                continue
+            xy = (float(x[k]), float(y[k]))
+            if ctx.blacklisted(xy):
+                continue
+            if ctx.current is not None and math.hypot(xy[0] - ctx.current.xy[0], xy[1] - ctx.current.xy[1]) < 1.0:
+                current_score = max(current_score, float(score[k]))
+            if best is None or score[k] > best.score:
+                best = Goal(xy, float(score[k]), f"gain {g[k]:.1f} m2 at {d[k]:.1f} m")
+        if best is None:
+            return None
+        # hysteresis: keep heading for the current goal while it is still worth it and not clearly beaten
+        if ctx.current is not None and current_score > -math.inf and best.score < self.hysteresis * current_score:
+            return Goal(ctx.current.xy, current_score, "keep current goal")
+        return best

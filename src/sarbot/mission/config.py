@@ -1,0 +1,151 @@
+"""One validated configuration tree for a mission (every tunable: rates, robot, SLAM, navigation, exploration).
+
+``sarbot config`` prints the defaults as YAML; ``sarbot run --config FILE.yaml`` overrides any part of it (unknown
+keys are errors naming the field). Stage factories unpack it into the plain parameter objects of each layer, so
+the algorithms never see this tree.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Annotated, Any
+
+import yaml
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from sarbot.explore.explorer import ExplorerParams
+from sarbot.nav.dwa import DwaParams
+from sarbot.nav.navigator import NavParams
+from sarbot.sim.config import SimConfig
+from sarbot.slam.config import SlamConfig
+
+Pos = Annotated[float, Field(gt=0)]
+
+
+class _Model(BaseModel):
+    model_config = ConfigDict(extra="forbid", frozen=True)
+
+
+class DwaConfig(_Model):
+    horizon_s: Pos = 1.5
+    linear_samples: Annotated[int, Field(ge=3)] = 9
+    angular_samples: Annotated[int, Field(ge=3)] = 21
+    lookahead_m: Pos = 0.7
+    w_goal: float = 2.0
+    w_path: float = 1.5
+    w_heading: float = 0.4
+    w_obstacle: float = 0.6
+    w_speed: float = 0.5
+
+
+class NavConfig(_Model):
+    planner: str = "dijkstra"
+    replan_period_s: Pos = 1.0
+    goal_tolerance_m: Pos = 0.15
+    inflation_radius_m: Pos = 0.8
+    cost_scaling: Pos = 4.0
+    progress_m: Pos = 0.5
+    progress_window_s: Pos = 10.0
+    max_recoveries: Annotated[int, Field(ge=0)] = 4
+    goal_timeout_s: Pos = 180.0
+    dwa: DwaConfig = Field(default_factory=DwaConfig)
+
+
+class ExploreConfig(_Model):
+    period_s: Pos = 1.0
+    empty_searches_to_stop: Annotated[int, Field(ge=1)] = 3
+    blacklist_s: Pos = 60.0
+    return_to_start: bool = False
+
+
+class RatesConfig(_Model):
+    control_hz: Pos = 10.0
+    coverage_sample_s: Pos = 1.0
+    map_refresh_s: Pos = 0.5
+
+
+class MissionConfig(_Model):
+    rates: RatesConfig = Field(default_factory=RatesConfig)
+    sim: SimConfig = Field(default_factory=SimConfig)
+    slam: SlamConfig = Field(default_factory=SlamConfig)
+    nav: NavConfig = Field(default_factory=NavConfig)
+    explore: ExploreConfig = Field(default_factory=ExploreConfig)
+
+
+class ConfigError(ValueError):
+    """A configuration file that cannot be used; the message names the file and field."""
+
+
+def load_config(path: str | os.PathLike[str] | None) -> MissionConfig:
+    if path is None:
+        return MissionConfig()
+    p = Path(path)
+    try:
+        data = yaml.safe_load(p.read_text()) or {}
+    except OSError as exc:
+        raise ConfigError(f"{p}: cannot read: {exc}") from None
+    except yaml.YAMLError as exc:
+        raise ConfigError(f"{p}: not valid YAML: {exc}".replace("\n", " ")) from None
+    if not isinstance(data, dict):
+        raise ConfigError(f"{p}: a configuration must be a YAML mapping")
+    try:
+        return MissionConfig.model_validate(data)
+    except ValidationError as exc:
+        msgs = []
+        for e in exc.errors():
+            loc = ".".join(str(x) for x in e["loc"])
+            msgs.append(f"{p}: {loc}: {'unknown key' if e['type'] == 'extra_forbidden' else e['msg']}")
+        raise ConfigError("; ".join(msgs)) from None
+
+
+def defaults_yaml() -> str:
+    return yaml.safe_dump(MissionConfig().model_dump(mode="json"), sort_keys=False)
+
+
+def nav_params(cfg: MissionConfig) -> NavParams:
+    n, d, r = cfg.nav, cfg.nav.dwa, cfg.sim.robot
+    dwa = DwaParams(
+        max_linear_mps=r.max_linear_mps,
+        max_angular_radps=r.max_angular_radps,
+        linear_accel_mps2=r.max_linear_accel_mps2,
+        angular_accel_radps2=r.max_angular_accel_radps2,
+        control_period_s=1.0 / cfg.rates.control_hz,
+        horizon_s=d.horizon_s,
+        linear_samples=d.linear_samples,
+        angular_samples=d.angular_samples,
+        lookahead_m=d.lookahead_m,
+        w_goal=d.w_goal,
+        w_path=d.w_path,
+        w_heading=d.w_heading,
+        w_obstacle=d.w_obstacle,
+        w_speed=d.w_speed,
+    )
+    return NavParams(
+        planner=n.planner,
+        replan_period_s=n.replan_period_s,
+        goal_tolerance_m=n.goal_tolerance_m,
+        inflation_radius_m=n.inflation_radius_m,
+        cost_scaling=n.cost_scaling,
+        progress_m=n.progress_m,
+        progress_window_s=n.progress_window_s,
+        max_recoveries=n.max_recoveries,
+        goal_timeout_s=n.goal_timeout_s,
+        dwa=dwa,
+    )
+
+
+def explorer_params(cfg: MissionConfig, strategy: str) -> ExplorerParams:
+    e = cfg.explore
+    return ExplorerParams(
+        strategy=strategy,
+        period_s=e.period_s,
+        empty_searches_to_stop=e.empty_searches_to_stop,
+        blacklist_s=e.blacklist_s,
+        sensor_range_m=cfg.sim.lidar.range_max_m,
+        return_to_start=e.return_to_start,
+    )
+
+
+def dump(cfg: MissionConfig) -> dict[str, Any]:
+    return cfg.model_dump(mode="json")

@@ -1,0 +1,69 @@
+"""Running one mission end to end and writing its folder (the library side of ``sarbot run``)."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+from sarbot.mission.config import MissionConfig, dump
+from sarbot.mission.report import write_outputs
+from sarbot.mission.runner import Mission, startup_summary
+from sarbot.viz.maps import save_png
+from sarbot.world.scenario import Scenario
+
+
+def run_mission(
+    scenario: Scenario,
+    strategy: str,
+    seed: int,
+    max_time_s: float,
+    out_dir: Path,
+    config: MissionConfig | None = None,
+    camera: bool = True,
+    on_tick: Callable[[Mission], None] | None = None,
+) -> dict[str, Any]:
+    mission = Mission(scenario, strategy, seed, config)
+    if camera:
+        save_png(out_dir / "camera_start.png", mission.robot.capture()[0].rgb)
+    log = mission.run(max_time_s, on_tick)
+    robot, nav = mission.robot, mission.nav
+    if camera:
+        save_png(out_dir / "camera_end.png", robot.capture()[0].rgb)
+        save_png(out_dir / "topdown.png", robot.render_topdown())
+    st = nav.stats
+    gt = robot.ground_truth()
+    navigation = {
+        "goals_sent": st.goals_sent,
+        "goals_succeeded": st.goals_succeeded,
+        "goals_failed": st.goals_failed,
+        "goals_cancelled": st.goals_cancelled,
+        "recovery_events": st.recovery_events,
+        "collisions": gt.collisions,
+        "mean_goal_distance_m": round(st.mean_goal_distance_m, 3),
+        "failures": st.failures,
+    }
+    extra = {
+        "startup": startup_summary(log),
+        "exploration": {"goals": len(mission.explorer.state.goals), "blacklisted": len(mission.explorer.blacklist)},
+    }
+    report = write_outputs(
+        out_dir,
+        scenario,
+        strategy,
+        seed,
+        {"mission": dump(mission.cfg)},
+        mission.grid if mission.grid is not None else mission.slam.map(),
+        mission.slam,
+        log.estimate,
+        log.truth,
+        log.coverage,
+        log.termination,
+        robot.time_s,
+        log.wall_s,
+        log.cpu_s,
+        navigation,
+        extra,
+    )
+    robot.close()
+    return report

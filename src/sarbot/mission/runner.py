@@ -1,0 +1,197 @@
+"""The mission (``sarbot run``): readiness-gated start-up, then a deterministic scheduler in sim time.
+
+Start-up follows the reference's order (simulator, robot state, robot, SLAM, navigation, explorer) but gates each
+stage on the previous one being ready instead of on fixed timers. Then, every control period (10 Hz): observe ->
+SLAM on each new scan (5 Hz) -> refresh the map (2 Hz) -> explorer (1 Hz, or at once when the navigator is
+idle) -> navigator (global plan 1 Hz, DWA every period) -> command -> advance the simulator. Everything runs in
+one thread in sim time, so a seed fixes the whole mission.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from sarbot.core.grid import OccupancyGrid
+from sarbot.core.transforms import Pose2D, pose2d_from_se3
+from sarbot.explore.explorer import Explorer
+from sarbot.mission.config import MissionConfig, explorer_params, nav_params
+from sarbot.mission.metrics import CoverageMeter
+from sarbot.nav.costmap import build_costmap
+from sarbot.nav.navigator import GoalStatus, Navigator
+from sarbot.sim.backend import MujocoRobot
+from sarbot.slam.node import SlamNode
+from sarbot.world.geometry import rasterize
+from sarbot.world.scenario import Scenario
+
+STAGES = ("simulator", "robot_state", "robot", "slam", "navigation", "explorer")
+
+
+@dataclass
+class MissionLog:
+    """Everything a report needs, gathered while the mission runs."""
+
+    coverage: list[tuple[float, float]] = field(default_factory=list)
+    estimate: list[tuple[float, Pose2D]] = field(default_factory=list)
+    truth: list[tuple[float, Pose2D]] = field(default_factory=list)
+    startup: dict[str, dict[str, float]] = field(default_factory=dict)
+    cpu_s: dict[str, float] = field(
+        default_factory=lambda: dict.fromkeys(("sim", "slam", "nav", "explore", "perception"), 0.0)
+    )
+    termination: str = "time_limit"
+    wall_s: float = 0.0
+
+
+class Mission:
+    """Composes the stack on a simulated robot; :meth:`run` executes the mission."""
+
+    def __init__(self, scenario: Scenario, strategy: str, seed: int, config: MissionConfig | None = None) -> None:
+        self.scenario, self.strategy, self.seed = scenario, strategy, seed
+        self.cfg = config or MissionConfig()
+        self.rng = np.random.default_rng(seed)
+        self.log = MissionLog()
+        self._wall0 = time.perf_counter()
+        # 1. simulator (its noise draws come from the same seeded generator family)
+        self.robot = MujocoRobot(scenario, self.cfg.sim, np.random.default_rng(self.rng.integers(2**63)))
+        self._ready("simulator")
+        # 2. robot state: the sensor mounting transforms (the robot_state_publisher's job)
+        self.base_T_scan = pose2d_from_se3(self.robot.base_T_scan)
+        self._ready("robot_state")
+        self.start = Pose2D(*scenario.robot.start)
+        self.slam = SlamNode(self.cfg.slam, self.base_T_scan, self.start)
+        self.nav = Navigator(nav_params(self.cfg))
+        self.explorer = Explorer(explorer_params(self.cfg, strategy), np.random.default_rng(self.rng.integers(2**63)))
+        self.meter = CoverageMeter(rasterize(scenario), self.start)  # metrics only
+        self.grid: OccupancyGrid | None = None
+        self._last_scan = -1.0
+        self._scan_xy: np.ndarray | None = None
+
+    def _ready(self, stage: str) -> None:
+        self.log.startup[stage] = {
+            "sim_s": round(self.robot.time_s if hasattr(self, "robot") else 0.0, 3),
+            "wall_s": round(time.perf_counter() - self._wall0, 3),
+        }
+
+    @property
+    def ready(self) -> bool:
+        return all(s in self.log.startup for s in STAGES)
+
+    # --- one control period ---------------------------------------------------------------------------------
+    def _sense(self) -> None:
+        obs = self.robot.observe()
+        if obs.scan is None or obs.scan_odometry is None:
+            return
+        if "robot" not in self.log.startup:
+            self._ready("robot")  # 3. the robot publishes odometry and scans
+        if obs.scan.stamp_s > self._last_scan:
+            self._last_scan = obs.scan.stamp_s
+            t0 = time.process_time()
+            self.slam.process(obs.scan, obs.scan_odometry)
+            self.log.cpu_s["slam"] += time.process_time() - t0
+            self.log.estimate.append((obs.scan.stamp_s, self.slam.pose))
+            self.log.truth.append((obs.scan.stamp_s, self.robot.ground_truth().pose))
+            if "slam" not in self.log.startup and self.slam.keyframes:
+                self._ready("slam")  # 4. SLAM has a map frame and a first keyframe
+        # current scan end points in the map frame, for the costmap and the local planner
+        pose_now = self.pose(obs)
+        self._scan_xy = pose_now.compose(self.base_T_scan).transform_points(obs.scan.points_xy())
+
+    def pose(self, obs: Any | None = None) -> Pose2D:
+        """Map-frame pose now: the SLAM pose at the last scan plus the odometry since."""
+        obs = obs or self.robot.observe()
+        if obs.scan_odometry is None:
+            return self.slam.pose
+        return self.slam.pose.compose(obs.scan_odometry.pose.between(obs.odometry.pose))
+
+    def run(self, max_time_s: float, on_tick: Callable[[Mission], None] | None = None) -> MissionLog:
+        cfg = self.cfg
+        period = 1.0 / cfg.rates.control_hz
+        next_cov = 0.0
+        next_map = 0.0
+        try:
+            while self.robot.time_s < max_time_s - 1e-9:
+                now = self.robot.time_s
+                self._sense()
+                if now >= next_map - 1e-9 and "slam" in self.log.startup:
+                    t0 = time.process_time()
+                    self.grid = self.slam.map()
+                    self.log.cpu_s["slam"] += time.process_time() - t0
+                    next_map = now + cfg.rates.map_refresh_s
+                if now >= next_cov - 1e-9 and self.grid is not None:
+                    self.log.coverage.append((round(now, 3), self.meter.measure(self.grid)))
+                    next_cov = now + cfg.rates.coverage_sample_s
+                cmd = self._decide(now)
+                if self.explorer.done and (self.nav.goal is None or self.nav.goal.done):
+                    self.log.termination = self.explorer.state.done_reason or "no_frontiers"
+                    break
+                self.robot.command(cmd)
+                t0 = time.process_time()
+                self.robot.advance(period)
+                self.log.cpu_s["sim"] += time.process_time() - t0
+                if on_tick is not None:
+                    on_tick(self)
+        except KeyboardInterrupt:
+            self.log.termination = "interrupted"
+        self.robot.command(
+            self.nav.update(self.robot.time_s, self.pose(), self.grid, None) if self.grid is not None else _stop()
+        )
+        if self.grid is not None or self.slam.keyframes:
+            self.grid = self.slam.map()
+            self.log.coverage.append((round(self.robot.time_s, 3), self.meter.measure(self.grid)))
+        self.log.wall_s = time.perf_counter() - self._wall0
+        return self.log
+
+    def _decide(self, now: float) -> Any:
+        from sarbot.core.messages import Twist
+
+        if self.grid is None:
+            return Twist()
+        pose = self.pose()
+        if "navigation" not in self.log.startup:
+            self._ready("navigation")  # 5. a costmap can be built from the first map
+        t0 = time.process_time()
+        goal = self.nav.goal
+        idle = goal is None or goal.done
+        if goal is not None and goal.done and getattr(self, "_seen_goal", None) is not goal:
+            self._seen_goal = goal
+            if goal.status is GoalStatus.SUCCEEDED:
+                self.explorer.goal_reached()
+            elif goal.status is GoalStatus.FAILED:
+                self.explorer.goal_failed(now)
+        new_goal = None
+        if self.explorer.due(now, idle):
+            np_ = self.nav.p
+            costmap = build_costmap(self.grid, np_.inscribed_radius_m, np_.inflation_radius_m, np_.cost_scaling)
+            new_goal = self.explorer.step(now, pose, self.grid, costmap, idle)
+        if "explorer" not in self.log.startup:
+            self._ready("explorer")  # 6. the explorer has searched the first map
+        if self.explorer.done and self.explorer.p.return_to_start and not self.explorer.returning:
+            self.explorer.returning = True
+            self.explorer.state.done_reason = None
+            self.nav.navigate_to((self.start.x, self.start.y), now, pose)
+        elif self.explorer.returning and self.nav.goal is not None and self.nav.goal.done:
+            self.explorer.state.done_reason = "returned_to_start"
+        if new_goal is not None:
+            self.nav.navigate_to(new_goal.xy, now, pose)
+        self.log.cpu_s["explore"] += time.process_time() - t0
+        t0 = time.process_time()
+        cmd = self.nav.update(now, pose, self.grid, self._scan_xy)
+        self.log.cpu_s["nav"] += time.process_time() - t0
+        return cmd
+
+
+def _stop() -> Any:
+    from sarbot.core.messages import Twist
+
+    return Twist()
+
+
+def startup_summary(log: MissionLog) -> dict[str, Any]:
+    stages = {s: log.startup.get(s) for s in STAGES}
+    done = [v["sim_s"] for v in stages.values() if v is not None]
+    return {"order": list(STAGES), "stages": stages, "ready_sim_s": max(done) if done else math.nan}
