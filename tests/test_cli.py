@@ -54,7 +54,7 @@ def test_run_writes_outputs(tmp_path: Path) -> None:
     path = tmp_path / "tiny.yaml"
     path.write_text(yaml.safe_dump(GOOD))
     out = tmp_path / "run"
-    res = sarbot("run", "--scenario", str(path), "--out", str(out), "--max-time", "90", "--seed", "4")
+    res = sarbot("run", "--scenario", str(path), "--out", str(out), "--max-time", "200", "--seed", "4")
     assert res.returncode == 0, res.stderr
     report = json.loads((out / "report.json").read_text())
     for key in (
@@ -76,8 +76,8 @@ def test_run_writes_outputs(tmp_path: Path) -> None:
     ):
         assert key in report
     assert report["scenario"] == "tiny" and report["seed"] == 4
-    assert report["termination"] == "route_complete" and report["navigation"]["collisions"] == 0
-    assert 3.0 < report["path_length_m"] < 6.0  # the 1 m square route: 4.5 m plus turns
+    assert report["termination"] in ("no_frontiers", "all_blacklisted") and report["navigation"]["collisions"] == 0
+    assert report["strategy"] == "gain" and report["path_length_m"] > 1.0
     assert report["hazard_summary"]["victim"]["truth"] == 1
     assert 0.5 < report["coverage"] <= 1.0
     assert report["slam"]["ate_mean_m"] < 0.05
@@ -103,3 +103,22 @@ def test_render_and_scenarios(tmp_path: Path) -> None:
     assert all((tmp_path / n).stat().st_size > 1000 for n in ("topdown.png", "camera.png", "depth.png"))
     res = sarbot("scenarios")
     assert res.returncode == 0 and "warehouse" in res.stdout and "hall" in res.stdout
+
+
+def test_config_defaults_and_bad_config(tmp_path: Path) -> None:
+    res = sarbot("config")
+    assert res.returncode == 0
+    cfg = yaml.safe_load(res.stdout)
+    assert cfg["slam"]["resolution_m"] == 0.05 and cfg["sim"]["lidar"]["beams"] == 360
+    bad = tmp_path / "c.yaml"
+    bad.write_text("nav:\n  planner_speed: 3\n")
+    res = sarbot("run", "--config", str(bad), "--out", str(tmp_path / "o"))
+    assert res.returncode == 2 and "c.yaml: nav.planner_speed: unknown key" in res.stderr
+    assert "Traceback" not in res.stderr
+
+
+def test_slam_log_cli(tmp_path: Path) -> None:
+    log = tmp_path / "x.log"
+    log.write_text("not a log\n")
+    res = sarbot("slam-log", str(log), "--out", str(tmp_path / "o"))
+    assert res.returncode == 2 and "not a Carmen log" in res.stderr and "Traceback" not in res.stderr

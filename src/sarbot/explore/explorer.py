@@ -23,6 +23,7 @@ class ExplorerParams:
     sensor_range_m: float = 3.5
     goal_known_fraction: float = 0.9  # drop a goal once this much of the area around it is known (gain only)
     return_to_start: bool = False
+    plan_max_cost: int = 220  # as the navigator's planner, so that chosen goals are plannable
 
 
 @dataclass
@@ -72,7 +73,17 @@ class Explorer:
         self._last_s = now_s
         if not idle and self.current is not None and not self._still_useful(grid, self.current):
             self.current = None  # its frontier has been seen: choose again now
-        ctx = Context(grid, costmap, pose, now_s, self.rng, self.p.sensor_range_m, self.blacklist, self.current)
+        ctx = Context(
+            grid,
+            costmap,
+            pose,
+            now_s,
+            self.rng,
+            self.p.sensor_range_m,
+            self.blacklist,
+            self.current,
+            self.p.plan_max_cost,
+        )
         goal = self.strategy.choose(ctx)
         if goal is None:
             if not idle:

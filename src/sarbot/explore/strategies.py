@@ -48,12 +48,13 @@ class Context:
     sensor_range_m: float
     blacklist: dict[tuple[float, float], float] = field(default_factory=dict)
     current: Goal | None = None
+    plan_max_cost: int = 220  # the navigator's planner keeps out of cells at or above this cost
     _dist: npt.NDArray[np.float64] | None = None
 
     def path_cost(self) -> npt.NDArray[np.float64]:
         """Path length (m) from the robot to every cell over traversable space (inf where unreachable)."""
         if self._dist is None:
-            cost = traversal_cost(self.costmap, 0.0, max_cost=253)
+            cost = traversal_cost(self.costmap, 0.0, max_cost=self.plan_max_cost)
             i, j = (int(v) for v in self.costmap.world_to_cell(self.pose.x, self.pose.y))
             h, w = cost.shape
             start = (min(max(j, 0), h - 1), min(max(i, 0), w - 1))
@@ -184,7 +185,7 @@ class InformationGain(StrategyBase):
             cells, d = _reachable_cells(ctx, c)
             if not len(cells):
                 continue
-            ok = ctx.costmap.costs[cells[:, 1], cells[:, 0]] < 200
+            ok = ctx.costmap.costs[cells[:, 1], cells[:, 0]] < min(200, ctx.plan_max_cost)
             cells, d = cells[ok], d[ok]
             if not len(cells):
                 continue
