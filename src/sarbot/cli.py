@@ -105,7 +105,12 @@ def run(
                         f"goals {m.nav.stats.goals_sent}  collisions {m.robot.ground_truth().collisions}",
                     )
 
-                report = run_mission(scn, strategy, seed, max_time, out_dir, cfg, not no_camera, on_tick)
+                from sarbot.perception.node import DetectionEvent, summary_lines
+
+                def on_detection(e: DetectionEvent) -> None:
+                    progress.console.print("\n".join(summary_lines(e)), highlight=False)
+
+                report = run_mission(scn, strategy, seed, max_time, out_dir, cfg, not no_camera, on_tick, on_detection)
         except RenderError as exc:
             _fail(str(exc))
         progress.update(task, completed=max_time)
@@ -125,6 +130,11 @@ def run(
     slam = report["slam"]
     table.add_row("SLAM error mean / max (m)", f"{slam['ate_mean_m']} / {slam['ate_max_m']}")
     table.add_row("loop closures", str(slam["loop_closures"]))
+    hs = report["hazard_summary"]
+    for kind in ("fire", "victim"):
+        k = hs[kind]
+        table.add_row(f"{kind}s found / truth (mean error m)", f"{k['found']} / {k['truth']} ({k['mean_error_m']})")
+    table.add_row("false reports", str(hs["false_reports"]))
     table.add_row("real-time factor", f"{report['sim_time_s'] / max(report['wall_time_s'], 1e-9):.1f}x")
     console.print(table)
     console.print(f"report: {out_dir / 'report.json'}")

@@ -12,8 +12,8 @@ TINY = {
     "name": "tiny",
     "size": [6, 5],
     "obstacles": [{"shape": "box", "center": [1.0, 0.5], "size": [0.8, 0.8]}],
-    "fires": [{"center": [2.2, -1.6], "size": [0.4, 0.4], "height": 0.8}],
-    "victims": [{"center": [-2.2, 1.6], "radius": 0.25}],
+    "fires": [{"center": [1.8, -1.1], "size": [0.4, 0.4], "height": 0.8}],
+    "victims": [{"center": [-1.9, 1.2], "radius": 0.25}],
     "robot": {"start": [-1.5, -1.0, 0.0]},
 }
 KEYS = [

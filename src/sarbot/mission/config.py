@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import Annotated, Any
+from typing import Annotated, Any, Literal
 
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
@@ -17,6 +17,7 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from sarbot.explore.explorer import ExplorerParams
 from sarbot.nav.dwa import DwaParams
 from sarbot.nav.navigator import NavParams
+from sarbot.perception.node import PerceptionParams
 from sarbot.sim.config import SimConfig
 from sarbot.slam.config import SlamConfig
 
@@ -59,6 +60,19 @@ class ExploreConfig(_Model):
     return_to_start: bool = False
 
 
+class PerceptionConfig(_Model):
+    enabled: bool = True
+    camera_hz: Pos = 2.0
+    range_source: Literal["depth", "lidar", "constant"] = "depth"
+    constant_range_m: Pos = 2.0
+    victim_radius_m: Annotated[float, Field(ge=0)] = 0.3
+    fire_half_size_m: Annotated[float, Field(ge=0)] = 0.4
+    min_area_px: Annotated[int, Field(ge=1)] = 400
+    max_range_m: Pos = 4.0
+    min_views: Annotated[int, Field(ge=1)] = 2
+    gate_m: Pos = 0.8
+
+
 class RatesConfig(_Model):
     control_hz: Pos = 10.0
     coverage_sample_s: Pos = 1.0
@@ -71,6 +85,7 @@ class MissionConfig(_Model):
     slam: SlamConfig = Field(default_factory=SlamConfig)
     nav: NavConfig = Field(default_factory=NavConfig)
     explore: ExploreConfig = Field(default_factory=ExploreConfig)
+    perception: PerceptionConfig = Field(default_factory=PerceptionConfig)
 
 
 class ConfigError(ValueError):
@@ -144,6 +159,20 @@ def explorer_params(cfg: MissionConfig, strategy: str) -> ExplorerParams:
         blacklist_s=e.blacklist_s,
         sensor_range_m=cfg.sim.lidar.range_max_m,
         return_to_start=e.return_to_start,
+    )
+
+
+def perception_params(cfg: MissionConfig) -> PerceptionParams:
+    p = cfg.perception
+    return PerceptionParams(
+        range_source=p.range_source,
+        constant_range_m=p.constant_range_m,
+        victim_radius_m=p.victim_radius_m,
+        fire_half_size_m=p.fire_half_size_m,
+        min_area_px=p.min_area_px,
+        max_range_m=p.max_range_m,
+        gate_m=p.gate_m,
+        min_views=p.min_views,
     )
 
 

@@ -59,3 +59,33 @@ def time_to(samples: Sequence[tuple[float, float]], level: float) -> float | Non
 def pose_errors(est: Sequence[Pose2D], truth: Sequence[Pose2D]) -> npt.NDArray[np.float64]:
     """Position error per pair (m), in the shared start frame (no alignment, DESIGN.md section 4)."""
     return np.array([math.hypot(a.x - b.x, a.y - b.y) for a, b in zip(est, truth, strict=True)], dtype=np.float64)
+
+
+def match_hazards(
+    reports: Sequence[tuple[str, float, float]], truth: Sequence[tuple[str, float, float]], gate_m: float = 1.0
+) -> tuple[list[float | None], dict[str, dict[str, object]], int]:
+    """One-to-one matching of reports to the nearest true object of their kind within ``gate_m`` (greedy by
+    distance). Returns each report's error (None if unmatched), a per-kind summary and the false-report count."""
+    pairs = sorted(
+        (math.hypot(rx - tx, ry - ty), a, b)
+        for a, (rk, rx, ry) in enumerate(reports)
+        for b, (tk, tx, ty) in enumerate(truth)
+        if rk == tk
+    )
+    err: list[float | None] = [None] * len(reports)
+    used: set[int] = set()
+    for d, a, b in pairs:
+        if d > gate_m or err[a] is not None or b in used:
+            continue
+        err[a] = d
+        used.add(b)
+    summary: dict[str, dict[str, object]] = {}
+    for kind in ("fire", "victim"):
+        errs = [e for (k, _, _), e in zip(reports, err, strict=True) if k == kind and e is not None]
+        summary[kind] = {
+            "truth": sum(1 for k, _, _ in truth if k == kind),
+            "found": len(errs),
+            "mean_error_m": round(float(np.mean(errs)), 4) if errs else None,
+        }
+    false_reports = sum(1 for e in err if e is None)
+    return err, summary, false_reports

@@ -7,8 +7,10 @@ from pathlib import Path
 from typing import Any
 
 from sarbot.mission.config import MissionConfig, dump
+from sarbot.mission.metrics import match_hazards
 from sarbot.mission.report import write_outputs
 from sarbot.mission.runner import Mission, startup_summary
+from sarbot.perception.node import DetectionEvent
 from sarbot.viz.maps import save_png
 from sarbot.world.scenario import Scenario
 
@@ -22,8 +24,10 @@ def run_mission(
     config: MissionConfig | None = None,
     camera: bool = True,
     on_tick: Callable[[Mission], None] | None = None,
+    on_detection: Callable[[DetectionEvent], None] | None = None,
 ) -> dict[str, Any]:
-    mission = Mission(scenario, strategy, seed, config)
+    mission = Mission(scenario, strategy, seed, config, camera, on_detection)
+    out_dir.mkdir(parents=True, exist_ok=True)
     if camera:
         save_png(out_dir / "camera_start.png", mission.robot.capture()[0].rgb)
     log = mission.run(max_time_s, on_tick)
@@ -43,17 +47,40 @@ def run_mission(
         "mean_goal_distance_m": round(st.mean_goal_distance_m, 3),
         "failures": st.failures,
     }
+    perception = mission.perception
+    hazards = perception.hazards() if perception is not None else []
+    truth = [("fire", f.center[0], f.center[1]) for f in scenario.fires] + [
+        ("victim", v.center[0], v.center[1]) for v in scenario.victims
+    ]
+    errors, summary, false_reports = match_hazards([(h.kind, h.x_m, h.y_m) for h in hazards], truth)
     extra = {
+        "hazards": [
+            {
+                "kind": h.kind,
+                "x": round(h.x_m, 4),
+                "y": round(h.y_m, 4),
+                "views": h.views,
+                "error_m": None if e is None else round(e, 4),
+            }
+            for h, e in zip(hazards, errors, strict=True)
+        ],
+        "hazard_summary": summary | {"false_reports": false_reports},
+        "perception": {
+            "enabled": perception is not None,
+            "frames": perception.frames if perception is not None else 0,
+            "detections": perception.detections if perception is not None else {},
+        },
         "startup": startup_summary(log),
         "exploration": {"goals": len(mission.explorer.state.goals), "blacklisted": len(mission.explorer.blacklist)},
     }
+    grid = mission.grid if mission.grid is not None else mission.slam.map()
     report = write_outputs(
         out_dir,
         scenario,
         strategy,
         seed,
         {"mission": dump(mission.cfg)},
-        mission.grid if mission.grid is not None else mission.slam.map(),
+        grid,
         mission.slam,
         log.estimate,
         log.truth,

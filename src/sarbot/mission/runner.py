@@ -20,10 +20,11 @@ import numpy as np
 from sarbot.core.grid import OccupancyGrid
 from sarbot.core.transforms import Pose2D, pose2d_from_se3
 from sarbot.explore.explorer import Explorer
-from sarbot.mission.config import MissionConfig, explorer_params, nav_params
+from sarbot.mission.config import MissionConfig, explorer_params, nav_params, perception_params
 from sarbot.mission.metrics import CoverageMeter
 from sarbot.nav.costmap import build_costmap
 from sarbot.nav.navigator import GoalStatus, Navigator
+from sarbot.perception.node import DetectionEvent, PerceptionNode
 from sarbot.sim.backend import MujocoRobot
 from sarbot.slam.node import SlamNode
 from sarbot.world.geometry import rasterize
@@ -50,7 +51,15 @@ class MissionLog:
 class Mission:
     """Composes the stack on a simulated robot; :meth:`run` executes the mission."""
 
-    def __init__(self, scenario: Scenario, strategy: str, seed: int, config: MissionConfig | None = None) -> None:
+    def __init__(
+        self,
+        scenario: Scenario,
+        strategy: str,
+        seed: int,
+        config: MissionConfig | None = None,
+        camera: bool = True,
+        on_detection: Callable[[DetectionEvent], None] | None = None,
+    ) -> None:
         self.scenario, self.strategy, self.seed = scenario, strategy, seed
         self.cfg = config or MissionConfig()
         self.rng = np.random.default_rng(seed)
@@ -67,6 +76,12 @@ class Mission:
         self.nav = Navigator(nav_params(self.cfg))
         self.explorer = Explorer(explorer_params(self.cfg, strategy), np.random.default_rng(self.rng.integers(2**63)))
         self.meter = CoverageMeter(rasterize(scenario), self.start)  # metrics only
+        self.perception = (
+            PerceptionNode(perception_params(self.cfg), self.robot.base_T_camera, self.base_T_scan)
+            if camera and self.cfg.perception.enabled
+            else None
+        )
+        self.on_detection = on_detection
         self.grid: OccupancyGrid | None = None
         self._last_scan = -1.0
         self._scan_xy: np.ndarray | None = None
@@ -101,6 +116,17 @@ class Mission:
         pose_now = self.pose(obs)
         self._scan_xy = pose_now.compose(self.base_T_scan).transform_points(obs.scan.points_xy())
 
+    def _look(self) -> None:
+        assert self.perception is not None
+        t0 = time.process_time()
+        image, depth = self.robot.capture()
+        obs = self.robot.observe()
+        events = self.perception.process(image, depth, self.pose(obs), obs.scan)
+        self.log.cpu_s["perception"] += time.process_time() - t0
+        if self.on_detection is not None:
+            for e in events:
+                self.on_detection(e)
+
     def pose(self, obs: Any | None = None) -> Pose2D:
         """Map-frame pose now: the SLAM pose at the last scan plus the odometry since."""
         obs = obs or self.robot.observe()
@@ -113,6 +139,7 @@ class Mission:
         period = 1.0 / cfg.rates.control_hz
         next_cov = 0.0
         next_map = 0.0
+        next_cam = 0.0
         try:
             while self.robot.time_s < max_time_s - 1e-9:
                 now = self.robot.time_s
@@ -125,6 +152,9 @@ class Mission:
                 if now >= next_cov - 1e-9 and self.grid is not None:
                     self.log.coverage.append((round(now, 3), self.meter.measure(self.grid)))
                     next_cov = now + cfg.rates.coverage_sample_s
+                if self.perception is not None and now >= next_cam - 1e-9 and "slam" in self.log.startup:
+                    self._look()
+                    next_cam = now + 1.0 / cfg.perception.camera_hz
                 cmd = self._decide(now)
                 if self.explorer.done and (self.nav.goal is None or self.nav.goal.done):
                     self.log.termination = self.explorer.state.done_reason or "no_frontiers"

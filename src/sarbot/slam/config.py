@@ -22,6 +22,7 @@ class SlamConfig(BaseModel):
     free_range_m: Pos = 3.5  # how far a beam with no return clears space
     # scan-to-local-map matching
     local_map_keyframes: Annotated[int, Field(ge=1)] = 15
+    nearby_keyframes: Annotated[int, Field(ge=0)] = 20  # older keyframes within match range added to the local map
     match_range_m: Pos = 3.5
     match_points: Annotated[int, Field(ge=10)] = 360  # at most this many points per scan (even stride)
     min_match_points: Annotated[int, Field(ge=3)] = 120  # fewer returns (open space, one small object): odometry only
@@ -44,8 +45,11 @@ class SlamConfig(BaseModel):
     loop_min_travel_m: Pos = 6.0  # a candidate must lie this much path length back
     loop_window_xy_m: Pos = 1.0
     loop_window_theta_rad: Pos = 0.35
-    loop_min_score: Annotated[float, Field(ge=0, le=1)] = 0.55
+    loop_min_score: Annotated[float, Field(ge=0, le=1)] = 0.65
     loop_neighbours: Annotated[int, Field(ge=0)] = 6  # keyframes either side of the candidate in its local map
     loop_every_keyframes: Annotated[int, Field(ge=1)] = 3  # try a closure at most once per this many keyframes
     loop_kernel_scale: Pos = 3.0  # Cauchy kernel scale (whitened units)
-    loop_chi2_gate: Pos = 16.27  # chi-square, 3 degrees of freedom, 99.9 %
+    loop_chi2_gate: Pos = 7.81  # chi-square, 3 degrees of freedom, 95 %
+    loop_drift_frac: Pos = 0.005  # expected drift between the ends of a loop, per metre of path
+    loop_drift_rad_per_m: Pos = 0.003
+    loop_max_ambiguity: Annotated[float, Field(ge=0, le=1)] = 0.9  # second-best distinct pose / best score

@@ -49,6 +49,7 @@ class MatchResult:
     score: float  # mean field value under the scan points, in [0, 1]
     covariance: FloatArray  # 3x3 over (x, y, theta)
     points_used: int
+    ambiguity: float = 0.0  # best score of a clearly different pose (> 0.3 m or 5 deg away) / best score
 
 
 def likelihood_field(
@@ -280,6 +281,7 @@ def match(
         order = np.argsort(cs.reshape(-1))[::-1][:candidates]
         fine_off = np.arange(coarse_factor + 1)  # offsets within one coarse cell
         best_score, grid_pose = -np.inf, prior
+        peaks: list[tuple[float, Pose2D]] = []
         for flat_idx in order:
             t, ay, ax = np.unravel_index(flat_idx, cs.shape)
             base = Pose2D(
@@ -288,13 +290,23 @@ def match(
             sub_thetas = base.theta + theta_step_rad * np.arange(-1, 2, dtype=np.float64)
             fs = _scores(field, points, base, sub_thetas, fine_off)
             k = int(np.argmax(fs))
+            tt, by, bx = np.unravel_index(k, fs.shape)
+            peak = Pose2D(base.x + float(fine_off[bx]) * res, base.y + float(fine_off[by]) * res, float(sub_thetas[tt]))
+            peaks.append((float(fs.reshape(-1)[k]), peak))
             if fs.reshape(-1)[k] > best_score:
-                tt, by, bx = np.unravel_index(k, fs.shape)
                 best_score = float(fs.reshape(-1)[k])
-                grid_pose = Pose2D(
-                    base.x + float(fine_off[bx]) * res, base.y + float(fine_off[by]) * res, float(sub_thetas[tt])
-                )
+                grid_pose = peak
+        # Olson's uniqueness test: a second, clearly different pose scoring nearly as well means the place is
+        # ambiguous (a long wall, two alike boxes)
+        rivals = [
+            sc
+            for sc, p in peaks
+            if p.distance_to(grid_pose) > 0.3
+            or abs(math.remainder(p.theta - grid_pose.theta, 2 * math.pi)) > math.radians(5)
+        ]
+        ambiguity = max(rivals) / best_score if rivals and best_score > 0 else 0.0
     else:
+        ambiguity = 0.0
         off = np.arange(-na, na + 1)
         sc = _scores(field, points, prior, thetas, off)
         if prior_information is not None:
@@ -316,4 +328,4 @@ def match(
     )
     score = mean_score(field, points, pose)
     cov = np.linalg.inv(info + np.diag([1e-4, 1e-4, 1e-4]))  # unconstrained directions: SD 100 m / 100 rad
-    return MatchResult(pose, score, np.asarray(cov, dtype=np.float64), len(points))
+    return MatchResult(pose, score, np.asarray(cov, dtype=np.float64), len(points), ambiguity)

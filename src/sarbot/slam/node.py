@@ -147,7 +147,11 @@ class SlamNode:
     def _match_local(self, points: FloatArray, predicted: Pose2D) -> MatchResult | None:
         cfg = self.config
         n = len(self.keyframes)
-        ref = self._reference_points(range(max(0, n - cfg.local_map_keyframes), n))
+        recent = list(range(max(0, n - cfg.local_map_keyframes), n))
+        # older keyframes near the predicted pose join the local map: back in known space the scan is matched
+        # against the map made there (scan-to-map), which keeps drift from building up between loop closures
+        near = self._nearby_keyframes(predicted, recent[0] if recent else n, cfg.nearby_keyframes)
+        ref = self._reference_points(near + recent)
         if len(points) < cfg.min_match_points or len(ref) < cfg.min_match_points:
             return None
         half = cfg.match_range_m + cfg.window_xy_m + 0.5
@@ -168,6 +172,17 @@ class SlamNode:
         self.matches += 1
         self._score_sum += result.score
         return result
+
+    def _nearby_keyframes(self, pose: Pose2D, before: int, count: int) -> list[int]:
+        """Up to ``count`` keyframes older than index ``before`` within the matching range of ``pose``."""
+        if count <= 0 or before <= 0:
+            return []
+        xy = np.array([(p.x, p.y) for p in self.graph.poses[:before]])
+        d = np.hypot(xy[:, 0] - pose.x, xy[:, 1] - pose.y)
+        idx = np.flatnonzero(d < self.config.match_range_m)
+        if len(idx) > count:
+            idx = idx[np.argsort(d[idx], kind="stable")[:count]]
+        return sorted(int(k) for k in idx)
 
     def _odometry_covariance(self, delta: Pose2D) -> FloatArray:
         cfg = self.config
@@ -197,8 +212,12 @@ class SlamNode:
                 )
             else:
                 self.graph.add_edge("odometry", k - 1, k, delta, self._odometry_covariance(delta))
-            closed = self._try_loop_closure(k, pose)
-        self.graph.optimize(extra_iterations=2 if closed else 0)
+        # refresh only the local map's poses: older ones barely move without a loop closure
+        self.graph.optimize(refresh_last=self.config.local_map_keyframes + 1)
+        if k > 0:
+            closed = self._try_loop_closure(k, self.graph.pose(k))
+            if closed:
+                self.graph.optimize(extra_iterations=3)
         if closed:
             self._map_dirty = True
         elif not self._map_dirty:
@@ -242,13 +261,37 @@ class SlamNode:
             point_sigma_m=cfg.point_sigma_m,
             point_correlation=cfg.point_correlation,
         )
-        if result.score < cfg.loop_min_score:
+        if result.score < cfg.loop_min_score or result.ambiguity > cfg.loop_max_ambiguity:
             return False
         anchor = poses[best]
-        self.graph.add_edge(
-            "loop", best, k, anchor.between(result.pose), self._match_covariance(result.covariance, anchor.theta)
-        )
+        measured = anchor.between(result.pose)
+        cov = self._match_covariance(result.covariance, anchor.theta)
+        if not self._consistent(best, k, measured, cov):
+            self.rejected_closures += 1
+            return False
+        self.graph.add_edge("loop", best, k, measured, cov)
         return True
+
+    def _consistent(self, i: int, k: int, measured: Pose2D, cov: FloatArray) -> bool:
+        """Chi-square gate: is the closure within the drift the chain between i and k can have built up? The
+        relative pose's uncertainty grows with the path length between them (0.5 % of it + 5 cm, 0.003 rad
+        per metre + 0.02 rad: what this SLAM drifts by, measured); a match of a look-alike place that would
+        move the robot farther is rejected."""
+        cfg = self.config
+        pi, pk = self.graph.pose(i), self.graph.pose(k)
+        predicted = pi.between(pk)
+        nu = np.array(
+            [
+                measured.x - predicted.x,
+                measured.y - predicted.y,
+                math.remainder(measured.theta - predicted.theta, 2 * math.pi),
+            ]
+        )
+        travel = self.keyframes[k].travelled_m - self.keyframes[i].travelled_m
+        sxy = cfg.loop_drift_frac * travel + 0.05
+        sth = cfg.loop_drift_rad_per_m * travel + 0.02
+        chi2 = float(nu @ np.linalg.solve(np.diag([sxy**2, sxy**2, sth**2]) + cov, nu))
+        return chi2 <= cfg.loop_chi2_gate
 
     def _integrate(self, k: int) -> None:
         cfg = self.config

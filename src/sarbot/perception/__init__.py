@@ -1,0 +1,1 @@
+"""Perception and hazard localization: colour detectors, bearing/range geometry, multi-view fusion."""

@@ -1,0 +1,59 @@
+"""Multi-view fusion and data association of hazard estimates.
+
+Each estimate joins the nearest track of its kind within a gate (else starts a track). A track's position is
+the mean of its views (the reference's step 6) or, by default, a robust one: the median of its views once it
+has three. A track is reported once it has ``min_views`` views, so a single spurious detection is not a report.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from sarbot.core.messages import Hazard
+from sarbot.perception.localize import Estimate
+
+
+@dataclass
+class Track:
+    kind: str
+    xs: list[float] = field(default_factory=list)
+    ys: list[float] = field(default_factory=list)
+
+    def position(self, robust: bool) -> tuple[float, float]:
+        if robust and len(self.xs) >= 3:
+            return float(np.median(self.xs)), float(np.median(self.ys))
+        return float(np.mean(self.xs)), float(np.mean(self.ys))
+
+
+class HazardTracker:
+    def __init__(self, gate_m: float = 0.8, min_views: int = 2, robust: bool = True) -> None:
+        self.gate_m, self.min_views, self.robust = gate_m, min_views, robust
+        self.tracks: list[Track] = []
+
+    def add(self, e: Estimate) -> Track:
+        best, best_d = None, math.inf
+        for t in self.tracks:
+            if t.kind != e.kind:
+                continue
+            x, y = t.position(self.robust)
+            d = math.hypot(e.x_m - x, e.y_m - y)
+            if d < best_d:
+                best, best_d = t, d
+        if best is None or best_d > self.gate_m:
+            best = Track(e.kind)
+            self.tracks.append(best)
+        best.xs.append(e.x_m)
+        best.ys.append(e.y_m)
+        return best
+
+    def hazards(self) -> list[Hazard]:
+        out = []
+        for t in self.tracks:
+            if len(t.xs) >= self.min_views:
+                x, y = t.position(self.robust)
+                cov = np.cov(np.stack([t.xs, t.ys])) if len(t.xs) > 1 else np.full((2, 2), np.nan)
+                out.append(Hazard(t.kind, x, y, len(t.xs), np.asarray(cov, dtype=np.float64)))  # type: ignore[arg-type]
+        return out

@@ -1,0 +1,95 @@
+"""Hazard localization in the map frame (the reference's Algorithm 1, steps 4-6, and beyond).
+
+- Bearing (reference): beta = theta + hfov (u_c - u) / w (image columns grow to the right, angles to the left).
+- Ray (sarbot): the pinhole ray through the detection's centroid pixel, in the optical frame, taken through
+  map_T_base * base_T_cam (homogeneous transforms).
+- Range: constant d (reference "paper mode": 2 m), the depth image (median over the detection's mask pixels: a
+  robust statistic), or the LiDAR beam nearest to the bearing.
+- Object centre: the visible surface point pushed along the ray by the object's radius (victim cylinder radius,
+  half the fire box's size).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal
+
+import numpy as np
+import numpy.typing as npt
+
+from sarbot.core.messages import Detection, LaserScan
+from sarbot.core.transforms import Pose2D, se3_from_pose2d, transform_points3, wrap_angle
+
+FloatArray = npt.NDArray[np.float64]
+RangeSource = Literal["depth", "lidar", "constant"]
+
+
+def bearing(u_px: float, width_px: int, hfov_rad: float, yaw_rad: float) -> float:
+    """Reference eq.: bearing of image column ``u_px`` (radians, map frame)."""
+    return wrap_angle(yaw_rad + hfov_rad * ((width_px - 1) / 2.0 - u_px) / width_px)
+
+
+def pixel_ray(u_px: float, v_px: float, width_px: int, height_px: int, hfov_rad: float) -> FloatArray:
+    """Unit ray through a pixel centre in the optical frame (x right, y down, z forward), pinhole model."""
+    f = (width_px / 2.0) / math.tan(hfov_rad / 2.0)
+    d = np.array([(u_px - (width_px - 1) / 2.0) / f, (v_px - (height_px - 1) / 2.0) / f, 1.0])
+    return np.asarray(d / np.linalg.norm(d), dtype=np.float64)
+
+
+@dataclass(frozen=True, slots=True)
+class Estimate:
+    kind: str
+    x_m: float
+    y_m: float
+    range_m: float
+    bearing_rad: float
+    source: RangeSource
+
+
+def depth_range(depth_m: npt.NDArray[np.float32], mask: npt.NDArray[np.bool_] | None, det: Detection) -> float | None:
+    """Median z-depth over the detection's pixels (mask inside its box when given)."""
+    x0, y0, x1, y1 = det.box_px
+    patch = depth_m[y0:y1, x0:x1]
+    if mask is not None:
+        patch = patch[mask[y0:y1, x0:x1]]
+    vals = patch[np.isfinite(patch)]
+    return float(np.median(vals)) if vals.size else None
+
+
+def lidar_range(scan: LaserScan, bearing_in_scan_rad: float, window_rad: float = math.radians(2.0)) -> float | None:
+    """Median finite range of the beams within ``window_rad`` of a bearing (scan frame)."""
+    d = np.abs((scan.angles_rad - bearing_in_scan_rad + math.pi) % (2 * math.pi) - math.pi)
+    r = scan.ranges_m[(d <= window_rad) & scan.valid()]
+    return float(np.median(r)) if r.size else None
+
+
+def localize(
+    det: Detection,
+    pose: Pose2D,
+    base_T_cam: FloatArray,
+    width_px: int,
+    height_px: int,
+    hfov_rad: float,
+    range_m: float,
+    z_depth: bool,
+    object_radius_m: float,
+    source: RangeSource,
+) -> Estimate:
+    """Map-frame centre of a detected object seen from ``pose``. ``range_m`` is z-depth along the optical axis
+    (``z_depth``) or the distance along the ray."""
+    ray = pixel_ray(det.centroid_px[0], det.centroid_px[1], width_px, height_px, hfov_rad)
+    dist = range_m / ray[2] if z_depth else range_m
+    cam_p = ray * (dist + object_radius_m)
+    T = se3_from_pose2d(pose) @ base_T_cam
+    p = transform_points3(T, cam_p[None, :])[0]
+    cam_origin = T[:3, 3]
+    return Estimate(
+        det.kind, float(p[0]), float(p[1]), float(dist), math.atan2(p[1] - cam_origin[1], p[0] - cam_origin[0]), source
+    )
+
+
+def localize_reference(det: Detection, pose: Pose2D, width_px: int, hfov_rad: float, d_m: float = 2.0) -> Estimate:
+    """The reference's "paper mode": bearing from the column and a constant range from the robot."""
+    b = bearing(det.centroid_px[0], width_px, hfov_rad, pose.theta)
+    return Estimate(det.kind, pose.x + d_m * math.cos(b), pose.y + d_m * math.sin(b), d_m, b, "constant")

@@ -1,0 +1,138 @@
+"""The perception node: detect victims and fire in a camera frame, place each detection in the map frame, fuse
+the views into hazards, and describe each detection event (the reference's DETECTION SUMMARY)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+import numpy.typing as npt
+
+from sarbot.core.messages import DepthImage, Detection, Hazard, Image, LaserScan
+from sarbot.core.transforms import Pose2D, wrap_angle
+from sarbot.perception.detectors import BlobParams, detect_fire_hsv, detect_victims, fire_mask, victim_mask
+from sarbot.perception.fusion import HazardTracker
+from sarbot.perception.localize import Estimate, RangeSource, depth_range, lidar_range, localize, localize_reference
+
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True, slots=True)
+class PerceptionParams:
+    range_source: RangeSource = "depth"  # "depth" (LiDAR as fallback), "lidar", or "constant" (paper mode)
+    constant_range_m: float = 2.0
+    victim_radius_m: float = 0.3
+    fire_half_size_m: float = 0.4
+    min_area_px: int = 400
+    max_range_m: float = 4.0  # farther detections are too uncertain to place
+    edge_margin_px: int = 4  # blobs cut by the image border are skipped (their centroid is biased)
+    gate_m: float = 0.8
+    min_views: int = 2
+
+
+@dataclass(frozen=True, slots=True)
+class DetectionEvent:
+    stamp_s: float
+    detection: Detection
+    estimate: Estimate
+    robot_pose: Pose2D
+    total_of_kind: int
+    hazards: list[Hazard] = field(default_factory=list)
+
+
+class PerceptionNode:
+    def __init__(self, params: PerceptionParams, base_T_cam: FloatArray, base_T_scan: Pose2D) -> None:
+        self.p = params
+        self.base_T_cam = base_T_cam
+        self.base_T_scan = base_T_scan
+        self.tracker = HazardTracker(params.gate_m, params.min_views)
+        self.frames = 0
+        self.detections: dict[str, int] = {"fire": 0, "victim": 0, "smoke": 0}
+
+    def process(
+        self, image: Image, depth: DepthImage | None, pose: Pose2D, scan: LaserScan | None
+    ) -> list[DetectionEvent]:
+        self.frames += 1
+        rgb = image.rgb
+        blob = BlobParams(min_area_px=self.p.min_area_px)
+        events = []
+        for kind, dets, mask_fn, radius in (
+            ("victim", detect_victims(rgb, blob, image.stamp_s), victim_mask, self.p.victim_radius_m),
+            ("fire", detect_fire_hsv(rgb, blob, image.stamp_s), fire_mask, self.p.fire_half_size_m),
+        ):
+            if not dets:
+                continue
+            mask = mask_fn(rgb) > 0
+            for det in dets:
+                x0, _, x1, _ = det.box_px
+                if x0 <= self.p.edge_margin_px or x1 >= image.width_px - self.p.edge_margin_px:
+                    continue
+                est = self._place(det, image, depth, mask, pose, scan, radius)
+                if est is None or est.range_m > self.p.max_range_m:
+                    continue
+                self.detections[kind] += 1
+                self.tracker.add(est)
+                events.append(DetectionEvent(image.stamp_s, det, est, pose, self.detections[kind]))
+        if events:
+            hz = self.tracker.hazards()
+            events = [
+                DetectionEvent(e.stamp_s, e.detection, e.estimate, e.robot_pose, e.total_of_kind, hz) for e in events
+            ]
+        return events
+
+    def _place(
+        self,
+        det: Detection,
+        image: Image,
+        depth: DepthImage | None,
+        mask: npt.NDArray[np.bool_],
+        pose: Pose2D,
+        scan: LaserScan | None,
+        radius: float,
+    ) -> Estimate | None:
+        w, h, hfov = image.width_px, image.height_px, image.hfov_rad
+        if self.p.range_source == "constant":
+            return localize_reference(det, pose, w, hfov, self.p.constant_range_m)
+        r = depth_range(depth.depth_m, mask, det) if (depth is not None and self.p.range_source == "depth") else None
+        if r is not None:
+            return localize(det, pose, self.base_T_cam, w, h, hfov, r, True, radius, "depth")
+        if scan is None:
+            return None
+        # LiDAR: the beam along the detection's bearing, in the scan frame
+        b_map = math.atan2(*self._ray_dir_map(det, image, pose)[::-1])
+        b_scan = wrap_angle(b_map - pose.theta - self.base_T_scan.theta)
+        lr = lidar_range(scan, b_scan)
+        if lr is None:
+            return None
+        return localize(det, pose, self.base_T_cam, w, h, hfov, lr, False, radius, "lidar")
+
+    def _ray_dir_map(self, det: Detection, image: Image, pose: Pose2D) -> tuple[float, float]:
+        from sarbot.perception.localize import pixel_ray
+
+        ray = pixel_ray(det.centroid_px[0], det.centroid_px[1], image.width_px, image.height_px, image.hfov_rad)
+        d = self.base_T_cam[:3, :3] @ ray
+        c, s = math.cos(pose.theta), math.sin(pose.theta)
+        return (c * d[0] - s * d[1], s * d[0] + c * d[1])
+
+    def hazards(self) -> list[Hazard]:
+        return self.tracker.hazards()
+
+
+def summary_lines(e: DetectionEvent) -> list[str]:
+    """The reference's DETECTION SUMMARY block for one event."""
+    kind = e.detection.kind.upper()
+    p = e.robot_pose
+    lines = [
+        "===== DETECTION SUMMARY =====",
+        f"*** {kind} DETECTED! ***",
+        f"Robot pose: X={p.x:.2f} Y={p.y:.2f} yaw={math.degrees(p.theta):.1f} deg",
+        f"Estimated position: X={e.estimate.x_m:.2f} Y={e.estimate.y_m:.2f} "
+        f"(range {e.estimate.range_m:.2f} m from {e.estimate.source})",
+        f"Confidence: {e.detection.area_px} px",
+        f"Total {e.detection.kind} detections: {e.total_of_kind}",
+    ]
+    for k in ("fire", "victim"):
+        locs = [f"({h.x_m:.2f}, {h.y_m:.2f})" for h in e.hazards if h.kind == k]
+        lines.append(f"{'Fire' if k == 'fire' else 'Human'} locations: {', '.join(locs) if locs else 'none yet'}")
+    return lines
