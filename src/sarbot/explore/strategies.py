@@ -107,10 +107,16 @@ class LargestFrontier(StrategyBase):
     """The reference: centroid of the largest cluster after the safety filter (d_safe = 10 cells)."""
 
     d_safe_cells = 10
+    min_goal_distance_m = 1.0  # deviation: skip a centroid the robot already stands on (see the docstring)
 
     def choose(self, ctx: Context) -> Goal | None:
+        """The reference's goal, with one guard it needs here: with nothing in LiDAR range the first map is a
+        disc whose frontier is a ring centred on the robot, so the largest cluster's centroid is the robot's own
+        position and the goal would be reached at once, forever. Such centroids are skipped."""
         for c in find_frontiers(ctx.grid, self.d_safe_cells):
             xy = to_world(ctx.grid, *c.centroid_ij)
+            if math.hypot(xy[0] - ctx.pose.x, xy[1] - ctx.pose.y) < self.min_goal_distance_m:
+                continue
             if not ctx.blacklisted(xy):
                 return Goal(xy, float(c.size), "largest cluster")
         return None
