@@ -84,4 +84,6 @@ def detect_fire_hsv(
 ) -> list[Detection]:
     if not _valid(rgb):
         return []
-    return blobs(fire_mask(rgb), "fire", params or BlobParams(min_area_px=300), stamp_s)
+    # flame bands of different colours come apart in the mask: a wide closing joins one fire's pieces
+    p = params or BlobParams(min_area_px=300)
+    return blobs(fire_mask(rgb), "fire", BlobParams(p.min_area_px, p.open_px, max(p.close_px, 41)), stamp_s)

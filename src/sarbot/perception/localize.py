@@ -3,8 +3,8 @@
 - Bearing (reference): beta = theta + hfov (u_c - u) / w (image columns grow to the right, angles to the left).
 - Ray (sarbot): the pinhole ray through the detection's centroid pixel, in the optical frame, taken through
   map_T_base * base_T_cam (homogeneous transforms).
-- Range: constant d (reference "paper mode": 2 m), the depth image (median over the detection's mask pixels: a
-  robust statistic), or the LiDAR beam nearest to the bearing.
+- Range: constant d (reference "paper mode": 2 m), the depth image (10th percentile over the detection's mask
+  pixels: the object's front, robust to stray pixels), or the nearest LiDAR return around the bearing.
 - Object centre: the visible surface point pushed along the ray by the object's radius (victim cylinder radius,
   half the fire box's size).
 """
@@ -47,21 +47,26 @@ class Estimate:
     source: RangeSource
 
 
-def depth_range(depth_m: npt.NDArray[np.float32], mask: npt.NDArray[np.bool_] | None, det: Detection) -> float | None:
-    """Median z-depth over the detection's pixels (mask inside its box when given)."""
+def depth_range(
+    depth_m: npt.NDArray[np.float32], mask: npt.NDArray[np.bool_] | None, det: Detection, percentile: float = 10.0
+) -> float | None:
+    """Depth of the object's nearest surface: the 10th percentile of the z-depth over the detection's pixels
+    (mask inside its box when given). A median would sit behind the front of a round object (for a cylinder,
+    r (1 - cos 30 deg) deeper); a low percentile is robust to stray pixels and finds the front. For a flat
+    face seen obliquely the median (``percentile=50``) is the face's middle, where the centroid ray meets it."""
     x0, y0, x1, y1 = det.box_px
     patch = depth_m[y0:y1, x0:x1]
     if mask is not None:
         patch = patch[mask[y0:y1, x0:x1]]
     vals = patch[np.isfinite(patch)]
-    return float(np.median(vals)) if vals.size else None
+    return float(np.percentile(vals, percentile)) if vals.size else None
 
 
 def lidar_range(scan: LaserScan, bearing_in_scan_rad: float, window_rad: float = math.radians(2.0)) -> float | None:
-    """Median finite range of the beams within ``window_rad`` of a bearing (scan frame)."""
+    """Nearest finite return among the beams within ``window_rad`` of a bearing (scan frame): the object's front."""
     d = np.abs((scan.angles_rad - bearing_in_scan_rad + math.pi) % (2 * math.pi) - math.pi)
     r = scan.ranges_m[(d <= window_rad) & scan.valid()]
-    return float(np.median(r)) if r.size else None
+    return float(np.min(r)) if r.size else None
 
 
 def localize(
@@ -93,3 +98,14 @@ def localize_reference(det: Detection, pose: Pose2D, width_px: int, hfov_rad: fl
     """The reference's "paper mode": bearing from the column and a constant range from the robot."""
     b = bearing(det.centroid_px[0], width_px, hfov_rad, pose.theta)
     return Estimate(det.kind, pose.x + d_m * math.cos(b), pose.y + d_m * math.sin(b), d_m, b, "constant")
+
+
+def localize_lidar(
+    pose: Pose2D, base_T_scan: Pose2D, bearing_scan_rad: float, range_m: float, object_radius_m: float
+) -> Estimate:
+    """Map-frame centre of an object whose surface the LiDAR beam at ``bearing_scan_rad`` hit at ``range_m``:
+    the hit point pushed on along the beam by the object's radius."""
+    s = pose.compose(base_T_scan)
+    b = s.theta + bearing_scan_rad
+    d = range_m + object_radius_m
+    return Estimate("", s.x + d * math.cos(b), s.y + d * math.sin(b), range_m, wrap_angle(b), "lidar")

@@ -13,7 +13,15 @@ from sarbot.core.messages import DepthImage, Detection, Hazard, Image, LaserScan
 from sarbot.core.transforms import Pose2D, wrap_angle
 from sarbot.perception.detectors import BlobParams, detect_fire_hsv, detect_victims, fire_mask, victim_mask
 from sarbot.perception.fusion import HazardTracker
-from sarbot.perception.localize import Estimate, RangeSource, depth_range, lidar_range, localize, localize_reference
+from sarbot.perception.localize import (
+    Estimate,
+    RangeSource,
+    depth_range,
+    lidar_range,
+    localize,
+    localize_lidar,
+    localize_reference,
+)
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -94,18 +102,37 @@ class PerceptionNode:
         w, h, hfov = image.width_px, image.height_px, image.hfov_rad
         if self.p.range_source == "constant":
             return localize_reference(det, pose, w, hfov, self.p.constant_range_m)
-        r = depth_range(depth.depth_m, mask, det) if (depth is not None and self.p.range_source == "depth") else None
+        # round victims: their front (a low percentile); the fire's flat face: its middle (the median)
+        pct = 10.0 if det.kind == "victim" else 50.0
+        r = (
+            depth_range(depth.depth_m, mask, det, pct)
+            if (depth is not None and self.p.range_source == "depth")
+            else None
+        )
         if r is not None:
             return localize(det, pose, self.base_T_cam, w, h, hfov, r, True, radius, "depth")
         if scan is None:
             return None
-        # LiDAR: the beam along the detection's bearing, in the scan frame
-        b_map = math.atan2(*self._ray_dir_map(det, image, pose)[::-1])
-        b_scan = wrap_angle(b_map - pose.theta - self.base_T_scan.theta)
-        lr = lidar_range(scan, b_scan)
-        if lr is None:
-            return None
-        return localize(det, pose, self.base_T_cam, w, h, hfov, lr, False, radius, "lidar")
+        # LiDAR: the beam towards the object, seen from the LiDAR (not the camera: they sit 14 cm apart). The
+        # camera ray gives the direction; a first range guess along it gives the point whose bearing from the
+        # LiDAR picks the beam (one fixed-point step is enough at these distances).
+        dx, dy = self._ray_dir_map(det, image, pose)
+        cam = pose.compose(Pose2D(float(self.base_T_cam[0, 3]), float(self.base_T_cam[1, 3]), 0.0))
+        lid = pose.compose(self.base_T_scan)
+        guess = 2.0
+        lr = None
+        for _ in range(2):
+            px, py = cam.x + guess * dx, cam.y + guess * dy
+            b_scan = wrap_angle(math.atan2(py - lid.y, px - lid.x) - lid.theta)
+            lr = lidar_range(scan, b_scan)
+            if lr is None:
+                return None
+            guess = math.hypot(
+                lid.x + lr * math.cos(lid.theta + b_scan) - cam.x, lid.y + lr * math.sin(lid.theta + b_scan) - cam.y
+            )
+        assert lr is not None
+        e = localize_lidar(pose, self.base_T_scan, b_scan, lr, radius)
+        return Estimate(det.kind, e.x_m, e.y_m, e.range_m, e.bearing_rad, "lidar")
 
     def _ray_dir_map(self, det: Detection, image: Image, pose: Pose2D) -> tuple[float, float]:
         from sarbot.perception.localize import pixel_ray
