@@ -52,4 +52,4 @@ class SlamConfig(BaseModel):
     loop_chi2_gate: Pos = 7.81  # chi-square, 3 degrees of freedom, 95 %
     loop_drift_frac: Pos = 0.005  # expected drift between the ends of a loop, per metre of path
     loop_drift_rad_per_m: Pos = 0.003
-    loop_max_ambiguity: Annotated[float, Field(ge=0, le=1)] = 0.9  # second-best distinct pose / best score
+    loop_max_ambiguity: Annotated[float, Field(ge=0, le=1)] = 1.0  # second-best distinct pose / best (1: off)
