@@ -169,7 +169,7 @@ class RandomWalk(StrategyBase):
 class InformationGain(StrategyBase):
     """sarbot's strategy: best unknown-area-in-range per metre, with hysteresis and blacklisting."""
 
-    turn_cost_m_per_rad = 0.35  # turning in place at 1 rad/s costs about what 0.35 m of driving does
+    turn_cost_m_per_rad = 0.8  # a radian of turning towards a goal counts as 0.8 m of path (tuned: 3 seeds)
     hysteresis = 1.5  # a new goal must be this much better than the current one
     min_gain_m2 = 0.5
     d_safe_cells = 4  # the costmap already keeps goals off walls; a small margin keeps frontiers honest
