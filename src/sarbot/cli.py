@@ -140,6 +140,22 @@ def run(
     console.print(f"report: {out_dir / 'report.json'}")
 
 
+@app.command()
+def reproduce(
+    seeds: Annotated[int, typer.Option(help="seeds per strategy")] = 3,
+    out: Annotated[Path, typer.Option(help="output folder")] = Path("runs/reproduce"),
+    max_time: Annotated[float, typer.Option("--max-time", help="sim-time limit per mission (s)")] = 600.0,
+) -> None:
+    """The reference's experiments: strategies x seeds, localization vs views, detection vs angle; table + figures."""
+    from sarbot.mission.reproduce import reproduce as run_reproduce
+
+    if seeds < 1:
+        _fail("--seeds must be at least 1")
+    run_reproduce(out, seeds, max_time, on_progress=lambda m: console.print(m))
+    console.print((out / "table.md").read_text())
+    console.print(f"wrote {out / 'table.md'}, {out / 'results.json'} and figures in {out}")
+
+
 @app.command("config")
 def config_cmd() -> None:
     """Print the default mission configuration as YAML (edit a copy and pass it to run --config)."""
