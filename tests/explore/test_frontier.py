@@ -95,3 +95,16 @@ def test_registry() -> None:
         register_strategy("largest")(StrategyBase)
     with pytest.raises(ValueError, match="unknown strategy"):
         make_strategy("teleport")
+
+
+def test_visible_unknown_stops_at_walls() -> None:
+    from sarbot.explore.frontier import visible_unknown_m2
+
+    data = np.full((100, 100), U, dtype=np.int8)
+    data[:, :50] = F
+    open_side = visible_unknown_m2(data, np.array([[45, 50]]), 40, 0.05)
+    data[:, 48] = OCC  # a wall between the cell and the unknown half
+    walled = visible_unknown_m2(data, np.array([[45, 50]]), 40, 0.05)
+    half_disc = 0.5 * np.pi * (40 * 0.05) ** 2
+    assert open_side[0] == pytest.approx(half_disc, rel=0.15)
+    assert walled[0] == 0.0

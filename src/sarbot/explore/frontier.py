@@ -77,3 +77,28 @@ def to_world(grid: OccupancyGrid, i: float, j: float) -> tuple[float, float]:
 def find_frontiers(grid: OccupancyGrid, d_safe_cells: float = 10, min_size: int = 5) -> list[Cluster]:
     """The reference's whole pipeline: frontier cells -> safety filter -> clusters."""
     return clusters(safe(frontier_cells(grid.data), grid.data, d_safe_cells), min_size)
+
+
+def visible_unknown_m2(
+    data: npt.NDArray[np.int8],
+    cells_ij: npt.NDArray[np.int64],
+    range_cells: int,
+    resolution_m: float,
+    rays: int = 48,
+) -> npt.NDArray[np.float64]:
+    """Unknown area (m^2) a sensor at each cell could see: rays cast over the grid stop at the first occupied cell
+    (and at the grid's edge); each unknown sample at radius s stands for its share 2 pi s / rays of the annulus.
+    Unknown space behind walls or inside obstacles, which no pose can observe, does not count."""
+    h, w = data.shape
+    a = np.arange(rays) * (2 * np.pi / rays)
+    s = np.arange(1, range_cells + 1)
+    di = np.outer(np.cos(a), s)  # (rays, steps)
+    dj = np.outer(np.sin(a), s)
+    ii = np.rint(cells_ij[:, 0, None, None] + di[None]).astype(np.int64)  # (cells, rays, steps)
+    jj = np.rint(cells_ij[:, 1, None, None] + dj[None]).astype(np.int64)
+    inside = (ii >= 0) & (ii < w) & (jj >= 0) & (jj < h)
+    v = np.where(inside, data[np.clip(jj, 0, h - 1), np.clip(ii, 0, w - 1)], OCCUPIED)
+    blocked = np.cumsum(v == OCCUPIED, axis=2) > 0
+    seen_unknown = (v == UNKNOWN) & ~blocked
+    weights = s * (2 * np.pi / rays)
+    return np.asarray((seen_unknown * weights).sum(axis=(1, 2)) * resolution_m**2, dtype=np.float64)

@@ -4,10 +4,11 @@
 - ``nearest`` (baseline): the frontier cluster with the smallest path cost from the robot.
 - ``random`` (baseline): a random reachable free cell 1-4 m away (a seeded random walk).
 - ``gain`` (sarbot): for each cluster, the reachable frontier cell with the best information gain per metre:
-  gain = unknown area within 80 % of the sensor range of the cell (a disc count on the grid, a cheap stand-in
-  for ray casting), cost = path length from the robot + a turn penalty; goals that failed are blacklisted for a while;
-  the current goal is kept unless another is clearly better (hysteresis), and dropped as soon as the area
-  around it has become known.
+  gain = unknown area a sensor at the cell could see within 80 % of its range (rays cast over the map, stopped
+  by occupied cells, so unknown space behind walls does not lure the robot; a disc count preselects the
+  candidates), cost = path length from the robot + a turn penalty; goals that failed are blacklisted for a
+  while; the current goal is kept unless another is clearly better (hysteresis), and dropped as soon as the
+  area around it has become known.
 """
 
 from __future__ import annotations
@@ -23,7 +24,7 @@ from skimage.graph import MCP_Geometric
 
 from sarbot.core.grid import FREE, UNKNOWN, OccupancyGrid
 from sarbot.core.transforms import Pose2D, wrap_angles
-from sarbot.explore.frontier import Cluster, find_frontiers, to_world
+from sarbot.explore.frontier import Cluster, find_frontiers, to_world, visible_unknown_m2
 from sarbot.nav.costmap import Costmap
 from sarbot.nav.planner import traversal_cost
 
@@ -173,6 +174,7 @@ class InformationGain(StrategyBase):
     hysteresis = 1.5  # a new goal must be this much better than the current one
     min_gain_m2 = 0.5
     d_safe_cells = 4  # the costmap already keeps goals off walls; a small margin keeps frontiers honest
+    candidates_per_cluster = 24
 
     def choose(self, ctx: Context) -> Goal | None:
         grid = ctx.grid
@@ -195,13 +197,20 @@ class InformationGain(StrategyBase):
             cells, d = cells[ok], d[ok]
             if not len(cells):
                 continue
-            g = gain_map[cells[:, 1], cells[:, 0]]
+            # the disc count preselects; rays cast over the map then measure what a sensor there could see
+            g0 = gain_map[cells[:, 1], cells[:, 0]] / (d + 0.5)
+            keep = np.argsort(-g0, kind="stable")[: self.candidates_per_cluster]
+            cells, d = cells[keep], d[keep]
+            upper = gain_map[cells[:, 1], cells[:, 0]]
+            # rays are sparse far out: a small pocket between two rays still counts a little (5 % of the disc
+            # count), so that the last bits of a room are visited rather than declared unseeable
+            g = visible_unknown_m2(grid.data, cells, r, res) + 0.05 * upper
             x = grid.origin_x_m + (cells[:, 0] + 0.5) * res
             y = grid.origin_y_m + (cells[:, 1] + 0.5) * res
             turn = np.abs(wrap_angles(np.arctan2(y - ctx.pose.y, x - ctx.pose.x) - ctx.pose.theta))
             score = g / (d + self.turn_cost_m_per_rad * turn + 0.5)
             k = int(np.argmax(score))
-            if g[k] < self.min_gain_m2:
+            if upper[k] < self.min_gain_m2:
                 continue
             xy = (float(x[k]), float(y[k]))
             if ctx.blacklisted(xy):
