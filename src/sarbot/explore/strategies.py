@@ -4,11 +4,10 @@
 - ``nearest`` (baseline): the frontier cluster with the smallest path cost from the robot.
 - ``random`` (baseline): a random reachable free cell 1-4 m away (a seeded random walk).
 - ``gain`` (sarbot): for each cluster, the reachable frontier cell with the best information gain per metre:
-  gain = unknown area a sensor at the cell could see within 80 % of its range (rays cast over the map, stopped
-  by occupied cells, so unknown space behind walls does not lure the robot; a disc count preselects the
-  candidates), cost = path length from the robot + a turn penalty; goals that failed are blacklisted for a
-  while; the current goal is kept unless another is clearly better (hysteresis), and dropped as soon as the
-  area around it has become known.
+  gain = unknown area within 80 % of the sensor range of the cell (a disc count by FFT convolution; optionally
+  the area a sensor there could see, by rays over the map that stop at occupied cells), cost = path length from
+  the robot + a turn penalty; goals that failed are blacklisted for a while; the current goal is kept unless
+  another is clearly better (hysteresis), and dropped as soon as the area around it has become known.
 """
 
 from __future__ import annotations
@@ -175,6 +174,9 @@ class InformationGain(StrategyBase):
     min_gain_m2 = 0.5
     d_safe_cells = 4  # the costmap already keeps goals off walls; a small margin keeps frontiers honest
     candidates_per_cluster = 24
+    # Ray-cast gain (unknown space behind walls does not count) gave steadier paths (63 m, 75 % at 116 s over 3
+    # seeds) but lower final coverage here (0.985-1.0 against 0.998-1.0 for the disc count, 5 seeds): off for now.
+    ray_cast_gain = False
 
     def choose(self, ctx: Context) -> Goal | None:
         grid = ctx.grid
@@ -197,14 +199,15 @@ class InformationGain(StrategyBase):
             cells, d = cells[ok], d[ok]
             if not len(cells):
                 continue
-            # the disc count preselects; rays cast over the map then measure what a sensor there could see
-            g0 = gain_map[cells[:, 1], cells[:, 0]] / (d + 0.5)
-            keep = np.argsort(-g0, kind="stable")[: self.candidates_per_cluster]
-            cells, d = cells[keep], d[keep]
             upper = gain_map[cells[:, 1], cells[:, 0]]
-            # rays are sparse far out: a small pocket between two rays still counts a little (5 % of the disc
-            # count), so that the last bits of a room are visited rather than declared unseeable
-            g = visible_unknown_m2(grid.data, cells, r, res) + 0.05 * upper
+            g = upper
+            if self.ray_cast_gain:
+                # the disc count preselects; rays cast over the map then measure what a sensor there could see.
+                # Rays are sparse far out: a small pocket between two rays still counts a little (5 % of the
+                # disc count), so that the last bits of a room are visited rather than declared unseeable
+                keep = np.argsort(-upper / (d + 0.5), kind="stable")[: self.candidates_per_cluster]
+                cells, d, upper = cells[keep], d[keep], upper[keep]
+                g = visible_unknown_m2(grid.data, cells, r, res) + 0.05 * upper
             x = grid.origin_x_m + (cells[:, 0] + 0.5) * res
             y = grid.origin_y_m + (cells[:, 1] + 0.5) * res
             turn = np.abs(wrap_angles(np.arctan2(y - ctx.pose.y, x - ctx.pose.x) - ctx.pose.theta))
