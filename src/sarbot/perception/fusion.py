@@ -2,7 +2,8 @@
 
 Each estimate joins the nearest track of its kind within a gate (else starts a track). A track's position is
 the mean of its views (the reference's step 6) or, by default, a robust one: the median of its views once it
-has three. A track is reported once it has ``min_views`` views, so a single spurious detection is not a report.
+has three; views of the whole object outrank partial ones. A track is reported once it has ``min_views`` views,
+so a single spurious detection is not a report.
 """
 
 from __future__ import annotations
@@ -21,11 +22,15 @@ class Track:
     kind: str
     xs: list[float] = field(default_factory=list)
     ys: list[float] = field(default_factory=list)
+    whole: list[bool] = field(default_factory=list)  # the object was seen whole (not cut by the image edge)
 
     def position(self, robust: bool) -> tuple[float, float]:
-        if robust and len(self.xs) >= 3:
-            return float(np.median(self.xs)), float(np.median(self.ys))
-        return float(np.mean(self.xs)), float(np.mean(self.ys))
+        """Median (robust, from 3 views) or mean of the views; of the whole views only, once there are any."""
+        use = [k for k, w in enumerate(self.whole) if w] or list(range(len(self.xs)))
+        xs, ys = [self.xs[k] for k in use], [self.ys[k] for k in use]
+        if robust and len(xs) >= 3:
+            return float(np.median(xs)), float(np.median(ys))
+        return float(np.mean(xs)), float(np.mean(ys))
 
 
 class HazardTracker:
@@ -33,7 +38,7 @@ class HazardTracker:
         self.gate_m, self.min_views, self.robust = gate_m, min_views, robust
         self.tracks: list[Track] = []
 
-    def add(self, e: Estimate) -> Track:
+    def add(self, e: Estimate, whole: bool = True) -> Track:
         best, best_d = None, math.inf
         for t in self.tracks:
             if t.kind != e.kind:
@@ -47,6 +52,7 @@ class HazardTracker:
             self.tracks.append(best)
         best.xs.append(e.x_m)
         best.ys.append(e.y_m)
+        best.whole.append(whole)
         return best
 
     def hazards(self) -> list[Hazard]:

@@ -37,6 +37,7 @@ class PerceptionParams:
     edge_margin_px: int = 4  # blobs cut by the image border are skipped (their centroid is biased)
     gate_m: float = 0.8
     min_views: int = 2
+    min_width_fraction: float = 0.6  # of the object's expected width in pixels at the measured range
 
 
 @dataclass(frozen=True, slots=True)
@@ -80,7 +81,7 @@ class PerceptionNode:
                 if est is None or est.range_m > self.p.max_range_m:
                     continue
                 self.detections[kind] += 1
-                self.tracker.add(est)
+                self.tracker.add(est, whole=self._whole(det, image, est, radius))
                 events.append(DetectionEvent(image.stamp_s, det, est, pose, self.detections[kind]))
         if events:
             hz = self.tracker.hazards()
@@ -133,6 +134,15 @@ class PerceptionNode:
         assert lr is not None
         e = localize_lidar(pose, self.base_T_scan, b_scan, lr, radius)
         return Estimate(det.kind, e.x_m, e.y_m, e.range_m, e.bearing_rad, "lidar")
+
+    def _whole(self, det: Detection, image: Image, est: Estimate, radius: float) -> bool:
+        """Is the blob about as wide as the object at that range? A sliver (a fire box half out of view, a victim
+        behind a corner) has a biased centroid: the fusion uses such views only while it has no whole one."""
+        if est.source == "constant" or radius <= 0:
+            return True
+        f = (image.width_px / 2.0) / math.tan(image.hfov_rad / 2.0)
+        expected = f * 2.0 * radius / max(est.range_m, 0.1)
+        return (det.box_px[2] - det.box_px[0]) >= self.p.min_width_fraction * expected
 
     def _ray_dir_map(self, det: Detection, image: Image, pose: Pose2D) -> tuple[float, float]:
         from sarbot.perception.localize import pixel_ray

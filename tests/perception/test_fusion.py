@@ -1,0 +1,45 @@
+import pytest
+
+from sarbot.perception.fusion import HazardTracker
+from sarbot.perception.localize import Estimate, bearing
+
+
+def est(kind: str, x: float, y: float) -> Estimate:
+    return Estimate(kind, x, y, 2.0, 0.0, "depth")
+
+
+def test_association_keeps_separate_objects_and_kinds() -> None:
+    t = HazardTracker(gate_m=0.8, min_views=2)
+    for dx in (0.0, 0.05, -0.04):
+        t.add(est("victim", 1.0 + dx, 1.0))
+        t.add(est("victim", 3.0 + dx, 1.0))  # 2 m apart: a second victim
+        t.add(est("fire", 1.0 + dx, 1.0))  # same place, other kind
+    hz = t.hazards()
+    assert sorted((h.kind, round(h.x_m, 2)) for h in hz) == [("fire", 1.0), ("victim", 1.0), ("victim", 3.0)]
+    assert all(h.views == 3 for h in hz)
+
+
+def test_single_detection_is_not_a_report_and_median_resists_outliers() -> None:
+    t = HazardTracker(min_views=2)
+    t.add(est("fire", 5.0, 5.0))
+    assert t.hazards() == []
+    for x in (1.0, 1.02, 0.98, 1.6):
+        t.add(est("victim", x, 0.0))
+    (v,) = [h for h in t.hazards() if h.kind == "victim"]
+    assert v.x_m == pytest.approx(1.01, abs=0.01)
+
+
+def test_whole_views_outrank_partial_ones() -> None:
+    t = HazardTracker(min_views=1)
+    t.add(est("fire", 5.4, 2.7), whole=False)
+    assert t.hazards()[0].x_m == pytest.approx(5.4)  # only a partial view: use it
+    t.add(est("fire", 5.02, 3.0), whole=True)
+    t.add(est("fire", 5.35, 2.75), whole=False)
+    h = t.hazards()[0]
+    assert (h.x_m, h.y_m) == pytest.approx((5.02, 3.0)) and h.views == 3
+
+
+def test_bearing_sign_convention() -> None:
+    # a pixel right of the centre lies at a smaller bearing than the heading (angles grow to the left)
+    assert bearing(639.0, 640, 1.0, 0.0) < 0.0 < bearing(0.0, 640, 1.0, 0.0)
+    assert bearing(319.5, 640, 1.0, 0.3) == pytest.approx(0.3)
