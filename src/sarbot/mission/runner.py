@@ -21,6 +21,7 @@ from sarbot.core.grid import OccupancyGrid
 from sarbot.core.transforms import Pose2D, pose2d_from_se3
 from sarbot.explore.explorer import Explorer
 from sarbot.mission.config import MissionConfig, explorer_params, nav_params, perception_params
+from sarbot.mission.inspect import Inspector
 from sarbot.mission.metrics import CoverageMeter
 from sarbot.nav.costmap import build_costmap
 from sarbot.nav.navigator import GoalStatus, Navigator
@@ -82,6 +83,7 @@ class Mission:
             else None
         )
         self.on_detection = on_detection
+        self.inspector = Inspector()
         self.grid: OccupancyGrid | None = None
         self._last_scan = -1.0
         self._scan_xy: np.ndarray | None = None
@@ -115,6 +117,12 @@ class Mission:
         # current scan end points in the map frame, for the costmap and the local planner
         pose_now = self.pose(obs)
         self._scan_xy = pose_now.compose(self.base_T_scan).transform_points(obs.scan.points_xy())
+
+    def _inspecting(self) -> bool:
+        """Inspection still running or still to start (hazards seen only in part)."""
+        if self.perception is None:
+            return False
+        return self.inspector.active or bool(self.inspector.pending(self.perception.tracker.tracks))
 
     def _look(self) -> None:
         assert self.perception is not None
@@ -156,7 +164,7 @@ class Mission:
                     self._look()
                     next_cam = now + 1.0 / cfg.perception.camera_hz
                 cmd = self._decide(now)
-                if self.explorer.done and (self.nav.goal is None or self.nav.goal.done):
+                if self.explorer.done and (self.nav.goal is None or self.nav.goal.done) and not self._inspecting():
                     self.log.termination = self.explorer.state.done_reason or "no_frontiers"
                     break
                 self.robot.command(cmd)
@@ -200,6 +208,17 @@ class Mission:
             new_goal = self.explorer.step(now, pose, self.grid, costmap, idle)
         if "explorer" not in self.log.startup:
             self._ready("explorer")  # 6. the explorer has searched the first map
+        if self.explorer.done and self.perception is not None and not self.explorer.returning:
+            # 7. look again at hazards seen only in part, then finish
+            np_ = self.nav.p
+            costmap = build_costmap(self.grid, np_.inscribed_radius_m, np_.inflation_radius_m, np_.cost_scaling)
+            cmd = self.inspector.step(now, pose, self.perception.tracker.tracks, self.grid, costmap, self.nav)
+            self.log.cpu_s["explore"] += time.process_time() - t0
+            if cmd is not None:
+                return cmd
+            if self.inspector.active:
+                return self.nav.update(now, pose, self.grid, self._scan_xy)
+            t0 = time.process_time()
         if self.explorer.done and self.explorer.p.return_to_start and not self.explorer.returning:
             self.explorer.returning = True
             self.explorer.state.done_reason = None

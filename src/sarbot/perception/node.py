@@ -100,6 +100,12 @@ class PerceptionNode:
         scan: LaserScan | None,
         radius: float,
     ) -> Estimate | None:
+        if det.kind == "fire":
+            # the flame texture's bright bands are uneven across the face: the box's middle column is steadier
+            x0, _, x1, _ = det.box_px
+            det = Detection(
+                det.kind, det.box_px, ((x0 + x1 - 1) / 2.0, det.centroid_px[1]), det.score, det.area_px, det.stamp_s
+            )
         w, h, hfov = image.width_px, image.height_px, image.hfov_rad
         if self.p.range_source == "constant":
             return localize_reference(det, pose, w, hfov, self.p.constant_range_m)

@@ -1,0 +1,31 @@
+import math
+
+import numpy as np
+
+from sarbot.core.grid import OccupancyGrid
+from sarbot.core.transforms import Pose2D
+from sarbot.mission.inspect import Inspector
+from sarbot.nav.costmap import build_costmap
+from sarbot.perception.fusion import Track
+
+
+def test_viewpoint_is_free_reachable_and_at_distance() -> None:
+    data = np.zeros((120, 120), dtype=np.int8)
+    data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
+    data[50:70, 50:70] = 100  # the hazard's box
+    grid = OccupancyGrid(data, 0.05, 0.0, 0.0)
+    cm = build_costmap(grid, 0.23, 0.8, 4.0)
+    vp = Inspector().viewpoint((3.0, 3.0), grid, cm, Pose2D(1.0, 1.0, 0.0))
+    assert vp is not None
+    assert math.hypot(vp[0] - 3.0, vp[1] - 3.0) == 1.8 or abs(math.hypot(vp[0] - 3.0, vp[1] - 3.0) - 1.8) < 1e-9
+    i, j = grid.world_to_cell(*vp)
+    assert grid.data[int(j), int(i)] == 0 and cm.costs[int(j), int(i)] < 200
+
+
+def test_only_partially_seen_tracks_are_pending_once() -> None:
+    insp = Inspector()
+    seen_whole = Track("victim", [1.0], [1.0], [True])
+    partial = Track("fire", [5.3], [2.7], [False])
+    assert insp.pending([seen_whole, partial]) == [partial]
+    insp.done_tracks.add(id(partial))
+    assert insp.pending([seen_whole, partial]) == []
