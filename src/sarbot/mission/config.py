@@ -71,6 +71,9 @@ class PerceptionConfig(_Model):
     max_range_m: Pos = 4.0
     min_views: Annotated[int, Field(ge=1)] = 2
     gate_m: Pos = 0.8
+    inspect_partial: bool = True  # after exploration, look again at hazards seen only in part
+    visual_sweep: bool = False  # then visit the largest object surfaces the camera never saw (slow: off)
+    max_inspections: Annotated[int, Field(ge=0)] = 12
 
 
 class RatesConfig(_Model):

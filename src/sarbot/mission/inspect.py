@@ -1,9 +1,12 @@
-"""Hazard inspection: after exploration, go and look again at every hazard seen only in part.
+"""Looking again, after exploration: at hazards seen only in part, and at objects the camera never saw.
 
-A partial view (the object cut by the image edge, or half hidden) gives a biased position. For each such track
-the inspector picks a viewpoint 1.8 m from the estimate with a clear line of approach (free, low-cost, reachable
-map cells), drives there with the navigator, turns to face the estimate and holds still for the camera; then the
-next one. Each track is inspected once.
+The LiDAR maps a room long before the forward camera has looked at everything in it, and a victim is only found
+when the camera sees it. :class:`CameraCoverage` records which occupied map cells have been in the camera's view
+(rays over the map within the field of view and 4 m, stopped at the first occupied cell). After exploration the
+inspector visits (1) every hazard seen only in part (the object cut by the image edge: a biased position) and (2)
+the largest clusters of occupied cells the camera never saw. For each target it picks a viewpoint 1.5-1.8 m away
+with a clear approach (free, low-cost, reachable cells), drives there with the navigator, turns to face the
+target and holds still for the camera. Each target is visited once, and the number of visits is bounded.
 """
 
 from __future__ import annotations
@@ -13,13 +16,64 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from sarbot.core.grid import FREE, OccupancyGrid
+from sarbot.core.grid import FREE, OCCUPIED, OccupancyGrid
 from sarbot.core.messages import Twist
 from sarbot.core.transforms import Pose2D, wrap_angle
 from sarbot.nav.costmap import Costmap
 from sarbot.nav.navigator import Navigator
 from sarbot.nav.planner import reachable, traversal_cost
 from sarbot.perception.fusion import Track
+
+
+class CameraCoverage:
+    """World cells (i, j at the map resolution) of occupied map cells that have been in the camera's view."""
+
+    def __init__(self, hfov_rad: float, range_m: float = 4.0, rays: int = 40) -> None:
+        self.hfov_rad, self.range_m, self.rays = hfov_rad, range_m, rays
+        self.seen: set[tuple[int, int]] = set()
+
+    def mark(self, camera: Pose2D, grid: OccupancyGrid) -> None:
+        res = grid.resolution_m
+        a = camera.theta + np.linspace(-self.hfov_rad / 2, self.hfov_rad / 2, self.rays)
+        t = np.arange(1, int(self.range_m / (res * 0.5))) * res * 0.5
+        x = camera.x + np.outer(np.cos(a), t)
+        y = camera.y + np.outer(np.sin(a), t)
+        i, j = grid.world_to_cell(x, y)
+        inside = grid.in_bounds(i, j)
+        v = np.full(i.shape, -1, dtype=np.int16)
+        v[inside] = grid.data[j[inside], i[inside]]
+        hit = v == OCCUPIED
+        first = np.argmax(hit, axis=1)
+        oi = round(grid.origin_x_m / res)
+        oj = round(grid.origin_y_m / res)
+        for r in np.flatnonzero(hit.any(axis=1)):
+            k = first[r]
+            self.seen.add((int(i[r, k]) + oi, int(j[r, k]) + oj))
+
+    def unseen_clusters(self, grid: OccupancyGrid, min_cells: int = 6) -> list[tuple[float, float, int]]:
+        """Centroids (world) and sizes of 8-connected clusters of occupied cells never seen, largest first.
+        Only cells on an object's surface (next to free space) count: the inside of walls can never be seen."""
+        from scipy import ndimage
+
+        occ = grid.data == OCCUPIED
+        surface = occ & ndimage.binary_dilation(grid.data == FREE, structure=np.ones((3, 3), dtype=bool))
+        res = grid.resolution_m
+        oi, oj = round(grid.origin_x_m / res), round(grid.origin_y_m / res)
+        jj, ii = np.nonzero(surface)
+        unseen = np.array(
+            [(int(ci) + oi, int(cj) + oj) not in self.seen for ci, cj in zip(ii, jj, strict=True)], dtype=np.bool_
+        )
+        mask = np.zeros_like(surface)
+        mask[jj[unseen], ii[unseen]] = True
+        labels, n = ndimage.label(mask, structure=np.ones((3, 3), dtype=bool))
+        out = []
+        for k in range(1, n + 1):
+            cj, ci = np.nonzero(labels == k)
+            if len(ci) >= min_cells:
+                x, y = grid.cell_to_world(ci.mean(), cj.mean())
+                out.append((float(x), float(y), len(ci)))
+        out.sort(key=lambda c: -c[2])
+        return out
 
 
 @dataclass
@@ -29,6 +83,10 @@ class Inspector:
     face_timeout_s: float = 6.0
     hold_s: float = 1.5
     done_tracks: set[int] = field(default_factory=set)
+    done_spots: list[tuple[float, float]] = field(default_factory=list)
+    max_visits: int = 12
+    coverage: CameraCoverage | None = None
+    finished: bool = False
     _target: tuple[float, float] | None = None
     _phase: str = "idle"  # idle -> go -> face -> hold
     _until: float = 0.0
@@ -81,14 +139,36 @@ class Inspector:
                 return Twist()
             self._phase = "idle"
             self.inspected += 1
+        if self.inspected >= self.max_visits:
+            self.finished = True
+            return None
         for t in self.pending(tracks):
             self.done_tracks.add(id(t))
-            target = (float(np.mean(t.xs)), float(np.mean(t.ys)))
-            vp = self.viewpoint(target, grid, costmap, pose)
-            if vp is None:
-                continue
-            self._target = target
-            self._phase = "go"
-            nav.navigate_to(vp, now, pose)
-            return None
+            if self._go((float(np.mean(t.xs)), float(np.mean(t.ys))), grid, costmap, pose, nav, now):
+                return None
+        if self.coverage is not None:
+            for x, y, _ in self.coverage.unseen_clusters(grid):
+                if any(math.hypot(x - a, y - b) < 1.0 for a, b in self.done_spots):
+                    continue
+                self.done_spots.append((x, y))
+                if self._go((x, y), grid, costmap, pose, nav, now):
+                    return None
+        self.finished = True
         return None
+
+    def _go(
+        self,
+        target: tuple[float, float],
+        grid: OccupancyGrid,
+        costmap: Costmap,
+        pose: Pose2D,
+        nav: Navigator,
+        now: float,
+    ) -> bool:
+        vp = self.viewpoint(target, grid, costmap, pose)
+        if vp is None:
+            return False
+        self._target = target
+        self._phase = "go"
+        nav.navigate_to(vp, now, pose)
+        return True

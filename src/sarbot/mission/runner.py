@@ -21,7 +21,7 @@ from sarbot.core.grid import OccupancyGrid
 from sarbot.core.transforms import Pose2D, pose2d_from_se3
 from sarbot.explore.explorer import Explorer
 from sarbot.mission.config import MissionConfig, explorer_params, nav_params, perception_params
-from sarbot.mission.inspect import Inspector
+from sarbot.mission.inspect import CameraCoverage, Inspector
 from sarbot.mission.metrics import CoverageMeter
 from sarbot.nav.costmap import build_costmap
 from sarbot.nav.navigator import GoalStatus, Navigator
@@ -83,7 +83,11 @@ class Mission:
             else None
         )
         self.on_detection = on_detection
-        self.inspector = Inspector()
+        pc = self.cfg.perception
+        self.inspector = Inspector(
+            coverage=CameraCoverage(math.radians(self.cfg.sim.camera.hfov_deg)) if pc.visual_sweep else None,
+            max_visits=pc.max_inspections if pc.inspect_partial or pc.visual_sweep else 0,
+        )
         self.grid: OccupancyGrid | None = None
         self._last_scan = -1.0
         self._scan_xy: np.ndarray | None = None
@@ -122,14 +126,20 @@ class Mission:
         """Inspection still running or still to start (hazards seen only in part)."""
         if self.perception is None:
             return False
-        return self.inspector.active or bool(self.inspector.pending(self.perception.tracker.tracks))
+        return self.inspector.active or not self.inspector.finished
 
     def _look(self) -> None:
         assert self.perception is not None
         t0 = time.process_time()
         image, depth = self.robot.capture()
         obs = self.robot.observe()
-        events = self.perception.process(image, depth, self.pose(obs), obs.scan)
+        pose = self.pose(obs)
+        events = self.perception.process(image, depth, pose, obs.scan)
+        if self.inspector.coverage is not None and self.grid is not None:  # what the camera has seen
+            cam = pose.compose(
+                Pose2D(float(self.robot.base_T_camera[0, 3]), float(self.robot.base_T_camera[1, 3]), 0.0)
+            )
+            self.inspector.coverage.mark(cam, self.grid)
         self.log.cpu_s["perception"] += time.process_time() - t0
         if self.on_detection is not None:
             for e in events:
