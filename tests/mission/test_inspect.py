@@ -29,3 +29,20 @@ def test_only_partially_seen_tracks_are_pending_once() -> None:
     assert insp.pending([seen_whole, partial]) == [partial]
     insp.done_tracks.add(id(partial))
     assert insp.pending([seen_whole, partial]) == []
+
+
+def test_camera_coverage_marks_what_is_in_view() -> None:
+    from sarbot.mission.inspect import CameraCoverage
+
+    data = np.zeros((100, 100), dtype=np.int8)
+    data[:, 90] = 100  # a wall 2 m east of the camera
+    data[:, 10] = 100  # a wall 2 m west, behind it
+    grid = OccupancyGrid(data, 0.05, 0.0, 0.0)
+    cov = CameraCoverage(math.radians(62.0), range_m=4.0)
+    before = cov.unseen_clusters(grid)
+    assert len(before) == 2
+    cov.mark(Pose2D(2.5, 2.5, 0.0), grid)  # looking east
+    after = cov.unseen_clusters(grid)
+    xs = sorted(round(x, 1) for x, _, _ in after)
+    assert xs[0] < 1.0  # the west wall is still unseen
+    assert sum(n for _, _, n in after) < sum(n for _, _, n in before)
