@@ -115,6 +115,9 @@ def test_config_defaults_and_bad_config(tmp_path: Path) -> None:
     res = sarbot("run", "--config", str(bad), "--out", str(tmp_path / "o"))
     assert res.returncode == 2 and "c.yaml: nav.planner_speed: unknown key" in res.stderr
     assert "Traceback" not in res.stderr
+    bad.write_text("nav:\n  planner: teleport\n")
+    res = sarbot("run", "--config", str(bad), "--out", str(tmp_path / "o"))
+    assert res.returncode == 2 and "nav.planner" in res.stderr and "unknown planner" in res.stderr
 
 
 def test_slam_log_cli(tmp_path: Path) -> None:

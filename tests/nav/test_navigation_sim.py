@@ -95,3 +95,35 @@ def test_boxed_into_a_corner() -> None:
     handles, robot, _ = drive(scn, [(5.0, 5.0)], start=start, limit_s=90.0)
     assert handles[0].status is GoalStatus.SUCCEEDED  # type: ignore[attr-defined]
     assert robot.ground_truth().collisions == 0
+
+
+def test_goal_with_a_heading() -> None:
+    scn = load_scenario("warehouse")
+    robot = MujocoRobot(scn, rng=np.random.default_rng(1))
+    slam = SlamNode(base_T_scan=pose2d_from_se3(robot.base_T_scan))
+    nav = Navigator()
+    grid = rasterize(scn)
+    h = nav.navigate_to((1.5, 0.5), 0.0, slam.pose, yaw_rad=-math.pi / 2)
+    last = -1.0
+    while not h.done and robot.time_s < 60:
+        obs = robot.observe()
+        if obs.scan is not None and obs.scan_odometry is not None and obs.scan.stamp_s > last:
+            last = obs.scan.stamp_s
+            slam.process(obs.scan, obs.scan_odometry)
+        robot.command(nav.update(robot.time_s, slam.pose, grid, None))
+        robot.advance(0.1)
+    assert h.status is GoalStatus.SUCCEEDED
+    gt = robot.ground_truth().pose
+    assert abs(math.remainder(gt.theta + math.pi / 2, 2 * math.pi)) < 0.15
+
+
+def test_controller_registry() -> None:
+    from sarbot.nav.controllers import controller_names, make_controller, register_controller
+
+    assert "dwa" in controller_names()
+    with pytest.raises(ValueError, match="unknown controller"):
+        make_controller("teleport")
+    with pytest.raises(ValueError, match="already registered"):
+        register_controller("dwa")(make_controller("dwa"))
+    with pytest.raises(ValueError, match="unknown controller"):
+        Navigator(NavParams(controller="teleport"))

@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
 from sarbot.explore.explorer import ExplorerParams
 from sarbot.nav.dwa import DwaParams
@@ -42,6 +42,8 @@ class DwaConfig(_Model):
 
 class NavConfig(_Model):
     planner: str = "dijkstra"
+    controller: str = "dwa"
+    unknown_is_lethal: bool = False  # plan through unknown space (optimistic, for exploration) or not
     replan_period_s: Pos = 1.0
     goal_tolerance_m: Pos = 0.15
     inflation_radius_m: Pos = 0.8
@@ -51,6 +53,24 @@ class NavConfig(_Model):
     max_recoveries: Annotated[int, Field(ge=0)] = 4
     goal_timeout_s: Pos = 180.0
     dwa: DwaConfig = Field(default_factory=DwaConfig)
+
+    @field_validator("planner")
+    @classmethod
+    def _known_planner(cls, v: str) -> str:
+        from sarbot.nav.planner import planner_names
+
+        if v not in planner_names():
+            raise ValueError(f"unknown planner {v!r}; choose one of {', '.join(planner_names())}")
+        return v
+
+    @field_validator("controller")
+    @classmethod
+    def _known_controller(cls, v: str) -> str:
+        from sarbot.nav.controllers import controller_names
+
+        if v not in controller_names():
+            raise ValueError(f"unknown controller {v!r}; choose one of {', '.join(controller_names())}")
+        return v
 
 
 class ExploreConfig(_Model):
@@ -141,6 +161,8 @@ def nav_params(cfg: MissionConfig) -> NavParams:
     )
     return NavParams(
         planner=n.planner,
+        controller=n.controller,
+        unknown_is_lethal=n.unknown_is_lethal,
         replan_period_s=n.replan_period_s,
         goal_tolerance_m=n.goal_tolerance_m,
         inflation_radius_m=n.inflation_radius_m,

@@ -20,8 +20,9 @@ import numpy.typing as npt
 from sarbot.core.grid import OccupancyGrid
 from sarbot.core.messages import Twist
 from sarbot.core.transforms import Pose2D, wrap_angle
+from sarbot.nav.controllers import make_controller
 from sarbot.nav.costmap import Costmap, build_costmap
-from sarbot.nav.dwa import DwaParams, dwa_step
+from sarbot.nav.dwa import DwaParams
 from sarbot.nav.planner import Path, PlanningError, plan
 
 FloatArray = npt.NDArray[np.float64]
@@ -42,6 +43,7 @@ class GoalHandle:
     status: GoalStatus = GoalStatus.ACTIVE
     reason: str = ""
     recoveries: int = 0
+    yaw_rad: float | None = None  # optional final heading
 
     @property
     def done(self) -> bool:
@@ -53,6 +55,8 @@ class NavParams:
     planner: str = "dijkstra"
     replan_period_s: float = 1.0
     goal_tolerance_m: float = 0.15
+    yaw_tolerance_rad: float = 0.1
+    controller: str = "dwa"  # local planner, by name (see nav.controllers)
     goal_snap_m: float = 0.6
     inscribed_radius_m: float = 0.23  # the footprint's covering circle (0.21 m, see DwaParams) + 2 cm for the grid
     plan_max_cost: int = 220  # the planner keeps out of cells at or above this cost (about 3.5 cm more margin)
@@ -113,12 +117,17 @@ class Navigator:
         self._v = self._w = 0.0
         self._clear_scan = False
         self._scan_xy: FloatArray | None = None
+        self._aligning = False
+        self._controller = make_controller(self.p.controller)
 
     # --- goals ----------------------------------------------------------------------------------------------
-    def navigate_to(self, goal_xy: tuple[float, float], now_s: float, pose: Pose2D) -> GoalHandle:
+    def navigate_to(
+        self, goal_xy: tuple[float, float], now_s: float, pose: Pose2D, yaw_rad: float | None = None
+    ) -> GoalHandle:
+        """Start a goal (cancelling a running one); with ``yaw_rad`` the robot also turns to that heading."""
         if self.goal is not None and not self.goal.done:
             self._finish(GoalStatus.CANCELLED, "preempted by a new goal")
-        self.goal = GoalHandle(next(self._ids), goal_xy, now_s)
+        self.goal = GoalHandle(next(self._ids), goal_xy, now_s, yaw_rad=yaw_rad)
         self.stats.goals_sent += 1
         self.stats.goal_distance_sum_m += math.hypot(goal_xy[0] - pose.x, goal_xy[1] - pose.y)
         self.path = None
@@ -145,6 +154,7 @@ class Navigator:
             self.stats.goals_cancelled += 1
         self.path = None
         self._recovery = None
+        self._aligning = False
 
     # --- the control loop -----------------------------------------------------------------------------------
     def update(self, now_s: float, pose: Pose2D, grid: OccupancyGrid, scan_xy: FloatArray | None) -> Twist:
@@ -153,10 +163,18 @@ class Navigator:
         g = self.goal
         if g is None or g.done:
             return self._out(0.0, 0.0)
-        if math.hypot(g.goal_xy[0] - pose.x, g.goal_xy[1] - pose.y) <= self.p.goal_tolerance_m or (
+        at_xy = math.hypot(g.goal_xy[0] - pose.x, g.goal_xy[1] - pose.y) <= self.p.goal_tolerance_m or (
             self.path is not None
             and math.hypot(self.path.goal_xy[0] - pose.x, self.path.goal_xy[1] - pose.y) <= self.p.goal_tolerance_m
-        ):
+        )
+        if at_xy or self._aligning:
+            # goal checker: position first, then (if asked) the heading, turning in place
+            self._aligning = g.yaw_rad is not None
+            if g.yaw_rad is not None:
+                err = wrap_angle(g.yaw_rad - pose.theta)
+                if abs(err) > self.p.yaw_tolerance_rad:
+                    return self._out(0.0, max(-self.p.spin_speed_radps, min(self.p.spin_speed_radps, 2.0 * err)))
+            self._aligning = False
             self._finish(GoalStatus.SUCCEEDED)
             return self._out(0.0, 0.0)
         if now_s - g.sent_s > self.p.goal_timeout_s:
@@ -168,12 +186,12 @@ class Navigator:
         if due and not self._replan(now_s, pose, grid, scan_xy):
             return self._start_recovery(now_s, pose, "planning")
         assert self.path is not None and self.costmap is not None
-        result = dwa_step(pose, self._v, self._w, self.path.points_xy, self.costmap, scan_xy, self.p.dwa)
+        result = self._controller(pose, self._v, self._w, self.path.points_xy, self.costmap, scan_xy, self.p.dwa)
         if not result.valid:
             # replan with the current obstacles before giving up on this path
             if not self._replan(now_s, pose, grid, scan_xy):
                 return self._start_recovery(now_s, pose, "planning")
-            result = dwa_step(pose, self._v, self._w, self.path.points_xy, self.costmap, scan_xy, self.p.dwa)
+            result = self._controller(pose, self._v, self._w, self.path.points_xy, self.costmap, scan_xy, self.p.dwa)
             if not result.valid:
                 return self._start_recovery(now_s, pose, "blocked")
         # progress check
