@@ -303,7 +303,3 @@ class Navigator:
     @property
     def recovering(self) -> bool:
         return self._recovery is not None
-
-
-def heading_error(pose: Pose2D, target_xy: tuple[float, float]) -> float:
-    return wrap_angle(math.atan2(target_xy[1] - pose.y, target_xy[0] - pose.x) - pose.theta)

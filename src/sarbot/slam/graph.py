@@ -101,10 +101,6 @@ class PoseGraph:
             est = self._isam.calculateEstimate()
             self._poses = [_pose(est.atPose2(k)) for k in range(len(self._poses))]
 
-    def marginal_covariance(self, k: int) -> FloatArray:
-        """3x3 marginal covariance of node ``k`` in its own (body) frame, as GTSAM defines it for Pose2."""
-        return np.asarray(self._isam.marginalCovariance(k), dtype=np.float64)
-
     def loop_closures(self) -> int:
         return sum(1 for e in self.edges if e.kind == "loop")
 

@@ -15,7 +15,6 @@ from sarbot.core.atomic import atomic_write_json
 from sarbot.core.grid import write_map
 from sarbot.core.messages import Odometry
 from sarbot.core.trajectory import write_tum
-from sarbot.core.transforms import Pose2D
 from sarbot.slam.carmen import OdometryNoise, read_carmen, synthesize_odometry
 from sarbot.slam.config import SlamConfig
 from sarbot.slam.metrics import ate, rpe
@@ -109,7 +108,3 @@ def run_carmen(
     slam.graph.write_g2o(out_dir / "graph.g2o")
     atomic_write_json(out_dir / "metrics.json", metrics)
     return metrics
-
-
-def keyframe_reference(poses: list[Pose2D], index: list[int]) -> list[Pose2D]:
-    return [poses[k] for k in index]
