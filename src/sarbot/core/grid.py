@@ -27,6 +27,24 @@ UNKNOWN = np.int8(-1)
 Int8Grid = npt.NDArray[np.int8]
 
 
+def world_to_cell(
+    x_m: npt.ArrayLike, y_m: npt.ArrayLike, origin_x_m: float, origin_y_m: float, resolution_m: float
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:
+    """(i, j) of the cell containing each world point, for a grid with that origin and resolution."""
+    i = np.floor((np.asarray(x_m, dtype=np.float64) - origin_x_m) / resolution_m).astype(np.int64)
+    j = np.floor((np.asarray(y_m, dtype=np.float64) - origin_y_m) / resolution_m).astype(np.int64)
+    return i, j
+
+
+def cell_to_world(
+    i: npt.ArrayLike, j: npt.ArrayLike, origin_x_m: float, origin_y_m: float, resolution_m: float
+) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+    """World coordinates of cell centres: origin + (index + 0.5) r."""
+    x = origin_x_m + (np.asarray(i, dtype=np.float64) + 0.5) * resolution_m
+    y = origin_y_m + (np.asarray(j, dtype=np.float64) + 0.5) * resolution_m
+    return x, y
+
+
 class MapFormatError(ValueError):
     """A map file that cannot be read; the message names the file."""
 
@@ -53,17 +71,13 @@ class OccupancyGrid:
 
     def world_to_cell(self, x_m: npt.ArrayLike, y_m: npt.ArrayLike) -> tuple[npt.NDArray[np.int64], ...]:
         """(i, j) of the cell containing each point (may be outside the grid)."""
-        i = np.floor((np.asarray(x_m, dtype=np.float64) - self.origin_x_m) / self.resolution_m).astype(np.int64)
-        j = np.floor((np.asarray(y_m, dtype=np.float64) - self.origin_y_m) / self.resolution_m).astype(np.int64)
-        return i, j
+        return world_to_cell(x_m, y_m, self.origin_x_m, self.origin_y_m, self.resolution_m)
 
     def cell_to_world(
         self, i: npt.ArrayLike, j: npt.ArrayLike
     ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
         """World coordinates of cell centres (the +0.5 convention)."""
-        x = self.origin_x_m + (np.asarray(i, dtype=np.float64) + 0.5) * self.resolution_m
-        y = self.origin_y_m + (np.asarray(j, dtype=np.float64) + 0.5) * self.resolution_m
-        return x, y
+        return cell_to_world(i, j, self.origin_x_m, self.origin_y_m, self.resolution_m)
 
     def in_bounds(self, i: npt.ArrayLike, j: npt.ArrayLike) -> npt.NDArray[np.bool_]:
         ii, jj = np.asarray(i), np.asarray(j)

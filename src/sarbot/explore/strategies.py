@@ -13,7 +13,6 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -22,6 +21,7 @@ from scipy import signal
 from skimage.graph import MCP_Geometric
 
 from sarbot.core.grid import FREE, UNKNOWN, OccupancyGrid
+from sarbot.core.registry import Registry
 from sarbot.core.transforms import Pose2D, wrap_angles
 from sarbot.explore.frontier import Cluster, find_frontiers, to_world, visible_unknown_m2
 from sarbot.nav.costmap import Costmap
@@ -71,10 +71,6 @@ class Context:
         )
 
 
-Strategy = Callable[[Context], Goal | None]
-_STRATEGIES: dict[str, type[StrategyBase]] = {}
-
-
 class StrategyBase:
     """One method: :meth:`choose` returns the next goal or None (nothing left to explore)."""
 
@@ -82,24 +78,13 @@ class StrategyBase:
         raise NotImplementedError
 
 
-def register_strategy(name: str) -> Callable[[type[StrategyBase]], type[StrategyBase]]:
-    def deco(cls: type[StrategyBase]) -> type[StrategyBase]:
-        if name in _STRATEGIES:
-            raise ValueError(f"strategy {name!r} is already registered")
-        _STRATEGIES[name] = cls
-        return cls
-
-    return deco
-
-
-def strategy_names() -> list[str]:
-    return sorted(_STRATEGIES)
+_STRATEGIES: Registry[type[StrategyBase]] = Registry("strategy")
+register_strategy = _STRATEGIES.register
+strategy_names = _STRATEGIES.names
 
 
 def make_strategy(name: str) -> StrategyBase:
-    if name not in _STRATEGIES:
-        raise ValueError(f"unknown strategy {name!r}; choose one of {', '.join(strategy_names())}")
-    return _STRATEGIES[name]()
+    return _STRATEGIES.get(name)()
 
 
 @register_strategy("largest")

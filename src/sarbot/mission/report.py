@@ -52,6 +52,16 @@ def write_outputs(
     if truth:
         last = truth[-1][1]
         draw_robot(img, grid, 2, last.x, last.y, last.theta, (30, 160, 30))
+    hazards = (extra or {}).get("hazards", [])
+    draw_markers(
+        img,
+        grid,
+        2,
+        [(h["x"], h["y"]) for h in hazards],
+        (255, 0, 255),
+        radius_px=4,
+        labels=[h["kind"][0].upper() for h in hazards],
+    )
     save_png(out_dir / "map.png", img)
     atomic_write_text(out_dir / "scenario.yaml", yaml.safe_dump(scenario.model_dump(mode="json"), sort_keys=False))
     atomic_write_text(out_dir / "config.yaml", yaml.safe_dump(config, sort_keys=False))
@@ -88,31 +98,7 @@ def write_outputs(
     report["navigation"] |= navigation
     report["hazard_summary"]["fire"]["truth"] = len(scenario.fires)
     report["hazard_summary"]["victim"]["truth"] = len(scenario.victims)
-    hazards = (extra or {}).get("hazards", [])
-    draw_markers(
-        img,
-        grid,
-        2,
-        [(h["x"], h["y"]) for h in hazards],
-        (255, 0, 255),
-        radius_px=4,
-        labels=[h["kind"][0].upper() for h in hazards],
-    )
-    if hazards:
-        save_png(out_dir / "map.png", img)
     report["resources"] = {"peak_rss_mb": round(peak_rss_mb(), 1), "cpu_s": {k: round(v, 3) for k, v in cpu_s.items()}}
     report |= extra or {}
-    hazards = report.get("hazards", [])
-    if hazards:
-        draw_markers(
-            img,
-            grid,
-            2,
-            [(h["x"], h["y"]) for h in hazards],
-            (255, 0, 255),
-            radius_px=4,
-            labels=[h["kind"][0].upper() for h in hazards],
-        )
-        save_png(out_dir / "map.png", img)
     atomic_write_json(out_dir / "report.json", report)
     return report

@@ -9,6 +9,7 @@ from collections.abc import Callable
 import numpy as np
 import numpy.typing as npt
 
+from sarbot.core.registry import Registry
 from sarbot.core.transforms import Pose2D
 from sarbot.nav.costmap import Costmap
 from sarbot.nav.dwa import DwaParams, DwaResult, dwa_step
@@ -16,27 +17,9 @@ from sarbot.nav.dwa import DwaParams, DwaResult, dwa_step
 Controller = Callable[
     [Pose2D, float, float, npt.NDArray[np.float64], Costmap, npt.NDArray[np.float64] | None, DwaParams], DwaResult
 ]
-_CONTROLLERS: dict[str, Controller] = {}
-
-
-def register_controller(name: str) -> Callable[[Controller], Controller]:
-    def deco(fn: Controller) -> Controller:
-        if name in _CONTROLLERS:
-            raise ValueError(f"controller {name!r} is already registered")
-        _CONTROLLERS[name] = fn
-        return fn
-
-    return deco
-
-
-def controller_names() -> list[str]:
-    return sorted(_CONTROLLERS)
-
-
-def make_controller(name: str) -> Controller:
-    if name not in _CONTROLLERS:
-        raise ValueError(f"unknown controller {name!r}; choose one of {', '.join(controller_names())}")
-    return _CONTROLLERS[name]
-
+_CONTROLLERS: Registry[Controller] = Registry("controller")
+register_controller = _CONTROLLERS.register
+controller_names = _CONTROLLERS.names
+make_controller = _CONTROLLERS.get
 
 register_controller("dwa")(dwa_step)

@@ -14,7 +14,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy import ndimage
 
-from sarbot.core.grid import OCCUPIED, UNKNOWN, OccupancyGrid
+from sarbot.core.grid import OCCUPIED, UNKNOWN, OccupancyGrid, cell_to_world, world_to_cell
 
 LETHAL = np.uint8(254)
 INSCRIBED = np.uint8(253)
@@ -57,16 +57,12 @@ class Costmap:
         return (int(self.costs.shape[0]), int(self.costs.shape[1]))
 
     def world_to_cell(self, x: npt.ArrayLike, y: npt.ArrayLike) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:
-        i = np.floor((np.asarray(x, dtype=np.float64) - self.origin_x_m) / self.resolution_m).astype(np.int64)
-        j = np.floor((np.asarray(y, dtype=np.float64) - self.origin_y_m) / self.resolution_m).astype(np.int64)
-        return i, j
+        return world_to_cell(x, y, self.origin_x_m, self.origin_y_m, self.resolution_m)
 
     def cell_to_world(
         self, i: npt.ArrayLike, j: npt.ArrayLike
     ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
-        x = self.origin_x_m + (np.asarray(i, dtype=np.float64) + 0.5) * self.resolution_m
-        y = self.origin_y_m + (np.asarray(j, dtype=np.float64) + 0.5) * self.resolution_m
-        return x, y
+        return cell_to_world(i, j, self.origin_x_m, self.origin_y_m, self.resolution_m)
 
     def cost_at(self, x: npt.ArrayLike, y: npt.ArrayLike, outside: int = int(LETHAL)) -> npt.NDArray[np.uint8]:
         """Cost at world points (``outside`` beyond the grid)."""

@@ -22,6 +22,7 @@ import numpy.typing as npt
 from scipy import ndimage
 from skimage.graph import MCP_Geometric
 
+from sarbot.core.registry import Registry
 from sarbot.nav.costmap import INSCRIBED, MAX_NON_OBSTACLE, Costmap
 
 
@@ -44,21 +45,9 @@ class Path:
 
 Cell = tuple[int, int]  # (j, i): row, column
 PlannerFn = Callable[[npt.NDArray[np.float64], Cell, Cell], list[Cell]]
-_PLANNERS: dict[str, PlannerFn] = {}
-
-
-def register_planner(name: str) -> Callable[[PlannerFn], PlannerFn]:
-    def deco(fn: PlannerFn) -> PlannerFn:
-        if name in _PLANNERS:
-            raise ValueError(f"planner {name!r} is already registered")
-        _PLANNERS[name] = fn
-        return fn
-
-    return deco
-
-
-def planner_names() -> list[str]:
-    return sorted(_PLANNERS)
+_PLANNERS: Registry[PlannerFn] = Registry("planner")
+register_planner = _PLANNERS.register
+planner_names = _PLANNERS.names
 
 
 def traversal_cost(costmap: Costmap, cost_weight: float, max_cost: int = int(INSCRIBED)) -> npt.NDArray[np.float64]:
@@ -172,7 +161,7 @@ def plan(
     reach = reachable(cost, start)
     if not reach[goal]:
         raise PlanningError(f"goal ({goal_xy[0]:.2f}, {goal_xy[1]:.2f}) is not reachable from the start")
-    cells = _PLANNERS[planner](cost, start, goal)
+    cells = _PLANNERS.get(planner)(cost, start, goal)
     if not cells:
         raise PlanningError(f"goal ({goal_xy[0]:.2f}, {goal_xy[1]:.2f}) is not reachable from the start")
     jj = np.array([c[0] for c in cells])
