@@ -12,7 +12,7 @@ from pathlib import Path
 from typing import Annotated, Any, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, field_validator
 
 from sarbot.explore.explorer import ExplorerParams
 from sarbot.nav.dwa import DwaParams
@@ -54,22 +54,15 @@ class NavConfig(_Model):
     goal_timeout_s: Pos = 180.0
     dwa: DwaConfig = Field(default_factory=DwaConfig)
 
-    @field_validator("planner")
+    @field_validator("planner", "controller")
     @classmethod
-    def _known_planner(cls, v: str) -> str:
+    def _registered(cls, v: str, info: ValidationInfo) -> str:
+        from sarbot.nav.controllers import controller_names
         from sarbot.nav.planner import planner_names
 
-        if v not in planner_names():
-            raise ValueError(f"unknown planner {v!r}; choose one of {', '.join(planner_names())}")
-        return v
-
-    @field_validator("controller")
-    @classmethod
-    def _known_controller(cls, v: str) -> str:
-        from sarbot.nav.controllers import controller_names
-
-        if v not in controller_names():
-            raise ValueError(f"unknown controller {v!r}; choose one of {', '.join(controller_names())}")
+        names = planner_names() if info.field_name == "planner" else controller_names()
+        if v not in names:
+            raise ValueError(f"unknown {info.field_name} {v!r}; choose one of {', '.join(names)}")
         return v
 
 
