@@ -13,6 +13,7 @@ from rich.console import Console
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
+from sarbot.cli_detector import register as register_detector_commands
 from sarbot.core.grid import MapFormatError
 from sarbot.world.scenario import ScenarioError, builtin_names, load_scenario
 
@@ -335,6 +336,9 @@ def scenarios() -> None:
             f"{name:10s} {s.size[0]:g} x {s.size[1]:g} m, {len(s.walls)} walls, "
             f"{len(s.obstacles)} obstacles, {len(s.fires)} fires, {len(s.victims)} victims"
         )
+
+
+register_detector_commands(app)
 
 
 def main() -> None:

@@ -73,6 +73,12 @@ class ExploreConfig(_Model):
     return_to_start: bool = False
 
 
+class YoloConfig(_Model):
+    model: str | None = None  # path to a YOLOv8 ONNX model; None: the one shipped in the package
+    conf_threshold: Annotated[float, Field(gt=0, lt=1)] = 0.35
+    threads: Annotated[int, Field(ge=1, le=64)] = 1
+
+
 class PerceptionConfig(_Model):
     enabled: bool = True
     camera_hz: Pos = 2.0
@@ -87,6 +93,17 @@ class PerceptionConfig(_Model):
     inspect_partial: bool = True  # after exploration, look again at hazards seen only in part
     visual_sweep: bool = False  # then visit the largest object surfaces the camera never saw (slow: off)
     max_inspections: Annotated[int, Field(ge=0)] = 12
+    fire_detector: str = "hsv"  # "yolo" (the shipped YOLOv8n ONNX model) or "hsv" (paper-mode colour rule)
+    yolo: YoloConfig = Field(default_factory=YoloConfig)
+
+    @field_validator("fire_detector")
+    @classmethod
+    def _known_detector(cls, v: str) -> str:
+        from sarbot.perception.fire import fire_detector_names
+
+        if v not in fire_detector_names():
+            raise ValueError(f"unknown fire detector {v!r}; choose one of {', '.join(fire_detector_names())}")
+        return v
 
 
 class RatesConfig(_Model):
@@ -191,6 +208,10 @@ def perception_params(cfg: MissionConfig) -> PerceptionParams:
         max_range_m=p.max_range_m,
         gate_m=p.gate_m,
         min_views=p.min_views,
+        fire_detector=p.fire_detector,
+        yolo_model=p.yolo.model,
+        yolo_conf=p.yolo.conf_threshold,
+        yolo_threads=p.yolo.threads,
     )
 
 

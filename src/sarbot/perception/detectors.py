@@ -26,7 +26,7 @@ class BlobParams:
     close_px: int = 5
 
 
-def _valid(rgb: npt.NDArray[np.uint8]) -> bool:
+def valid_frame(rgb: npt.NDArray[np.uint8]) -> bool:
     return rgb.ndim == 3 and rgb.shape[2] == 3 and rgb.dtype == np.uint8 and rgb.shape[0] >= 8 and rgb.shape[1] >= 8
 
 
@@ -65,7 +65,7 @@ def detect_victims(
     rgb: npt.NDArray[np.uint8], params: BlobParams | None = None, stamp_s: float = 0.0
 ) -> list[Detection]:
     """Every blue blob in the reference's HSV range; its pixel area is the reference's "confidence"."""
-    if not _valid(rgb):
+    if not valid_frame(rgb):
         return []
     return blobs(victim_mask(rgb), "victim", params or BlobParams(), stamp_s)
 
@@ -82,7 +82,7 @@ def fire_mask(rgb: npt.NDArray[np.uint8]) -> npt.NDArray[np.uint8]:
 def detect_fire_hsv(
     rgb: npt.NDArray[np.uint8], params: BlobParams | None = None, stamp_s: float = 0.0
 ) -> list[Detection]:
-    if not _valid(rgb):
+    if not valid_frame(rgb):
         return []
     # flame bands of different colours come apart in the mask: a wide closing joins one fire's pieces
     p = params or BlobParams(min_area_px=300)

@@ -4,6 +4,10 @@ Each estimate joins the nearest track of its kind within a gate (else starts a t
 the mean of its views (the reference's step 6) or, by default, a robust one: the median of its views once it
 has three; views of the whole object outrank partial ones. A track is reported once it has ``min_views`` views,
 so a single spurious detection is not a report.
+
+Bearing-only estimates (smoke: the depth camera and the LiDAR see through it) carry their viewing ray; such a
+track is placed by the least-squares intersection of its rays (:mod:`sarbot.perception.triangulate`) once they
+are far enough apart, and a new ray joins the track it passes closest to.
 """
 
 from __future__ import annotations
@@ -15,6 +19,7 @@ import numpy as np
 
 from sarbot.core.messages import Hazard
 from sarbot.perception.localize import Estimate
+from sarbot.perception.triangulate import intersect_rays, ray_distance
 
 
 @dataclass
@@ -23,9 +28,21 @@ class Track:
     xs: list[float] = field(default_factory=list)
     ys: list[float] = field(default_factory=list)
     whole: list[bool] = field(default_factory=list)  # the object was seen whole (not cut by the image edge)
+    rays: list[tuple[float, float, float, float]] = field(default_factory=list)  # bearing-only: ox, oy, dx, dy
+
+    def triangulated(self) -> tuple[float, float] | None:
+        if len(self.rays) < 2:
+            return None
+        r = np.asarray(self.rays)
+        hit = intersect_rays(r[:, :2], r[:, 2:])
+        return None if hit is None else (float(hit[0][0]), float(hit[0][1]))
 
     def position(self, robust: bool) -> tuple[float, float]:
-        """Median (robust, from 3 views) or mean of the views; of the whole views only, once there are any."""
+        """Median (robust, from 3 views) or mean of the views; of the whole views only, once there are any.
+        Bearing-only tracks: the rays' intersection once it is observable."""
+        tri = self.triangulated()
+        if tri is not None:
+            return tri
         use = [k for k, w in enumerate(self.whole) if w] or list(range(len(self.xs)))
         xs, ys = [self.xs[k] for k in use], [self.ys[k] for k in use]
         if robust and len(xs) >= 3:
@@ -44,7 +61,11 @@ class HazardTracker:
             if t.kind != e.kind:
                 continue
             x, y = t.position(self.robust)
-            d = math.hypot(e.x_m - x, e.y_m - y)
+            if e.origin_xy is not None and t.rays:
+                ray = (e.x_m - e.origin_xy[0], e.y_m - e.origin_xy[1])
+                d = ray_distance(np.array([x, y]), np.asarray(e.origin_xy), np.asarray(ray))
+            else:
+                d = math.hypot(e.x_m - x, e.y_m - y)
             if d < best_d:
                 best, best_d = t, d
         if best is None or best_d > self.gate_m:
@@ -53,6 +74,11 @@ class HazardTracker:
         best.xs.append(e.x_m)
         best.ys.append(e.y_m)
         best.whole.append(whole)
+        if e.source == "bearing" and e.origin_xy is not None:
+            ox, oy = e.origin_xy
+            n = math.hypot(e.x_m - ox, e.y_m - oy)
+            if n > 1e-9:
+                best.rays.append((ox, oy, (e.x_m - ox) / n, (e.y_m - oy) / n))
         return best
 
     def hazards(self) -> list[Hazard]:
@@ -60,6 +86,8 @@ class HazardTracker:
         for t in self.tracks:
             if len(t.xs) >= self.min_views:
                 x, y = t.position(self.robust)
+                if t.rays and t.triangulated() is None:
+                    continue  # bearing-only and not yet observable: no position to report
                 cov = np.cov(np.stack([t.xs, t.ys])) if len(t.xs) > 1 else np.full((2, 2), np.nan)
                 out.append(Hazard(t.kind, x, y, len(t.xs), np.asarray(cov, dtype=np.float64)))  # type: ignore[arg-type]
         return out

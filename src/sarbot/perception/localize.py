@@ -22,7 +22,7 @@ from sarbot.core.messages import Detection, LaserScan
 from sarbot.core.transforms import Pose2D, se3_from_pose2d, transform_points3, wrap_angle
 
 FloatArray = npt.NDArray[np.float64]
-RangeSource = Literal["depth", "lidar", "constant"]
+RangeSource = Literal["depth", "lidar", "constant", "bearing"]
 
 
 def bearing(u_px: float, width_px: int, hfov_rad: float, yaw_rad: float) -> float:
@@ -45,6 +45,7 @@ class Estimate:
     range_m: float
     bearing_rad: float
     source: RangeSource
+    origin_xy: tuple[float, float] | None = None  # the camera's position (map frame), for bearing-only fusion
 
 
 def depth_range(

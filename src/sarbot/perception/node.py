@@ -11,7 +11,8 @@ import numpy.typing as npt
 
 from sarbot.core.messages import DepthImage, Detection, Hazard, Image, LaserScan
 from sarbot.core.transforms import Pose2D, wrap_angle
-from sarbot.perception.detectors import BlobParams, detect_fire_hsv, detect_victims, fire_mask, victim_mask
+from sarbot.perception.detectors import BlobParams, detect_victims, fire_mask, valid_frame, victim_mask
+from sarbot.perception.fire import FireDetector, FireDetectorParams, make_fire_detector
 from sarbot.perception.fusion import HazardTracker
 from sarbot.perception.localize import (
     Estimate,
@@ -38,6 +39,11 @@ class PerceptionParams:
     gate_m: float = 0.8
     min_views: int = 2
     min_width_fraction: float = 0.6  # of the object's expected width in pixels at the measured range
+    fire_detector: str = "hsv"  # registry name: "yolo" (the shipped YOLOv8n model) or "hsv" (paper-mode fallback)
+    yolo_model: str | None = None  # None: the model shipped in the package
+    yolo_conf: float = 0.35
+    yolo_threads: int = 1
+    smoke_nominal_range_m: float = 2.0  # provisional point on a smoke ray until two rays triangulate it
 
 
 @dataclass(frozen=True, slots=True)
@@ -51,8 +57,18 @@ class DetectionEvent:
 
 
 class PerceptionNode:
-    def __init__(self, params: PerceptionParams, base_T_cam: FloatArray, base_T_scan: Pose2D) -> None:
+    def __init__(
+        self,
+        params: PerceptionParams,
+        base_T_cam: FloatArray,
+        base_T_scan: Pose2D,
+        fire_detector: FireDetector | None = None,
+    ) -> None:
         self.p = params
+        self.fire_detector = fire_detector or make_fire_detector(
+            params.fire_detector,
+            FireDetectorParams(params.min_area_px, params.yolo_model, params.yolo_conf, threads=params.yolo_threads),
+        )
         self.base_T_cam = base_T_cam
         self.base_T_scan = base_T_scan
         self.tracker = HazardTracker(params.gate_m, params.min_views)
@@ -66,19 +82,25 @@ class PerceptionNode:
         rgb = image.rgb
         blob = BlobParams(min_area_px=self.p.min_area_px)
         events = []
+        hot = self.fire_detector.detect(rgb, image.stamp_s) if valid_frame(rgb) else []
         for kind, dets, mask_fn, radius in (
             ("victim", detect_victims(rgb, blob, image.stamp_s), victim_mask, self.p.victim_radius_m),
-            ("fire", detect_fire_hsv(rgb, blob, image.stamp_s), fire_mask, self.p.fire_half_size_m),
+            ("fire", [d for d in hot if d.kind == "fire"], fire_mask, self.p.fire_half_size_m),
+            ("smoke", [d for d in hot if d.kind == "smoke"], None, 0.0),
         ):
             if not dets:
                 continue
-            mask = mask_fn(rgb) > 0
+            mask = mask_fn(rgb) > 0 if mask_fn is not None else None
             for det in dets:
                 x0, _, x1, _ = det.box_px
                 if x0 <= self.p.edge_margin_px or x1 >= image.width_px - self.p.edge_margin_px:
                     continue
-                est = self._place(det, image, depth, mask, pose, scan, radius)
-                if est is None or est.range_m > self.p.max_range_m:
+                if kind == "smoke":
+                    est: Estimate | None = self._bearing_only(det, image, pose)
+                else:
+                    assert mask is not None
+                    est = self._place(det, image, depth, _object_mask(mask, det), pose, scan, radius)
+                if est is None or (kind != "smoke" and est.range_m > self.p.max_range_m):
                     continue
                 self.detections[kind] += 1
                 self.tracker.add(est, whole=self._whole(det, image, est, radius))
@@ -141,10 +163,20 @@ class PerceptionNode:
         e = localize_lidar(pose, self.base_T_scan, b_scan, lr, radius)
         return Estimate(det.kind, e.x_m, e.y_m, e.range_m, e.bearing_rad, "lidar")
 
+    def _bearing_only(self, det: Detection, image: Image, pose: Pose2D) -> Estimate:
+        """A ray through the box centre from the camera, with a provisional point at a nominal range."""
+        dx, dy = self._ray_dir_map(det, image, pose)
+        n = math.hypot(dx, dy)
+        cam = pose.compose(Pose2D(float(self.base_T_cam[0, 3]), float(self.base_T_cam[1, 3]), 0.0))
+        r = self.p.smoke_nominal_range_m
+        return Estimate(
+            det.kind, cam.x + r * dx / n, cam.y + r * dy / n, r, math.atan2(dy, dx), "bearing", (cam.x, cam.y)
+        )
+
     def _whole(self, det: Detection, image: Image, est: Estimate, radius: float) -> bool:
         """Is the blob about as wide as the object at that range? A sliver (a fire box half out of view, a victim
         behind a corner) has a biased centroid: the fusion uses such views only while it has no whole one."""
-        if est.source == "constant" or radius <= 0:
+        if est.source in ("constant", "bearing") or radius <= 0:
             return True
         f = (image.width_px / 2.0) / math.tan(image.hfov_rad / 2.0)
         expected = f * 2.0 * radius / max(est.range_m, 0.1)
@@ -162,6 +194,20 @@ class PerceptionNode:
         return self.tracker.hazards()
 
 
+def _object_mask(colour: npt.NDArray[np.bool_], det: Detection) -> npt.NDArray[np.bool_]:
+    """The detection's pixels for its depth: the colour mask inside its box when the mask covers enough of it
+    (an HSV blob, or a learned box around a flame-coloured face), else the box's central part (a learned box
+    around something the colour rule misses; its rim holds background)."""
+    x0, y0, x1, y1 = det.box_px
+    inside = colour[y0:y1, x0:x1]
+    if inside.size and inside.mean() >= 0.15:
+        return colour
+    m = np.zeros_like(colour)
+    w, h = x1 - x0, y1 - y0
+    m[y0 + h // 4 : y1 - h // 4, x0 + w // 4 : x1 - w // 4] = True
+    return m
+
+
 def summary_lines(e: DetectionEvent) -> list[str]:
     """The reference's DETECTION SUMMARY block for one event."""
     kind = e.detection.kind.upper()
@@ -171,11 +217,17 @@ def summary_lines(e: DetectionEvent) -> list[str]:
         f"*** {kind} DETECTED! ***",
         f"Robot pose: X={p.x:.2f} Y={p.y:.2f} yaw={math.degrees(p.theta):.1f} deg",
         f"Estimated position: X={e.estimate.x_m:.2f} Y={e.estimate.y_m:.2f} "
-        f"(range {e.estimate.range_m:.2f} m from {e.estimate.source})",
+        + (
+            "(bearing only: placed where the views' rays cross)"
+            if e.estimate.source == "bearing"
+            else f"(range {e.estimate.range_m:.2f} m from {e.estimate.source})"
+        ),
         f"Confidence: {e.detection.area_px} px",
         f"Total {e.detection.kind} detections: {e.total_of_kind}",
     ]
-    for k in ("fire", "victim"):
+    for k, label in (("fire", "Fire"), ("victim", "Human"), ("smoke", "Smoke")):
         locs = [f"({h.x_m:.2f}, {h.y_m:.2f})" for h in e.hazards if h.kind == k]
-        lines.append(f"{'Fire' if k == 'fire' else 'Human'} locations: {', '.join(locs) if locs else 'none yet'}")
+        if k == "smoke" and not locs and e.detection.kind != "smoke":
+            continue  # the reference's block lists fires and humans; smoke only once there is some
+        lines.append(f"{label} locations: {', '.join(locs) if locs else 'none yet'}")
     return lines

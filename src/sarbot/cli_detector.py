@@ -1,0 +1,205 @@
+"""Detector commands of the ``sarbot`` CLI: ``make-dataset``, ``train-detector`` (optional ``train`` extra) and
+``eval-detector``. Registered on the main app by :func:`register`."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.console import Console
+from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+console = Console()
+err_console = Console(stderr=True)
+
+
+def _fail(message: str) -> None:
+    err_console.print(f"[bold red]error:[/] {message}", highlight=False, soft_wrap=True)
+    raise typer.Exit(2)
+
+
+def _bar() -> Progress:
+    return Progress(
+        TextColumn("[progress.description]{task.description}"),
+        BarColumn(),
+        MofNCompleteColumn(),
+        TimeElapsedColumn(),
+        console=console,
+    )
+
+
+def make_dataset_cmd(
+    out: Annotated[Path, typer.Option(help="output folder (images/, labels/, data.yaml)")],
+    images: Annotated[int, typer.Option(min=1, help="number of images")] = 2000,
+    per_scene: Annotated[int, typer.Option("--per-scene", min=1, help="images per scene")] = 50,
+    val_fraction: Annotated[float, typer.Option(min=0.0, max=0.9, help="share of scenes held back")] = 0.2,
+    seed: Annotated[int, typer.Option(help="seed of scenes, poses, lighting and noise")] = 2026,
+) -> None:
+    """Render labelled fire/smoke images from the simulator in YOLO format (boxes from the segmentation)."""
+    import numpy as np
+
+    from sarbot.sim.camera import RenderError
+    from sarbot.sim.dataset import DatasetSpec, make_dataset
+
+    if (out / "data.yaml").exists():
+        _fail(f"{out}: already holds a dataset (data.yaml); choose another --out")
+    spec = DatasetSpec(images=images, images_per_scene=per_scene, val_fraction=val_fraction)
+    with _bar() as bar:
+        task = bar.add_task("rendering", total=images)
+        try:
+            counts = make_dataset(out, spec, np.random.default_rng(seed), lambda k, n: bar.update(task, completed=k))
+        except RenderError as exc:
+            _fail(str(exc))
+    console.print(
+        f"train {counts['train_images']} images ({counts['train_fire']} fire, {counts['train_smoke']} smoke boxes), "
+        f"val {counts['val_images']} ({counts['val_fire']} fire, {counts['val_smoke']} smoke) -> {out / 'data.yaml'}"
+    )
+
+
+def train_detector_cmd(
+    data: Annotated[Path, typer.Option(help="YOLO data.yaml (ours from make-dataset, D-Fire, your own)")],
+    out: Annotated[Path, typer.Option(help="training runs folder (weights, logs)")] = Path("runs/detector"),
+    name: Annotated[str, typer.Option(help="run name: re-running the same name resumes it")] = "fire",
+    epochs: Annotated[int, typer.Option(min=1)] = 100,
+    imgsz: Annotated[int, typer.Option(min=32, help="input size (multiple of 32)")] = 320,
+    batch: Annotated[int, typer.Option(min=1)] = 16,
+    model: Annotated[str, typer.Option(help="architecture yaml (from scratch) or .pt weights to fine-tune")] = (
+        "yolov8n.yaml"
+    ),
+    device: Annotated[str, typer.Option(help="cpu, or a CUDA device index")] = "cpu",
+    seed: Annotated[int, typer.Option()] = 0,
+    export: Annotated[Path | None, typer.Option(help="also export the best weights to this ONNX file")] = None,
+    fresh: Annotated[bool, typer.Option("--fresh", help="start over instead of resuming")] = False,
+) -> None:
+    """Train YOLOv8 with the reference's augmentations and optimiser (needs: pip install 'sarbot[train]')."""
+    from sarbot.perception.training import TrainingUnavailableError, TrainSpec, export_onnx, train
+
+    if not data.is_file():
+        _fail(f"{data}: data.yaml not found")
+    if imgsz % 32:
+        _fail(f"--imgsz {imgsz}: must be a multiple of 32")
+    spec = TrainSpec(data, out, name, model, epochs, imgsz, batch, device=device, seed=seed)
+    try:
+        best = train(spec, resume=not fresh)
+        console.print(f"best weights: {best}")
+        if export is not None:
+            console.print(f"exported {export_onnx(best, export, imgsz)}")
+    except TrainingUnavailableError as exc:
+        _fail(str(exc))
+
+
+def eval_detector_cmd(
+    images: Annotated[Path, typer.Argument(help="an image folder of a YOLO split, e.g. DATA/images/val")],
+    model: Annotated[Path | None, typer.Option(help="ONNX model (default: the shipped one)")] = None,
+    conf: Annotated[float, typer.Option(min=0.0, max=1.0, help="confidence for precision/recall")] = 0.35,
+    class_map: Annotated[
+        str | None, typer.Option("--class-map", help="dataset id=model name pairs, e.g. '0=smoke,1=fire'")
+    ] = None,
+    limit: Annotated[int | None, typer.Option(min=1, help="evaluate only the first N images")] = None,
+    json_out: Annotated[Path | None, typer.Option("--json", help="write the figures to this JSON file")] = None,
+) -> None:
+    """mAP50, mAP50-95, precision and recall of an ONNX detector on a labelled split, plus the fire detection
+    rate (visible fires >= 20 px) and the false-alarm rate on frames without fire or smoke."""
+    import numpy as np
+
+    from sarbot.core.atomic import atomic_write_json
+    from sarbot.perception.evaluate import Sample, evaluate, load_split
+    from sarbot.perception.yolo import ModelError, YoloDetector
+
+    try:
+        det = YoloDetector(model, conf_threshold=0.001, threads=2, require_hazard_classes=False)
+        samples = load_split(images)
+    except (ModelError, FileNotFoundError, ValueError) as exc:
+        _fail(str(exc))
+    names = det.names
+    if class_map:
+        # relabel the dataset's class ids onto the model's ids by name
+        by_name = {n: k for k, n in names.items()}
+        remap: dict[int, int] = {}
+        for item in class_map.split(","):
+            try:
+                ds_id, model_name = item.split("=")
+                remap[int(ds_id)] = by_name[model_name.strip()]
+            except (ValueError, KeyError):
+                _fail(f"--class-map {item!r}: expected ID=NAME with NAME one of {sorted(by_name)}")
+        samples = [
+            Sample(s.image, np.column_stack([[remap.get(int(c), -1) for c in s.boxes[:, 0]], s.boxes[:, 1:]]))
+            if len(s.boxes)
+            else s
+            for s in samples
+        ]
+    if limit:
+        samples = samples[:limit]
+    if not samples:
+        _fail(f"{images}: no images")
+
+    def predict(rgb: np.ndarray) -> np.ndarray:
+        r = det.raw(rgb)
+        return np.array([[d.class_id, d.score, *d.box_px] for d in r], dtype=np.float64).reshape(-1, 6)
+
+    fire_id = next((k for k, n in names.items() if n == "fire"), 0)
+    with _bar() as bar:
+        task = bar.add_task(f"evaluating {det.path.name}", total=len(samples))
+        res = evaluate(
+            samples, predict, names, conf, fire_class=fire_id, progress=lambda k, n: bar.update(task, completed=k)
+        )
+    table = Table(title=f"{det.path.name} on {images} ({res.images} images, input {det.imgsz} px)")
+    for col in ("class", "instances", "mAP50", "mAP50-95", "precision", "recall"):
+        table.add_column(col, justify="right")
+    for c in res.classes:
+        table.add_row(
+            c.name, str(c.instances), f"{c.ap50:.3f}", f"{c.ap50_95:.3f}", f"{c.precision:.3f}", f"{c.recall:.3f}"
+        )
+    table.add_row(
+        "all",
+        str(sum(c.instances for c in res.classes)),
+        f"{res.map50:.3f}",
+        f"{res.map50_95:.3f}",
+        f"{res.precision:.3f}",
+        f"{res.recall:.3f}",
+    )
+    console.print(table)
+    rate = "n/a" if res.fire_detection_rate is None else f"{100 * res.fire_detection_rate:.1f}%"
+    fa = "n/a" if res.false_alarm_rate is None else f"{100 * res.false_alarm_rate:.2f}%"
+    console.print(
+        f"fires >= 20 px detected: {rate} of {res.fire_frames}; false-alarm frames: {fa} of {res.empty_frames}; "
+        f"inference {res.ms_per_image:.1f} ms/image (conf {conf})"
+    )
+    if json_out is not None:
+        atomic_write_json(
+            json_out,
+            {
+                "model": str(det.path),
+                "images": res.images,
+                "imgsz": det.imgsz,
+                "conf": conf,
+                "map50": round(res.map50, 4),
+                "map50_95": round(res.map50_95, 4),
+                "precision": round(res.precision, 4),
+                "recall": round(res.recall, 4),
+                "classes": {
+                    c.name: {
+                        "instances": c.instances,
+                        "ap50": round(c.ap50, 4),
+                        "ap50_95": round(c.ap50_95, 4),
+                        "precision": round(c.precision, 4),
+                        "recall": round(c.recall, 4),
+                    }
+                    for c in res.classes
+                },
+                "fire_detection_rate": res.fire_detection_rate,
+                "fire_instances": res.fire_frames,
+                "false_alarm_rate": res.false_alarm_rate,
+                "empty_frames": res.empty_frames,
+                "ms_per_image": round(res.ms_per_image, 2),
+            },
+        )
+        console.print(f"wrote {json_out}")
+
+
+def register(app: typer.Typer) -> None:
+    app.command("make-dataset")(make_dataset_cmd)
+    app.command("train-detector")(train_detector_cmd)
+    app.command("eval-detector")(eval_detector_cmd)

@@ -1,0 +1,64 @@
+"""Fire/smoke detectors behind one registry (``perception.fire_detector``).
+
+- ``yolo`` (default): the shipped YOLOv8n ONNX model (:mod:`sarbot.perception.yolo`), classes fire and smoke.
+- ``hsv``: the flame-colour fallback of the reference's "paper mode" (:func:`detect_fire_hsv`), fire only.
+
+A detector takes an RGB frame and returns :class:`Detection` objects of kind ``fire`` or ``smoke``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Protocol
+
+import numpy as np
+import numpy.typing as npt
+
+from sarbot.core.messages import Detection
+from sarbot.core.registry import Registry
+from sarbot.perception.detectors import BlobParams, detect_fire_hsv
+
+
+class FireDetector(Protocol):
+    def detect(self, rgb: npt.NDArray[np.uint8], stamp_s: float = 0.0) -> list[Detection]: ...
+
+
+@dataclass(frozen=True, slots=True)
+class FireDetectorParams:
+    min_area_px: int = 300
+    model_path: str | None = None  # None: the model shipped in the package
+    conf_threshold: float = 0.35
+    iou_threshold: float = 0.45
+    threads: int = 1
+
+
+_DETECTORS: Registry[Callable[[FireDetectorParams], FireDetector]] = Registry("fire detector")
+
+
+class HsvFireDetector:
+    def __init__(self, min_area_px: int) -> None:
+        self.blob = BlobParams(min_area_px=min_area_px)
+
+    def detect(self, rgb: npt.NDArray[np.uint8], stamp_s: float = 0.0) -> list[Detection]:
+        return detect_fire_hsv(rgb, self.blob, stamp_s)
+
+
+@_DETECTORS.register("hsv")
+def _hsv(p: FireDetectorParams) -> FireDetector:
+    return HsvFireDetector(p.min_area_px)
+
+
+@_DETECTORS.register("yolo")
+def _yolo(p: FireDetectorParams) -> FireDetector:
+    from sarbot.perception.yolo import YoloDetector
+
+    return YoloDetector(p.model_path, p.conf_threshold, p.iou_threshold, threads=p.threads)
+
+
+def fire_detector_names() -> list[str]:
+    return _DETECTORS.names()
+
+
+def make_fire_detector(name: str, params: FireDetectorParams) -> FireDetector:
+    return _DETECTORS.get(name)(params)
