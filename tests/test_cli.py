@@ -125,3 +125,34 @@ def test_slam_log_cli(tmp_path: Path) -> None:
     log.write_text("not a log\n")
     res = sarbot("slam-log", str(log), "--out", str(tmp_path / "o"))
     assert res.returncode == 2 and "not a Carmen log" in res.stderr and "Traceback" not in res.stderr
+
+
+def test_detector_commands_bad_input(tmp_path: Path) -> None:
+    r = sarbot("eval-detector", str(tmp_path / "nowhere"))
+    assert r.returncode == 2
+    assert "nowhere: no such image folder" in r.stderr
+    assert "Traceback" not in r.stderr
+    r = sarbot("eval-detector", str(tmp_path), "--model", str(tmp_path / "m.onnx"))
+    assert r.returncode == 2
+    assert "m.onnx: detector model not found" in r.stderr
+    r = sarbot("train-detector", "--data", str(tmp_path / "data.yaml"))
+    assert r.returncode == 2
+    assert "data.yaml not found" in r.stderr
+    (tmp_path / "data.yaml").write_text("names: {0: fire}\n")
+    r = sarbot("make-dataset", "--out", str(tmp_path))
+    assert r.returncode == 2
+    assert "already holds a dataset" in r.stderr
+
+
+def test_make_dataset_then_eval_detector(tmp_path: Path) -> None:
+    pytest.importorskip("onnxruntime")
+    out = tmp_path / "ds"
+    r = sarbot("make-dataset", "--out", str(out), "--images", "6", "--per-scene", "3", "--val-fraction", "0.5")
+    assert r.returncode == 0, r.stderr
+    assert (out / "data.yaml").is_file()
+    r = sarbot("eval-detector", str(out / "images" / "val"), "--json", str(tmp_path / "eval.json"))
+    assert r.returncode == 0, r.stderr
+    figures = json.loads((tmp_path / "eval.json").read_text())
+    assert figures["images"] == 3
+    assert 0.0 <= figures["map50"] <= 1.0
+    assert set(figures["classes"]) == {"fire", "smoke"}

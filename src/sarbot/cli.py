@@ -132,8 +132,10 @@ def run(
     table.add_row("SLAM error mean / max (m)", f"{slam['ate_mean_m']} / {slam['ate_max_m']}")
     table.add_row("loop closures", str(slam["loop_closures"]))
     hs = report["hazard_summary"]
-    for kind in ("fire", "victim"):
-        k = hs[kind]
+    for kind in ("fire", "victim", "smoke"):
+        k = hs.get(kind)
+        if k is None or (kind == "smoke" and not k["truth"] and not k["found"]):
+            continue
         table.add_row(f"{kind}s found / truth (mean error m)", f"{k['found']} / {k['truth']} ({k['mean_error_m']})")
     table.add_row("false reports", str(hs["false_reports"]))
     table.add_row("real-time factor", f"{report['sim_time_s'] / max(report['wall_time_s'], 1e-9):.1f}x")

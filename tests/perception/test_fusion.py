@@ -1,3 +1,6 @@
+import math
+
+import numpy as np
 import pytest
 
 from sarbot.perception.fusion import HazardTracker
@@ -43,3 +46,27 @@ def test_bearing_sign_convention() -> None:
     # a pixel right of the centre lies at a smaller bearing than the heading (angles grow to the left)
     assert bearing(639.0, 640, 1.0, 0.0) < 0.0 < bearing(0.0, 640, 1.0, 0.0)
     assert bearing(319.5, 640, 1.0, 0.3) == pytest.approx(0.3)
+
+
+def test_smoke_is_placed_where_its_bearing_rays_cross() -> None:
+    from sarbot.perception.localize import Estimate
+
+    target = np.array([4.0, 2.0])
+    tr = HazardTracker(gate_m=0.8, min_views=2)
+
+    def ray_from(ox: float, oy: float) -> Estimate:
+        d = (target - [ox, oy]) / np.linalg.norm(target - [ox, oy])
+        p = np.array([ox, oy]) + 2.0 * d  # provisional point at a nominal 2 m
+        return Estimate("smoke", float(p[0]), float(p[1]), 2.0, 0.0, "bearing", (ox, oy))
+
+    tr.add(ray_from(0.0, 0.0))
+    assert tr.hazards() == []  # one ray: no position yet
+    tr.add(ray_from(0.0, 0.0))
+    assert tr.hazards() == []  # two rays from one place: parallel, still unobservable
+    tr.add(ray_from(4.0, -2.0))
+    (h,) = tr.hazards()
+    assert h.kind == "smoke"
+    assert h.views == 3
+    assert math.hypot(h.x_m - 4.0, h.y_m - 2.0) < 1e-6
+    tr.add(ray_from(8.0, 0.0))  # a third viewpoint's ray passes through the estimate: same track
+    assert len(tr.tracks) == 1

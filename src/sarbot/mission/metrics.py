@@ -80,7 +80,7 @@ def match_hazards(
         err[a] = d
         used.add(b)
     summary: dict[str, dict[str, object]] = {}
-    for kind in ("fire", "victim"):
+    for kind in ("fire", "victim", "smoke"):
         errs = [e for (k, _, _), e in zip(reports, err, strict=True) if k == kind and e is not None]
         summary[kind] = {
             "truth": sum(1 for k, _, _ in truth if k == kind),

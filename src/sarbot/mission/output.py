@@ -45,6 +45,7 @@ def empty_report(scenario: str, strategy: str, seed: int) -> dict[str, Any]:
         "hazard_summary": {
             "fire": {"truth": 0, "found": 0, "mean_error_m": None},
             "victim": {"truth": 0, "found": 0, "mean_error_m": None},
+            "smoke": {"truth": 0, "found": 0, "mean_error_m": None},
             "false_reports": 0,
         },
         "resources": {

@@ -49,6 +49,7 @@ def write_outputs(
     draw_path(img, grid, 2, [(p.x, p.y) for _, p in estimate], (200, 40, 40), thickness=1)
     draw_markers(img, grid, 2, [f.center for f in scenario.fires], (255, 100, 0))
     draw_markers(img, grid, 2, [v.center for v in scenario.victims], (40, 60, 255))
+    draw_markers(img, grid, 2, [sm.center for sm in scenario.smoke], (140, 140, 140))
     if truth:
         last = truth[-1][1]
         draw_robot(img, grid, 2, last.x, last.y, last.theta, (30, 160, 30))
@@ -98,6 +99,7 @@ def write_outputs(
     report["navigation"] |= navigation
     report["hazard_summary"]["fire"]["truth"] = len(scenario.fires)
     report["hazard_summary"]["victim"]["truth"] = len(scenario.victims)
+    report["hazard_summary"]["smoke"]["truth"] = len(scenario.smoke)
     report["resources"] = {"peak_rss_mb": round(peak_rss_mb(), 1), "cpu_s": {k: round(v, 3) for k, v in cpu_s.items()}}
     report |= extra or {}
     atomic_write_json(out_dir / "report.json", report)

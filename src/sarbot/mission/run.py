@@ -49,9 +49,11 @@ def run_mission(
     }
     perception = mission.perception
     hazards = perception.hazards() if perception is not None else []
-    truth = [("fire", f.center[0], f.center[1]) for f in scenario.fires] + [
-        ("victim", v.center[0], v.center[1]) for v in scenario.victims
-    ]
+    truth = (
+        [("fire", f.center[0], f.center[1]) for f in scenario.fires]
+        + [("victim", v.center[0], v.center[1]) for v in scenario.victims]
+        + [("smoke", sm.center[0], sm.center[1]) for sm in scenario.smoke]
+    )
     errors, summary, false_reports = match_hazards([(h.kind, h.x_m, h.y_m) for h in hazards], truth)
     extra = {
         "hazards": [

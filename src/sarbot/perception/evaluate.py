@@ -1,11 +1,11 @@
 """Detector evaluation on a YOLO-format split: mAP50, mAP50-95, precision and recall (``sarbot eval-detector``).
 
-Average precision follows COCO / ultralytics: detections of a class ranked by score are matched greedily to unused
-ground-truth boxes at each IoU threshold (0.50:0.05:0.95); AP is the area under the monotone precision envelope
-sampled at 101 recall points. Precision and recall are reported at the detector's confidence threshold (what the
-robot runs with) at IoU 0.5. Beyond the benchmark metrics, the frame-level figures the mission depends on: the
-share of visible fires of at least ``min_side_px`` detected (IoU >= 0.5), and the share of frames with no fire or
-smoke in which anything is reported (false-alarm frames).
+Average precision follows COCO: detections of a class ranked by score are matched greedily to unused
+ground-truth boxes at each IoU threshold (0.50:0.05:0.95); AP is the mean of the monotone precision envelope at
+101 recall points. Precision and recall are reported at the detector's confidence threshold (what the robot runs
+with) at IoU 0.5. Beyond the benchmark metrics, the frame-level figures the mission depends on: the share of
+visible fires of at least ``min_side_px`` detected (IoU >= 0.5), and the share of frames with no fire or smoke in
+which anything is reported (false-alarm frames).
 """
 
 from __future__ import annotations
@@ -81,12 +81,14 @@ def load_split(images_dir: Path) -> list[Sample]:
 
 
 def average_precision(recall: FloatArray, precision: FloatArray) -> float:
-    """Area under the precision envelope at 101 recall points (COCO)."""
-    mrec = np.concatenate([[0.0], recall, [1.0]])
-    mpre = np.concatenate([[1.0], precision, [0.0]])
-    mpre = np.flip(np.maximum.accumulate(np.flip(mpre)))
-    x = np.linspace(0, 1, 101)
-    return float(np.trapezoid(np.interp(x, mrec, mpre), x))
+    """COCO's 101-point AP: the mean over r = 0, 0.01, ..., 1 of the best precision at recall >= r (0 where the
+    recall is never reached). ``recall`` is non-decreasing (detections by descending score)."""
+    if len(recall) == 0:
+        return 0.0
+    envelope = np.flip(np.maximum.accumulate(np.flip(np.asarray(precision, dtype=np.float64))))
+    idx = np.searchsorted(np.asarray(recall, dtype=np.float64), np.linspace(0, 1, 101) - 1e-12, side="left")
+    padded = np.concatenate([envelope, [0.0]])
+    return float(np.mean(padded[idx]))
 
 
 def match_tp(pred: FloatArray, truth: FloatArray, iou_thresholds: FloatArray = IOU_THRESHOLDS) -> npt.NDArray[np.bool_]:

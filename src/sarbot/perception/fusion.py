@@ -50,6 +50,21 @@ class Track:
         return float(np.mean(xs)), float(np.mean(ys))
 
 
+def rays_cross(
+    first: tuple[float, float, float, float], origin: np.ndarray, direction: np.ndarray, max_range_m: float = 12.0
+) -> bool:
+    """Do two viewing rays meet in front of both cameras within ``max_range_m`` (or coincide: the same view)?"""
+    o1, d1 = np.array(first[:2]), np.array(first[2:])
+    d2 = direction / np.linalg.norm(direction)
+    cross = d1[0] * d2[1] - d1[1] * d2[0]
+    if abs(cross) < math.sin(math.radians(3.0)):
+        return ray_distance(origin, o1, d1) < 0.3 and float(d1 @ d2) > 0  # near-parallel: same line of sight
+    v = origin - o1
+    t1 = (v[0] * d2[1] - v[1] * d2[0]) / cross
+    t2 = (v[0] * d1[1] - v[1] * d1[0]) / cross
+    return bool(0.0 < t1 < max_range_m and 0.0 < t2 < max_range_m)
+
+
 class HazardTracker:
     def __init__(self, gate_m: float = 0.8, min_views: int = 2, robust: bool = True) -> None:
         self.gate_m, self.min_views, self.robust = gate_m, min_views, robust
@@ -62,8 +77,11 @@ class HazardTracker:
                 continue
             x, y = t.position(self.robust)
             if e.origin_xy is not None and t.rays:
-                ray = (e.x_m - e.origin_xy[0], e.y_m - e.origin_xy[1])
-                d = ray_distance(np.array([x, y]), np.asarray(e.origin_xy), np.asarray(ray))
+                ray = np.array([e.x_m - e.origin_xy[0], e.y_m - e.origin_xy[1]])
+                if t.triangulated() is not None:
+                    d = ray_distance(np.array([x, y]), np.asarray(e.origin_xy), ray)
+                else:  # the track is a ray so far: join it if the two rays cross ahead of both cameras
+                    d = 0.0 if rays_cross(t.rays[0], np.asarray(e.origin_xy), ray) else math.inf
             else:
                 d = math.hypot(e.x_m - x, e.y_m - y)
             if d < best_d:

@@ -89,6 +89,11 @@ def random_scenario(rng: np.random.Generator, name: str) -> Scenario:
             obstacles.append(
                 CylinderObstacle(shape="cylinder", center=spot(0.5), radius=float(rng.uniform(0.1, 0.4)), height=1.0)
             )
+    ihx, ihy = w / 2 - 0.1, h / 2 - 0.1  # inner faces of the 0.2 m outer walls
+
+    def fit(c: tuple[float, float], r: float) -> float:
+        return min(r, ihx - abs(c[0]) - 0.01, ihy - abs(c[1]) - 0.01)  # a smoke column stays inside the walls
+
     fires, smoke = [], []
     for _ in range(int(rng.integers(1, 3))):
         c = spot(0.6)
@@ -98,13 +103,14 @@ def random_scenario(rng: np.random.Generator, name: str) -> Scenario:
             smoke.append(
                 Smoke(
                     center=c,
-                    radius=float(rng.uniform(0.8, 1.6)),
+                    radius=fit(c, float(rng.uniform(0.8, 1.6))),
                     height=float(rng.uniform(1.5, 2.5)),
                     density=float(rng.uniform(0.2, 0.8)),
                 )
             )
     if rng.random() < 0.25:
-        smoke.append(Smoke(center=spot(1.0), radius=float(rng.uniform(0.6, 1.4)), height=2.0, density=0.5))
+        c = spot(1.0)
+        smoke.append(Smoke(center=c, radius=fit(c, float(rng.uniform(0.6, 1.4))), height=2.0, density=0.5))
     victims = [Victim(center=spot(0.5)) for _ in range(int(rng.integers(0, 3)))]
     return Scenario(
         name=name,

@@ -1,0 +1,43 @@
+"""Detector metrics: AP on hand-checked rankings, greedy matching, label parsing."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from sarbot.perception.evaluate import average_precision, box_iou, match_tp, read_yolo_labels
+
+
+def test_box_iou() -> None:
+    a = np.array([[0, 0, 10, 10]], dtype=float)
+    b = np.array([[0, 0, 10, 10], [5, 0, 15, 10], [20, 20, 30, 30]], dtype=float)
+    assert box_iou(a, b)[0] == pytest.approx([1.0, 1 / 3, 0.0])
+
+
+def test_ap_of_a_perfect_ranking_is_one_and_a_leading_false_positive_costs() -> None:
+    assert average_precision(np.array([0.5, 1.0]), np.array([1.0, 1.0])) == pytest.approx(1.0)
+    # ranking FP, TP: precision 0 then 0.5 at recall 1 -> envelope 0.5 everywhere
+    assert average_precision(np.array([0.0, 1.0]), np.array([0.0, 0.5])) == pytest.approx(0.5, abs=0.01)
+    # half the objects never found: area 0.5
+    assert average_precision(np.array([0.5]), np.array([1.0])) == pytest.approx(0.5, abs=0.01)
+
+
+def test_match_tp_one_box_one_match_by_score() -> None:
+    truth = np.array([[0, 0, 0, 10, 10]], dtype=float)
+    pred = np.array([[0, 0.6, 0, 0, 10, 10], [0, 0.9, 1, 0, 10, 10], [1, 0.95, 0, 0, 10, 10]], dtype=float)
+    tp = match_tp(pred, truth)
+    # the 0.9 box (IoU 0.9) takes the object at every threshold up to 0.9, the 0.6 box is then a duplicate;
+    # the class-1 box never matches a class-0 object
+    assert tp[1, 0] and not tp[0, 0] and not tp[2].any()
+    assert not tp[1, -1]  # IoU 0.9 < 0.95
+
+
+def test_read_yolo_labels(tmp_path: Path) -> None:
+    f = tmp_path / "a.txt"
+    f.write_text("1 0.5 0.5 0.2 0.4\n\n")
+    boxes = read_yolo_labels(f, 100, 50)
+    assert boxes.tolist() == [[1.0, 40.0, 15.0, 60.0, 35.0]]
+    assert read_yolo_labels(tmp_path / "missing.txt", 10, 10).shape == (0, 5)
+    f.write_text("0 0.5 x 0.2 0.4\n")
+    with pytest.raises(ValueError, match=r"a\.txt:1"):
+        read_yolo_labels(f, 10, 10)
