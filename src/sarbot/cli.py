@@ -50,15 +50,22 @@ def run(
         Path | None, typer.Option(help="YAML overriding any part of the defaults (sarbot config)")
     ] = None,
     no_camera: Annotated[bool, typer.Option("--no-camera", help="skip camera frames")] = False,
+    record: Annotated[bool, typer.Option("--record", help="also record a ROS 2 bag (MCAP) into OUT/bag")] = False,
+    live: Annotated[bool, typer.Option("--live", help="serve a live Foxglove view (ws://127.0.0.1:PORT)")] = False,
+    live_port: Annotated[int, typer.Option("--live-port", min=0, max=65535, help="port of the live view")] = 8765,
+    video: Annotated[bool, typer.Option("--video", help="also write OUT/mission.gif")] = False,
 ) -> None:
     """Run one mission in the simulator (explore, map, report) and write its output folder."""
     from sarbot.explore.strategies import strategy_names
+    from sarbot.io.bag import BagError
     from sarbot.mission.config import ConfigError, load_config
     from sarbot.mission.output import default_run_dir
     from sarbot.sim.camera import RenderError
 
     if strategy not in [*strategy_names(), "scripted"]:
         _fail(f"--strategy {strategy!r}: choose one of {', '.join([*strategy_names(), 'scripted'])}")
+    if strategy == "scripted" and (record or live or video):
+        _fail("--record, --live and --video need an autonomous strategy (not scripted)")
     if not (max_time > 0 and math.isfinite(max_time)):
         _fail("--max-time must be a positive number of seconds")
     try:
@@ -111,8 +118,21 @@ def run(
                 def on_detection(e: DetectionEvent) -> None:
                     progress.console.print("\n".join(summary_lines(e)), highlight=False)
 
-                report = run_mission(scn, strategy, seed, max_time, out_dir, cfg, not no_camera, on_tick, on_detection)
+                from sarbot.mission.run import Recording
+
+                rec = Recording(
+                    bag=out_dir / "bag" if record else None,
+                    live_port=live_port if live else None,
+                    video=out_dir / "mission.gif" if video else None,
+                )
+                if live:
+                    progress.console.print(f"live view: open Foxglove on ws://127.0.0.1:{live_port}")
+                report = run_mission(
+                    scn, strategy, seed, max_time, out_dir, cfg, not no_camera, on_tick, on_detection, rec
+                )
         except RenderError as exc:
+            _fail(str(exc))
+        except (BagError, OSError) as exc:
             _fail(str(exc))
         progress.update(task, completed=max_time)
     table = Table(title=f"mission {scn.name} ({strategy}, seed {seed})")
@@ -248,6 +268,37 @@ def slam_log(
     console.print(
         f"loop closures {m['loop_closures']}, malformed lines skipped {m['malformed_lines']}, "
         f"wall time {m['wall_time_s']} s -> {out_dir / 'metrics.json'}"
+    )
+
+
+@app.command()
+def replay(
+    bag: Annotated[Path, typer.Argument(help="a rosbag2 folder (MCAP or SQLite) with /scan and /odom")],
+    out: Annotated[Path | None, typer.Option(help="output folder (default runs/replay-<name>/)")] = None,
+    no_camera: Annotated[bool, typer.Option("--no-camera", help="skip the camera topic")] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", help="no DETECTION SUMMARY blocks")] = False,
+) -> None:
+    """Replay a recorded ROS 2 bag through SLAM and perception; write the map, trajectory and report."""
+    from sarbot.io.bag import BagError
+    from sarbot.mission.replay import replay_bag
+    from sarbot.perception.node import DetectionEvent, summary_lines
+
+    out_dir = out or Path("runs") / f"replay-{bag.name}"
+
+    def on_detection(e: DetectionEvent) -> None:
+        if not quiet:
+            console.print("\n".join(summary_lines(e)), highlight=False)
+
+    try:
+        with console.status(f"replaying {bag}"):
+            report = replay_bag(bag, out_dir, perception=not no_camera, on_detection=on_detection)
+    except BagError as exc:
+        _fail(str(exc))
+    s = report["slam"]
+    console.print(
+        f"{report['scans']} scans, {report['camera_frames']} camera frames, {s['keyframes']} keyframes, "
+        f"{s['loop_closures']} loop closures, SLAM error mean/max {s['ate_mean_m']}/{s['ate_max_m']} m, "
+        f"{len(report['hazards'])} hazards, {report['wall_time_s']} s -> {out_dir / 'report.json'}"
     )
 
 

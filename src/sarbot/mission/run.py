@@ -3,16 +3,61 @@
 from __future__ import annotations
 
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 from sarbot.mission.config import MissionConfig, dump
 from sarbot.mission.metrics import match_hazards
+from sarbot.mission.recording import BagSink, MissionTap, Sink
 from sarbot.mission.report import write_outputs
 from sarbot.mission.runner import Mission, startup_summary
 from sarbot.perception.node import DetectionEvent
 from sarbot.viz.maps import save_png
 from sarbot.world.scenario import Scenario
+
+
+@dataclass(frozen=True, slots=True)
+class Recording:
+    """What to record beside the report: a ROS 2 bag folder, a live Foxglove server, a GIF video."""
+
+    bag: Path | None = None
+    live_port: int | None = None  # None: no live server
+    live_host: str = "127.0.0.1"
+    video: Path | None = None
+
+
+class _Tap(Protocol):
+    def __call__(self, mission: Mission, /) -> None: ...
+
+    def finish(self, mission: Mission, /) -> None: ...
+
+    def close(self) -> None: ...
+
+
+def _open_taps(rec: Recording | None) -> list[_Tap]:
+    if rec is None:
+        return []
+    taps: list[_Tap] = []
+    sinks: list[Sink] = []
+    try:
+        if rec.bag is not None:
+            sinks.append(BagSink(rec.bag))
+        if rec.live_port is not None:
+            from sarbot.io.live import LiveServer
+
+            sinks.append(LiveServer(rec.live_host, rec.live_port))
+        if rec.video is not None:
+            from sarbot.viz.video import VideoSink
+
+            taps.append(VideoSink(rec.video))
+    except Exception:
+        for s in sinks:
+            s.close()
+        raise
+    if sinks:
+        taps.insert(0, MissionTap(sinks))
+    return taps
 
 
 def run_mission(
@@ -25,12 +70,26 @@ def run_mission(
     camera: bool = True,
     on_tick: Callable[[Mission], None] | None = None,
     on_detection: Callable[[DetectionEvent], None] | None = None,
+    recording: Recording | None = None,
 ) -> dict[str, Any]:
     mission = Mission(scenario, strategy, seed, config, camera, on_detection)
     out_dir.mkdir(parents=True, exist_ok=True)
     if camera:
         save_png(out_dir / "camera_start.png", mission.robot.capture()[0].rgb)
-    log = mission.run(max_time_s, on_tick)
+    taps = _open_taps(recording)
+    hooks = [h for h in (*taps, on_tick) if h is not None]
+
+    def tick(m: Mission) -> None:
+        for h in hooks:
+            h(m)
+
+    try:
+        log = mission.run(max_time_s, tick)
+        for t in taps:
+            t.finish(mission)  # the final state: the last scan, the final map and hazards
+    finally:
+        for t in taps:
+            t.close()
     robot, nav = mission.robot, mission.nav
     if camera:
         save_png(out_dir / "camera_end.png", robot.capture()[0].rgb)

@@ -18,6 +18,7 @@ from typing import Any
 import numpy as np
 
 from sarbot.core.grid import OccupancyGrid
+from sarbot.core.messages import Image, LaserScan, Odometry, Twist
 from sarbot.core.transforms import Pose2D, pose2d_from_se3
 from sarbot.explore.explorer import Explorer
 from sarbot.mission.config import MissionConfig, explorer_params, nav_params, perception_params
@@ -89,6 +90,9 @@ class Mission:
             max_visits=pc.max_inspections if pc.inspect_partial or pc.visual_sweep else 0,
         )
         self.grid: OccupancyGrid | None = None
+        self.last_image: Image | None = None  # the latest camera frame and command, for recorders and viewers
+        self.last_cmd = Twist()
+        self.last_scan: tuple[LaserScan, Odometry] | None = None  # the scan SLAM processed last, with its odometry
         self._last_scan = -1.0
         self._scan_xy: np.ndarray | None = None
 
@@ -114,6 +118,7 @@ class Mission:
             t0 = time.process_time()
             self.slam.process(obs.scan, obs.scan_odometry)
             self.log.cpu_s["slam"] += time.process_time() - t0
+            self.last_scan = (obs.scan, obs.scan_odometry)
             self.log.estimate.append((obs.scan.stamp_s, self.slam.pose))
             self.log.truth.append((obs.scan.stamp_s, self.robot.ground_truth().pose))
             if "slam" not in self.log.startup and self.slam.keyframes:
@@ -132,6 +137,7 @@ class Mission:
         assert self.perception is not None
         t0 = time.process_time()
         image, depth = self.robot.capture()
+        self.last_image = image
         obs = self.robot.observe()
         pose = self.pose(obs)
         events = self.perception.process(image, depth, pose, obs.scan)
@@ -178,6 +184,7 @@ class Mission:
                     self.log.termination = self.explorer.state.done_reason or "no_frontiers"
                     break
                 self.robot.command(cmd)
+                self.last_cmd = cmd
                 t0 = time.process_time()
                 self.robot.advance(period)
                 self.log.cpu_s["sim"] += time.process_time() - t0
@@ -195,8 +202,6 @@ class Mission:
         return self.log
 
     def _decide(self, now: float) -> Any:
-        from sarbot.core.messages import Twist
-
         if self.grid is None:
             return Twist()
         pose = self.pose()
@@ -245,8 +250,6 @@ class Mission:
 
 
 def _stop() -> Any:
-    from sarbot.core.messages import Twist
-
     return Twist()
 
 

@@ -1,0 +1,88 @@
+"""The mission video (``sarbot run --video FILE.gif``): the top-down SLAM map growing, with the robot's estimated
+path, the frontier cells, the current goal and the hazards found, and the latest camera frame beside it.
+
+One frame every ``period_s`` of sim time; frames are drawn on a fixed canvas (the map is letterboxed into it) and
+written as an animated GIF with imageio (Pillow) when the mission ends, first to a temporary file, then renamed.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import TYPE_CHECKING
+
+import cv2
+import numpy as np
+import numpy.typing as npt
+
+from sarbot.explore.frontier import frontier_cells
+from sarbot.viz.maps import draw_markers, draw_path, draw_robot, grid_image
+
+if TYPE_CHECKING:
+    from sarbot.mission.runner import Mission
+
+Image = npt.NDArray[np.uint8]
+HAZARD_RGB = {"fire": (255, 100, 0), "smoke": (120, 120, 120), "victim": (40, 60, 255)}
+
+
+def fit(img: Image, w: int, h: int) -> Image:
+    """``img`` scaled to fit (w, h), centred on white."""
+    s = min(w / img.shape[1], h / img.shape[0])
+    nw, nh = max(1, round(img.shape[1] * s)), max(1, round(img.shape[0] * s))
+    out = np.full((h, w, 3), 255, dtype=np.uint8)
+    y0, x0 = (h - nh) // 2, (w - nw) // 2
+    out[y0 : y0 + nh, x0 : x0 + nw] = cv2.resize(img, (nw, nh), interpolation=cv2.INTER_AREA)
+    return out
+
+
+class VideoSink:
+    def __init__(self, path: str | os.PathLike[str], period_s: float = 2.0, height_px: int = 360) -> None:
+        self.path = Path(path)
+        if self.path.suffix.lower() != ".gif":
+            raise ValueError(f"{self.path}: the mission video is an animated GIF (give a .gif path)")
+        self.period_s, self.h = period_s, height_px
+        self.frames: list[Image] = []
+        self._next = 0.0
+
+    def __call__(self, mission: Mission) -> None:
+        t = mission.robot.time_s
+        if mission.grid is None or t < self._next - 1e-9:
+            return
+        self._next = t + self.period_s
+        self.frames.append(self.frame(mission))
+
+    def frame(self, mission: Mission) -> Image:
+        grid = mission.grid
+        assert grid is not None
+        img = grid_image(grid, 2)
+        fr = np.flipud(frontier_cells(grid.data))  # grid_image draws row 0 at the bottom
+        img[np.kron(fr, np.ones((2, 2), dtype=bool))] = (0, 200, 220)
+        draw_path(img, grid, 2, [(p.x, p.y) for _, p in mission.log.estimate], (200, 40, 40), 1)
+        goal = mission.nav.goal
+        if goal is not None and not goal.done:
+            draw_markers(img, grid, 2, [goal.goal_xy], (230, 0, 230))
+        if mission.perception is not None:
+            for h in mission.perception.hazards():
+                draw_markers(img, grid, 2, [(h.x_m, h.y_m)], HAZARD_RGB.get(h.kind, (0, 0, 0)))
+        p = mission.pose()
+        draw_robot(img, grid, 2, p.x, p.y, p.theta, (200, 40, 40))
+        left = fit(img, self.h, self.h)
+        cam = mission.last_image.rgb if mission.last_image is not None else np.zeros((480, 640, 3), np.uint8)
+        right = fit(cam, round(self.h * 4 / 3), self.h)
+        frame = np.hstack([left, right])
+        cv2.putText(frame, f"t = {mission.robot.time_s:5.0f} s", (8, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1)
+        return frame
+
+    def finish(self, mission: Mission) -> None:
+        if mission.grid is not None:
+            self.frames.append(self.frame(mission))  # the final map
+
+    def close(self) -> None:
+        import imageio.v3 as iio
+
+        if not self.frames:
+            return
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        tmp = self.path.with_name(self.path.name + ".tmp.gif")
+        iio.imwrite(tmp, np.stack(self.frames), extension=".gif", duration=200, loop=0)
+        tmp.replace(self.path)
