@@ -41,7 +41,7 @@ def reports(tmp_path_factory: pytest.TempPathFactory) -> list[dict[str, object]]
     out = []
     for k in range(2):
         d = tmp_path_factory.mktemp(f"run{k}")
-        run_mission(scn, "gain", 7, 240.0, d, camera=False)
+        run_mission(scn, "gain", 7, 240.0, d, camera=True)  # camera on: the detector's worker thread too
         out.append(json.loads((d / "report.json").read_text()) | {"_dir": str(d)})
     return out
 
@@ -77,6 +77,13 @@ def test_report_has_every_key_with_sane_values(reports: list[dict[str, object]])
         assert (d / name).stat().st_size > 0
     lines = (d / "coverage.csv").read_text().splitlines()
     assert lines[0] == "time_s,coverage" and len(lines) > 10
+
+
+def test_hazards_found(reports: list[dict[str, object]]) -> None:
+    hs = reports[0]["hazard_summary"]
+    assert hs["victim"]["found"] == 1 and hs["fire"]["found"] == 1  # type: ignore[index]
+    assert hs["false_reports"] == 0  # type: ignore[index]
+    assert hs["victim"]["mean_error_m"] < 0.1 and hs["fire"]["mean_error_m"] < 0.15  # type: ignore[index]
 
 
 def test_same_seed_same_report(reports: list[dict[str, object]]) -> None:

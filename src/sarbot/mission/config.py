@@ -85,7 +85,7 @@ class PerceptionConfig(_Model):
     range_source: Literal["depth", "lidar", "constant"] = "depth"
     constant_range_m: Pos = 2.0
     victim_radius_m: Annotated[float, Field(ge=0)] = 0.3
-    fire_half_size_m: Annotated[float, Field(ge=0)] = 0.4
+    fire_half_size_m: Annotated[float, Field(ge=0)] = 0.6  # cap of the measured half size
     min_area_px: Annotated[int, Field(ge=1)] = 400
     max_range_m: Pos = 4.0
     min_views: Annotated[int, Field(ge=1)] = 2
@@ -93,6 +93,10 @@ class PerceptionConfig(_Model):
     inspect_partial: bool = True  # after exploration, look again at hazards seen only in part
     visual_sweep: bool = False  # then visit the largest object surfaces the camera never saw (slow: off)
     max_inspections: Annotated[int, Field(ge=0)] = 12
+    gate_frames: bool = True  # take a frame only when the view holds something new (mission/camera_gate.py)
+    gate_new_cells: Annotated[int, Field(ge=0)] = 4
+    gate_max_gap_s: Pos = 4.0
+    async_detection: bool = True  # detect on a worker thread; results applied at the next camera tick
     fire_detector: str = "hsv"  # "yolo" (the shipped YOLOv8n ONNX model) or "hsv" (paper-mode colour rule)
     yolo: YoloConfig = Field(default_factory=YoloConfig)
 

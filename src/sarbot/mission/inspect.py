@@ -33,6 +33,10 @@ class CameraCoverage:
         self.seen: set[tuple[int, int]] = set()
 
     def mark(self, camera: Pose2D, grid: OccupancyGrid) -> None:
+        self.seen |= self.visible(camera, grid)
+
+    def visible(self, camera: Pose2D, grid: OccupancyGrid) -> set[tuple[int, int]]:
+        """The occupied cells (world cell indices) the camera at ``camera`` would see first along its rays."""
         res = grid.resolution_m
         a = camera.theta + np.linspace(-self.hfov_rad / 2, self.hfov_rad / 2, self.rays)
         t = np.arange(1, int(self.range_m / (res * 0.5))) * res * 0.5
@@ -46,9 +50,9 @@ class CameraCoverage:
         first = np.argmax(hit, axis=1)
         oi = round(grid.origin_x_m / res)
         oj = round(grid.origin_y_m / res)
-        for r in np.flatnonzero(hit.any(axis=1)):
-            k = first[r]
-            self.seen.add((int(i[r, k]) + oi, int(j[r, k]) + oj))
+        rows = np.flatnonzero(hit.any(axis=1))
+        ks = first[rows]
+        return {(int(a) + oi, int(b) + oj) for a, b in zip(i[rows, ks], j[rows, ks], strict=True)}
 
     def unseen_clusters(self, grid: OccupancyGrid, min_cells: int = 6) -> list[tuple[float, float, int]]:
         """Centroids (world) and sizes of 8-connected clusters of occupied cells never seen, largest first.

@@ -130,6 +130,8 @@ def run_mission(
             "enabled": perception is not None,
             "frames": perception.frames if perception is not None else 0,
             "detections": perception.detections if perception is not None else {},
+            "frames_skipped": mission.gate.skips if mission.gate is not None else 0,
+            "fire_detector": mission.cfg.perception.fire_detector,
         },
         "startup": startup_summary(log),
         "exploration": {"goals": len(mission.explorer.state.goals), "blacklisted": len(mission.explorer.blacklist)},

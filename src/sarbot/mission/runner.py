@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
+from concurrent.futures import Future, ThreadPoolExecutor
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -21,12 +22,13 @@ from sarbot.core.grid import OccupancyGrid
 from sarbot.core.messages import Image, LaserScan, Odometry, Twist
 from sarbot.core.transforms import Pose2D, pose2d_from_se3
 from sarbot.explore.explorer import Explorer
+from sarbot.mission.camera_gate import CameraGate
 from sarbot.mission.config import MissionConfig, explorer_params, nav_params, perception_params
 from sarbot.mission.inspect import CameraCoverage, Inspector
 from sarbot.mission.metrics import CoverageMeter
 from sarbot.nav.costmap import build_costmap
 from sarbot.nav.navigator import GoalStatus, Navigator
-from sarbot.perception.node import DetectionEvent, PerceptionNode
+from sarbot.perception.node import DetectionEvent, FrameResult, PerceptionNode
 from sarbot.sim.backend import MujocoRobot
 from sarbot.slam.node import SlamNode
 from sarbot.world.geometry import rasterize
@@ -85,6 +87,15 @@ class Mission:
         )
         self.on_detection = on_detection
         pc = self.cfg.perception
+        hfov = math.radians(self.cfg.sim.camera.hfov_deg)
+        self.gate = CameraGate(hfov, pc.max_range_m, pc.gate_new_cells, pc.gate_max_gap_s) if pc.gate_frames else None
+        self._executor = (
+            ThreadPoolExecutor(max_workers=1, thread_name_prefix="perception")
+            if self.perception is not None and pc.async_detection
+            else None
+        )
+        self._pending: Future[FrameResult] | None = None
+        self._worker_cpu_s = 0.0
         self.inspector = Inspector(
             coverage=CameraCoverage(math.radians(self.cfg.sim.camera.hfov_deg)) if pc.visual_sweep else None,
             max_visits=pc.max_inspections if pc.inspect_partial or pc.visual_sweep else 0,
@@ -115,9 +126,9 @@ class Mission:
             self._ready("robot")  # 3. the robot publishes odometry and scans
         if obs.scan.stamp_s > self._last_scan:
             self._last_scan = obs.scan.stamp_s
-            t0 = time.process_time()
+            t0 = time.thread_time()
             self.slam.process(obs.scan, obs.scan_odometry)
-            self.log.cpu_s["slam"] += time.process_time() - t0
+            self.log.cpu_s["slam"] += time.thread_time() - t0
             self.last_scan = (obs.scan, obs.scan_odometry)
             self.log.estimate.append((obs.scan.stamp_s, self.slam.pose))
             self.log.truth.append((obs.scan.stamp_s, self.robot.ground_truth().pose))
@@ -133,20 +144,52 @@ class Mission:
             return False
         return self.inspector.active or not self.inspector.finished
 
+    def _camera_pose(self, pose: Pose2D) -> Pose2D:
+        return pose.compose(Pose2D(float(self.robot.base_T_camera[0, 3]), float(self.robot.base_T_camera[1, 3]), 0.0))
+
     def _look(self) -> None:
+        """One camera tick: apply the previous frame's results (at a fixed sim time, so a seed still fixes the
+        mission), then, if the gate says the view is worth it, render and analyse a frame (on the worker thread
+        when asynchronous: the detector runs while the simulator and SLAM go on)."""
         assert self.perception is not None
-        t0 = time.process_time()
-        image, depth = self.robot.capture()
-        self.last_image = image
+        t0 = time.thread_time()
+        self._integrate_pending()
         obs = self.robot.observe()
         pose = self.pose(obs)
-        events = self.perception.process(image, depth, pose, obs.scan)
+        cam = self._camera_pose(pose)
+        if self.gate is not None and not self.gate.should_look(
+            self.robot.time_s, cam, self.grid, self.perception.tracker.tracks
+        ):
+            self.log.cpu_s["perception"] += time.thread_time() - t0
+            return
+        image, depth = self.robot.capture()
+        self.last_image = image
         if self.inspector.coverage is not None and self.grid is not None:  # what the camera has seen
-            cam = pose.compose(
-                Pose2D(float(self.robot.base_T_camera[0, 3]), float(self.robot.base_T_camera[1, 3]), 0.0)
-            )
             self.inspector.coverage.mark(cam, self.grid)
-        self.log.cpu_s["perception"] += time.process_time() - t0
+        if self._executor is not None:
+            self._pending = self._executor.submit(self._analyse_timed, image, depth, pose, obs.scan)
+        else:
+            self._emit_events(self.perception.integrate(self.perception.analyse(image, depth, pose, obs.scan)))
+        self.log.cpu_s["perception"] += time.thread_time() - t0
+
+    def _analyse_timed(self, image: Image, depth: Any, pose: Pose2D, scan: LaserScan | None) -> FrameResult:
+        """The worker's job; its CPU time (its own thread's) is added to perception when the result is applied."""
+        assert self.perception is not None
+        t0 = time.thread_time()
+        result = self.perception.analyse(image, depth, pose, scan)
+        self._worker_cpu_s = time.thread_time() - t0
+        return result
+
+    def _integrate_pending(self) -> None:
+        if self._pending is None:
+            return
+        assert self.perception is not None
+        result = self._pending.result()
+        self._pending = None
+        self.log.cpu_s["perception"] += self._worker_cpu_s
+        self._emit_events(self.perception.integrate(result))
+
+    def _emit_events(self, events: list[DetectionEvent]) -> None:
         if self.on_detection is not None:
             for e in events:
                 self.on_detection(e)
@@ -169,9 +212,9 @@ class Mission:
                 now = self.robot.time_s
                 self._sense()
                 if now >= next_map - 1e-9 and "slam" in self.log.startup:
-                    t0 = time.process_time()
+                    t0 = time.thread_time()
                     self.grid = self.slam.map()
-                    self.log.cpu_s["slam"] += time.process_time() - t0
+                    self.log.cpu_s["slam"] += time.thread_time() - t0
                     next_map = now + cfg.rates.map_refresh_s
                 if now >= next_cov - 1e-9 and self.grid is not None:
                     self.log.coverage.append((round(now, 3), self.meter.measure(self.grid)))
@@ -185,13 +228,19 @@ class Mission:
                     break
                 self.robot.command(cmd)
                 self.last_cmd = cmd
-                t0 = time.process_time()
+                t0 = time.thread_time()
                 self.robot.advance(period)
-                self.log.cpu_s["sim"] += time.process_time() - t0
+                self.log.cpu_s["sim"] += time.thread_time() - t0
                 if on_tick is not None:
                     on_tick(self)
         except KeyboardInterrupt:
             self.log.termination = "interrupted"
+        finally:
+            if self.perception is not None:
+                self._integrate_pending()
+            if self._executor is not None:
+                self._executor.shutdown(wait=True)
+                self._executor = None
         self.robot.command(
             self.nav.update(self.robot.time_s, self.pose(), self.grid, None) if self.grid is not None else _stop()
         )
@@ -207,7 +256,7 @@ class Mission:
         pose = self.pose()
         if "navigation" not in self.log.startup:
             self._ready("navigation")  # 5. a costmap can be built from the first map
-        t0 = time.process_time()
+        t0 = time.thread_time()
         goal = self.nav.goal
         idle = goal is None or goal.done
         if goal is not None and goal.done and getattr(self, "_seen_goal", None) is not goal:
@@ -228,12 +277,12 @@ class Mission:
             np_ = self.nav.p
             costmap = build_costmap(self.grid, np_.inscribed_radius_m, np_.inflation_radius_m, np_.cost_scaling)
             cmd = self.inspector.step(now, pose, self.perception.tracker.tracks, self.grid, costmap, self.nav)
-            self.log.cpu_s["explore"] += time.process_time() - t0
+            self.log.cpu_s["explore"] += time.thread_time() - t0
             if cmd is not None:
                 return cmd
             if self.inspector.active:
                 return self.nav.update(now, pose, self.grid, self._scan_xy)
-            t0 = time.process_time()
+            t0 = time.thread_time()
         if self.explorer.done and self.explorer.p.return_to_start and not self.explorer.returning:
             self.explorer.returning = True
             self.explorer.state.done_reason = None
@@ -242,10 +291,10 @@ class Mission:
             self.explorer.state.done_reason = "returned_to_start"
         if new_goal is not None:
             self.nav.navigate_to(new_goal.xy, now, pose)
-        self.log.cpu_s["explore"] += time.process_time() - t0
-        t0 = time.process_time()
+        self.log.cpu_s["explore"] += time.thread_time() - t0
+        t0 = time.thread_time()
         cmd = self.nav.update(now, pose, self.grid, self._scan_xy)
-        self.log.cpu_s["nav"] += time.process_time() - t0
+        self.log.cpu_s["nav"] += time.thread_time() - t0
         return cmd
 
 

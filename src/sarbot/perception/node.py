@@ -32,7 +32,8 @@ class PerceptionParams:
     range_source: RangeSource = "depth"  # "depth" (LiDAR as fallback), "lidar", or "constant" (paper mode)
     constant_range_m: float = 2.0
     victim_radius_m: float = 0.3
-    fire_half_size_m: float = 0.4
+    fire_half_size_m: float = 0.6  # the largest fire's half size (the offset is measured: _depth_offset)
+    fire_size_from_width: bool = True
     min_area_px: int = 400
     max_range_m: float = 4.0  # farther detections are too uncertain to place
     edge_margin_px: int = 4  # blobs cut by the image border are skipped (their centroid is biased)
@@ -54,6 +55,15 @@ class DetectionEvent:
     robot_pose: Pose2D
     total_of_kind: int
     hazards: list[Hazard] = field(default_factory=list)
+
+
+@dataclass(frozen=True, slots=True)
+class FrameResult:
+    """One analysed camera frame: each kept detection with its map-frame estimate and whether it was whole."""
+
+    stamp_s: float
+    pose: Pose2D
+    placed: list[tuple[Detection, Estimate, bool]]
 
 
 class PerceptionNode:
@@ -78,10 +88,15 @@ class PerceptionNode:
     def process(
         self, image: Image, depth: DepthImage | None, pose: Pose2D, scan: LaserScan | None
     ) -> list[DetectionEvent]:
-        self.frames += 1
+        """Detect, place and fuse one frame: :meth:`analyse` then :meth:`integrate`."""
+        return self.integrate(self.analyse(image, depth, pose, scan))
+
+    def analyse(self, image: Image, depth: DepthImage | None, pose: Pose2D, scan: LaserScan | None) -> FrameResult:
+        """Detections of one frame placed in the map frame. Reads no tracker state and changes none, so it may
+        run on a worker thread while the mission goes on; :meth:`integrate` applies it."""
         rgb = image.rgb
         blob = BlobParams(min_area_px=self.p.min_area_px)
-        events = []
+        out: list[tuple[Detection, Estimate, bool]] = []
         hot = self.fire_detector.detect(rgb, image.stamp_s) if valid_frame(rgb) else []
         for kind, dets, mask_fn, radius in (
             ("victim", detect_victims(rgb, blob, image.stamp_s), victim_mask, self.p.victim_radius_m),
@@ -102,9 +117,17 @@ class PerceptionNode:
                     est = self._place(det, image, depth, _object_mask(mask, det), pose, scan, radius)
                 if est is None or (kind != "smoke" and est.range_m > self.p.max_range_m):
                     continue
-                self.detections[kind] += 1
-                self.tracker.add(est, whole=self._whole(det, image, est, radius))
-                events.append(DetectionEvent(image.stamp_s, det, est, pose, self.detections[kind]))
+                out.append((det, est, self._whole(det, image, est, radius)))
+        return FrameResult(image.stamp_s, pose, out)
+
+    def integrate(self, result: FrameResult) -> list[DetectionEvent]:
+        """Fuse one analysed frame into the hazard tracks; the frame's detection events."""
+        self.frames += 1
+        events = []
+        for det, est, whole in result.placed:
+            self.detections[det.kind] += 1
+            self.tracker.add(est, whole=whole)
+            events.append(DetectionEvent(result.stamp_s, det, est, result.pose, self.detections[det.kind]))
         if events:
             hz = self.tracker.hazards()
             events = [
@@ -139,7 +162,9 @@ class PerceptionNode:
             else None
         )
         if r is not None:
-            return localize(det, pose, self.base_T_cam, w, h, hfov, r, True, radius, "depth")
+            return localize(
+                det, pose, self.base_T_cam, w, h, hfov, r, True, self._depth_offset(det, image, r, radius), "depth"
+            )
         if scan is None:
             return None
         # LiDAR: the beam towards the object, seen from the LiDAR (not the camera: they sit 14 cm apart). The
@@ -160,7 +185,7 @@ class PerceptionNode:
                 lid.x + lr * math.cos(lid.theta + b_scan) - cam.x, lid.y + lr * math.sin(lid.theta + b_scan) - cam.y
             )
         assert lr is not None
-        e = localize_lidar(pose, self.base_T_scan, b_scan, lr, radius)
+        e = localize_lidar(pose, self.base_T_scan, b_scan, lr, self._depth_offset(det, image, lr, radius))
         return Estimate(det.kind, e.x_m, e.y_m, e.range_m, e.bearing_rad, "lidar")
 
     def _bearing_only(self, det: Detection, image: Image, pose: Pose2D) -> Estimate:
@@ -172,6 +197,17 @@ class PerceptionNode:
         return Estimate(
             det.kind, cam.x + r * dx / n, cam.y + r * dy / n, r, math.atan2(dy, dx), "bearing", (cam.x, cam.y)
         )
+
+    def _depth_offset(self, det: Detection, image: Image, range_m: float, radius: float) -> float:
+        """How far behind the visible surface the object's centre lies. Victims: their (known) radius. Fires come
+        in any size: half the box's width in metres at the measured range (a square footprint seen face-on shows
+        its side, seen corner-on its diagonal; the centre lies half that width behind the front either way),
+        capped at ``fire_half_size_m``."""
+        if det.kind != "fire" or not self.p.fire_size_from_width:
+            return radius
+        f = (image.width_px / 2.0) / math.tan(image.hfov_rad / 2.0)
+        width_m = (det.box_px[2] - det.box_px[0]) * range_m / f
+        return min(max(0.5 * width_m, 0.05), radius)
 
     def _whole(self, det: Detection, image: Image, est: Estimate, radius: float) -> bool:
         """Is the blob about as wide as the object at that range? A sliver (a fire box half out of view, a victim

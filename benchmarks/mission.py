@@ -1,0 +1,72 @@
+"""Mission benchmark (issue 7): wall time against sim time for a full warehouse mission with the camera and the
+YOLO detector on, and without the camera; peak RSS; CPU seconds of each component per mission second.
+
+Run: ``.venv/bin/python benchmarks/mission.py [--seed 1] [--scenario warehouse] [--modes yolo hsv none]``.
+Each mission runs in its own process, so each peak RSS is its own. Targets: >= 10x real time with camera and
+YOLO, >= 50x without camera, peak RSS <= 500 MB (reference: 883 MB; CPU shares SLAM 18 %, Nav2 12 %, detector 8 %).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+MODES = ("yolo", "hsv", "none")  # camera with YOLO, camera with the HSV fire rule, no camera
+
+
+def run(mode: str, scenario: str, seed: int, max_time: float, work: Path) -> dict[str, object]:
+    cfg = work / f"{mode}.yaml"
+    detector = "yolo" if mode == "yolo" else "hsv"
+    cfg.write_text(f"perception:\n  fire_detector: {detector}\n")
+    out = work / mode
+    cmd = [sys.executable, "-m", "sarbot.cli", "run", "--scenario", scenario, "--seed", str(seed)]
+    cmd += ["--max-time", str(max_time), "--out", str(out), "--config", str(cfg)]
+    if mode == "none":
+        cmd.append("--no-camera")
+    env = dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, env=env)
+    return json.loads((out / "report.json").read_text())
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--scenario", default="warehouse")
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--max-time", type=float, default=900.0)
+    ap.add_argument("--modes", nargs="+", default=["yolo", "none"], choices=MODES)
+    args = ap.parse_args()
+    with tempfile.TemporaryDirectory() as tmp:
+        rows = []
+        for mode in args.modes:
+            r = run(mode, args.scenario, args.seed, args.max_time, Path(tmp))
+            rows.append((mode, r))
+    print(
+        "| camera / detector | sim (s) | wall (s) | x real time | peak RSS (MB) | frames | "
+        "CPU per mission s: sim, SLAM, nav, explore, perception |"
+    )
+    print("| --- | --- | --- | --- | --- | --- | --- |")
+    for mode, r in rows:
+        sim, wall = float(r["sim_time_s"]), float(r["wall_time_s"])  # type: ignore[arg-type]
+        cpu = r["resources"]["cpu_s"]  # type: ignore[index]
+        shares = ", ".join(f"{100 * cpu[k] / sim:.1f} %" for k in ("sim", "slam", "nav", "explore", "perception"))
+        frames = r.get("perception", {}).get("frames", 0)  # type: ignore[union-attr]
+        label = {"yolo": "RGB-D + YOLO", "hsv": "RGB-D + HSV", "none": "none"}[mode]
+        print(
+            f"| {label} | {sim:.0f} | {wall:.1f} | {sim / wall:.1f}x | "
+            f"{r['resources']['peak_rss_mb']} | {frames} | {shares} |"
+        )  # type: ignore[index]
+        hs = r["hazard_summary"]
+        print(
+            f"|   hazards | fire {hs['fire']['found']}/{hs['fire']['truth']} ({hs['fire']['mean_error_m']} m), "  # type: ignore[index]
+            f"victim {hs['victim']['found']}/{hs['victim']['truth']} ({hs['victim']['mean_error_m']} m), "  # type: ignore[index]
+            f"false {hs['false_reports']}, coverage {r['coverage']} | | | | | |"
+        )  # type: ignore[index]
+
+
+if __name__ == "__main__":
+    main()
