@@ -54,6 +54,7 @@ def run(
     live: Annotated[bool, typer.Option("--live", help="serve a live Foxglove view (ws://127.0.0.1:PORT)")] = False,
     live_port: Annotated[int, typer.Option("--live-port", min=0, max=65535, help="port of the live view")] = 8765,
     video: Annotated[bool, typer.Option("--video", help="also write OUT/mission.gif")] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", help="no DETECTION SUMMARY blocks")] = False,
 ) -> None:
     """Run one mission in the simulator (explore, map, report) and write its output folder."""
     from sarbot.explore.strategies import strategy_names
@@ -106,17 +107,20 @@ def run(
                     if int(t * 10) % 10:
                         return
                     cov = m.log.coverage[-1][1] if m.log.coverage else 0.0
+                    hz = m.perception.hazards() if m.perception is not None else []
+                    found = "  ".join(f"{k} {sum(h.kind == k for h in hz)}" for k in ("fire", "smoke", "victim"))
                     progress.update(
                         task,
                         completed=t,
-                        info=f"t={t:6.1f} s  coverage {100 * cov:5.1f} %  "
+                        info=f"t={t:6.1f} s  coverage {100 * cov:5.1f} %  hazards: {found}  "
                         f"goals {m.nav.stats.goals_sent}  collisions {m.robot.ground_truth().collisions}",
                     )
 
                 from sarbot.perception.node import DetectionEvent, summary_lines
 
                 def on_detection(e: DetectionEvent) -> None:
-                    progress.console.print("\n".join(summary_lines(e)), highlight=False)
+                    if not quiet:
+                        progress.console.print("\n".join(summary_lines(e)), highlight=False)
 
                 from sarbot.mission.run import Recording
 

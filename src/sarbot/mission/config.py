@@ -85,7 +85,7 @@ class PerceptionConfig(_Model):
     range_source: Literal["depth", "lidar", "constant"] = "depth"
     constant_range_m: Pos = 2.0
     victim_radius_m: Annotated[float, Field(ge=0)] = 0.3
-    fire_half_size_m: Annotated[float, Field(ge=0)] = 0.6  # cap of the measured half size
+    fire_half_size_m: Annotated[float, Field(ge=0)] = 0.4  # assumed by the colour rule; YOLO boxes measure it
     min_area_px: Annotated[int, Field(ge=1)] = 400
     max_range_m: Pos = 4.0
     min_views: Annotated[int, Field(ge=1)] = 2

@@ -32,8 +32,9 @@ class PerceptionParams:
     range_source: RangeSource = "depth"  # "depth" (LiDAR as fallback), "lidar", or "constant" (paper mode)
     constant_range_m: float = 2.0
     victim_radius_m: float = 0.3
-    fire_half_size_m: float = 0.6  # the largest fire's half size (the offset is measured: _depth_offset)
-    fire_size_from_width: bool = True
+    fire_half_size_m: float = 0.4  # assumed half size with the colour rule (its blob is not the fire's extent)
+    fire_size_from_width: bool = True  # with a learned detector, whose box is the fire's extent: measure it
+    fire_max_half_size_m: float = 1.0
     min_area_px: int = 400
     max_range_m: float = 4.0  # farther detections are too uncertain to place
     edge_margin_px: int = 4  # blobs cut by the image border are skipped (their centroid is biased)
@@ -81,6 +82,7 @@ class PerceptionNode:
         )
         self.base_T_cam = base_T_cam
         self.base_T_scan = base_T_scan
+        self._measured_fire_size = params.fire_size_from_width and params.fire_detector != "hsv"
         self.tracker = HazardTracker(params.gate_m, params.min_views)
         self.frames = 0
         self.detections: dict[str, int] = {"fire": 0, "victim": 0, "smoke": 0}
@@ -154,8 +156,11 @@ class PerceptionNode:
         w, h, hfov = image.width_px, image.height_px, image.hfov_rad
         if self.p.range_source == "constant":
             return localize_reference(det, pose, w, hfov, self.p.constant_range_m)
-        # round victims: their front (a low percentile); the fire's flat face: its middle (the median)
-        pct = 10.0 if det.kind == "victim" else 50.0
+        # the object's front (a low percentile, robust to stray pixels): the centre lies a radius behind it for a
+        # round victim, and half the visible width behind it for a box fire at any yaw (see _depth_offset). The
+        # colour rule's blob misses the face's darker bands, so its width is not the fire's: with it, the
+        # middle of the face (the median) and the assumed half size, as before.
+        pct = 10.0 if (det.kind == "victim" or self._measured_fire_size) else 50.0
         r = (
             depth_range(depth.depth_m, mask, det, pct)
             if (depth is not None and self.p.range_source == "depth")
@@ -199,15 +204,16 @@ class PerceptionNode:
         )
 
     def _depth_offset(self, det: Detection, image: Image, range_m: float, radius: float) -> float:
-        """How far behind the visible surface the object's centre lies. Victims: their (known) radius. Fires come
-        in any size: half the box's width in metres at the measured range (a square footprint seen face-on shows
-        its side, seen corner-on its diagonal; the centre lies half that width behind the front either way),
-        capped at ``fire_half_size_m``."""
-        if det.kind != "fire" or not self.p.fire_size_from_width:
+        """How far behind the object's front the centre lies. Victims: their (known) radius. Fires come in any
+        size: half the box's width in metres at the measured range. A square footprint of side s seen at yaw a
+        shows a width s (cos a + sin a), and its centre lies s (cos a + sin a) / 2 behind its nearest corner: half
+        the visible width, face-on and corner-on alike. Capped at ``fire_max_half_size_m``. With the colour
+        rule: the assumed ``fire_half_size_m``."""
+        if det.kind != "fire" or not self._measured_fire_size:
             return radius
         f = (image.width_px / 2.0) / math.tan(image.hfov_rad / 2.0)
         width_m = (det.box_px[2] - det.box_px[0]) * range_m / f
-        return min(max(0.5 * width_m, 0.05), radius)
+        return min(max(0.5 * width_m, 0.05), self.p.fire_max_half_size_m)
 
     def _whole(self, det: Detection, image: Image, est: Estimate, radius: float) -> bool:
         """Is the blob about as wide as the object at that range? A sliver (a fire box half out of view, a victim
