@@ -70,3 +70,22 @@ def test_smoke_is_placed_where_its_bearing_rays_cross() -> None:
     assert math.hypot(h.x_m - 4.0, h.y_m - 2.0) < 1e-6
     tr.add(ray_from(8.0, 0.0))  # a third viewpoint's ray passes through the estimate: same track
     assert len(tr.tracks) == 1
+
+
+def test_tracks_of_one_object_merge_once_they_meet() -> None:
+    t = HazardTracker(gate_m=0.8, min_views=2, robust=False)
+    t.add(est("fire", 0.0, 0.0))
+    t.add(est("fire", 1.0, 0.0))  # 1 m off: a second track for now
+    assert len(t.tracks) == 2
+    t.add(est("fire", 0.5, 0.0))  # joins the first (0.5 m); its mean (0.25) is now within 0.8 m of the second
+    assert len(t.tracks) == 1
+    assert t.tracks[0].xs == [0.0, 0.5, 1.0]
+
+
+def test_cut_only_tracks_are_leads_not_reports() -> None:
+    t = HazardTracker(gate_m=0.8, min_views=2)
+    for _ in range(3):
+        t.add(est("victim", 1.0, 1.0), whole=False, cut=True)
+    assert t.hazards() == []
+    t.add(est("victim", 1.0, 1.0), whole=True, cut=False)
+    assert len(t.hazards()) == 1

@@ -81,8 +81,7 @@ class BagWriter:
         self.close()
 
 
-def read_messages(path: str | Path, topics: Iterable[str] | None = None) -> Iterator[tuple[str, float, Any]]:
-    """(topic, log time s, deserialised message) of the wanted topics, in log-time order."""
+def _open(path: str | Path) -> Reader:
     p = Path(path)
     if not p.exists():
         raise BagError(f"{p}: no such bag")
@@ -91,6 +90,12 @@ def read_messages(path: str | Path, topics: Iterable[str] | None = None) -> Iter
         reader.open()
     except Exception as exc:  # rosbags raises its own errors for unreadable folders/files
         raise BagError(f"{p}: not a readable rosbag2 bag: {exc}") from exc
+    return reader
+
+
+def read_messages(path: str | Path, topics: Iterable[str] | None = None) -> Iterator[tuple[str, float, Any]]:
+    """(topic, log time s, deserialised message) of the wanted topics, in log-time order."""
+    reader = _open(path)
     try:
         want = set(topics) if topics is not None else None
         conns = [c for c in reader.connections if want is None or c.topic in want]
@@ -102,14 +107,7 @@ def read_messages(path: str | Path, topics: Iterable[str] | None = None) -> Iter
 
 def bag_topics(path: str | Path) -> dict[str, tuple[str, int]]:
     """topic -> (message type, message count)."""
-    p = Path(path)
-    if not p.exists():
-        raise BagError(f"{p}: no such bag")
-    try:
-        reader = Reader(p)
-        reader.open()
-    except Exception as exc:
-        raise BagError(f"{p}: not a readable rosbag2 bag: {exc}") from exc
+    reader = _open(path)
     try:
         return {t: (info.msgtype or "", info.msgcount) for t, info in reader.topics.items()}
     finally:

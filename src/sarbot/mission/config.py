@@ -91,7 +91,7 @@ class PerceptionConfig(_Model):
     min_views: Annotated[int, Field(ge=1)] = 2
     gate_m: Pos = 0.8
     inspect_partial: bool = True  # after exploration, look again at hazards seen only in part
-    visual_sweep: bool = False  # then visit the largest object surfaces the camera never saw (slow: off)
+    visual_sweep: bool = True  # then visit the object surfaces the camera never saw, nearest first
     max_inspections: Annotated[int, Field(ge=0)] = 12
     gate_frames: bool = True  # take a frame only when the view holds something new (mission/camera_gate.py)
     gate_new_cells: Annotated[int, Field(ge=0)] = 4

@@ -4,7 +4,8 @@ The LiDAR maps a room long before the forward camera has looked at everything in
 when the camera sees it. :class:`CameraCoverage` records which occupied map cells have been in the camera's view
 (rays over the map within the field of view and 4 m, stopped at the first occupied cell). After exploration the
 inspector visits (1) every hazard seen only in part (the object cut by the image edge: a biased position) and (2)
-the largest clusters of occupied cells the camera never saw. For each target it picks a viewpoint 1.5-1.8 m away
+the object surfaces the camera never saw (unseen occupied cells of small connected components, not the building's
+walls), nearest first. For each target it picks a viewpoint 1.5-1.8 m away
 with a clear approach (free, low-cost, reachable cells), drives there with the navigator, turns to face the
 target and holds still for the camera. Each target is visited once, and the number of visits is bounded.
 """
@@ -54,13 +55,27 @@ class CameraCoverage:
         ks = first[rows]
         return {(int(a) + oi, int(b) + oj) for a, b in zip(i[rows, ks], j[rows, ks], strict=True)}
 
-    def unseen_clusters(self, grid: OccupancyGrid, min_cells: int = 6) -> list[tuple[float, float, int]]:
-        """Centroids (world) and sizes of 8-connected clusters of occupied cells never seen, largest first.
-        Only cells on an object's surface (next to free space) count: the inside of walls can never be seen."""
+    def unseen_clusters(
+        self,
+        grid: OccupancyGrid,
+        min_cells: int = 6,
+        max_object_cells: int | None = 400,
+        near: tuple[float, float] | None = None,
+    ) -> list[tuple[float, float, int]]:
+        """Centroids (world) and sizes of 8-connected clusters of occupied cells never seen, largest first (or
+        nearest to ``near`` first). Only cells on an object's surface (next to free space) count: the inside of
+        walls can never be seen. With ``max_object_cells``, only the surfaces of objects count: connected
+        occupied components of at most that many cells (boxes, crates, people, fires), not the building's walls,
+        which hold nothing to find."""
         from scipy import ndimage
 
+        eight = np.ones((3, 3), dtype=bool)
         occ = grid.data == OCCUPIED
-        surface = occ & ndimage.binary_dilation(grid.data == FREE, structure=np.ones((3, 3), dtype=bool))
+        surface = occ & ndimage.binary_dilation(grid.data == FREE, structure=eight)
+        if max_object_cells is not None:
+            comp, _ = ndimage.label(occ, structure=eight)
+            sizes = np.bincount(comp.ravel())
+            surface &= sizes[comp] <= max_object_cells
         res = grid.resolution_m
         oi, oj = round(grid.origin_x_m / res), round(grid.origin_y_m / res)
         jj, ii = np.nonzero(surface)
@@ -69,14 +84,17 @@ class CameraCoverage:
         )
         mask = np.zeros_like(surface)
         mask[jj[unseen], ii[unseen]] = True
-        labels, n = ndimage.label(mask, structure=np.ones((3, 3), dtype=bool))
+        labels, n = ndimage.label(mask, structure=eight)
         out = []
         for k in range(1, n + 1):
             cj, ci = np.nonzero(labels == k)
             if len(ci) >= min_cells:
                 x, y = grid.cell_to_world(ci.mean(), cj.mean())
                 out.append((float(x), float(y), len(ci)))
-        out.sort(key=lambda c: -c[2])
+        if near is not None:
+            out.sort(key=lambda c: math.hypot(c[0] - near[0], c[1] - near[1]))
+        else:
+            out.sort(key=lambda c: -c[2])
         return out
 
 
@@ -89,6 +107,8 @@ class Inspector:
     done_tracks: set[int] = field(default_factory=set)
     done_spots: list[tuple[float, float]] = field(default_factory=list)
     max_visits: int = 12
+    max_viewpoint_cost: int = 128
+    spot_radius_m: float = 0.4  # an unseen surface this close to one already visited is not visited again
     coverage: CameraCoverage | None = None
     finished: bool = False
     _target: tuple[float, float] | None = None
@@ -106,7 +126,9 @@ class Inspector:
     def viewpoint(
         self, target: tuple[float, float], grid: OccupancyGrid, costmap: Costmap, pose: Pose2D
     ) -> tuple[float, float] | None:
-        cost = traversal_cost(costmap, 0.0, max_cost=200)
+        # reachable through anything short of lethal (the robot may stand in an inflated zone after a close look),
+        # but the viewpoint itself must lie clear of the inflation's core
+        cost = traversal_cost(costmap, 0.0, max_cost=252)
         i, j = (int(v) for v in costmap.world_to_cell(pose.x, pose.y))
         h, w = cost.shape
         if not (0 <= i < w and 0 <= j < h):
@@ -118,6 +140,8 @@ class Inspector:
             y = target[1] + self.view_distance_m * math.sin(a)
             ci, cj = (int(v) for v in grid.world_to_cell(x, y))
             if not (0 <= ci < w and 0 <= cj < h) or grid.data[cj, ci] != FREE or not reach[cj, ci]:
+                continue
+            if costmap.costs[cj, ci] >= self.max_viewpoint_cost:
                 continue
             d = math.hypot(x - pose.x, y - pose.y)
             if d < best_d:
@@ -151,8 +175,8 @@ class Inspector:
             if self._go((float(np.mean(t.xs)), float(np.mean(t.ys))), grid, costmap, pose, nav, now):
                 return None
         if self.coverage is not None:
-            for x, y, _ in self.coverage.unseen_clusters(grid):
-                if any(math.hypot(x - a, y - b) < 1.0 for a, b in self.done_spots):
+            for x, y, _ in self.coverage.unseen_clusters(grid, near=(pose.x, pose.y)):
+                if any(math.hypot(x - a, y - b) < self.spot_radius_m for a, b in self.done_spots):
                     continue
                 self.done_spots.append((x, y))
                 if self._go((x, y), grid, costmap, pose, nav, now):

@@ -104,6 +104,8 @@ def run_mission(
         "recovery_events": st.recovery_events,
         "collisions": gt.collisions,
         "mean_goal_distance_m": round(st.mean_goal_distance_m, 3),
+        # of the goals that ran to an end (a goal the explorer replaces by a better one is cancelled, not failed)
+        "goal_success_rate": round(st.goals_succeeded / max(st.goals_succeeded + st.goals_failed, 1), 4),
         "failures": st.failures,
     }
     perception = mission.perception

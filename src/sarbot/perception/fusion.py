@@ -29,6 +29,7 @@ class Track:
     ys: list[float] = field(default_factory=list)
     whole: list[bool] = field(default_factory=list)  # the object was seen whole (not cut by the image edge)
     rays: list[tuple[float, float, float, float]] = field(default_factory=list)  # bearing-only: ox, oy, dx, dy
+    cut: list[bool] = field(default_factory=list)  # the object was cut by the image border: a lead, not a report
 
     def triangulated(self) -> tuple[float, float] | None:
         if len(self.rays) < 2:
@@ -70,7 +71,7 @@ class HazardTracker:
         self.gate_m, self.min_views, self.robust = gate_m, min_views, robust
         self.tracks: list[Track] = []
 
-    def add(self, e: Estimate, whole: bool = True) -> Track:
+    def add(self, e: Estimate, whole: bool = True, cut: bool = False) -> Track:
         best, best_d = None, math.inf
         for t in self.tracks:
             if t.kind != e.kind:
@@ -92,18 +93,35 @@ class HazardTracker:
         best.xs.append(e.x_m)
         best.ys.append(e.y_m)
         best.whole.append(whole)
+        best.cut.append(cut)
         if e.source == "bearing" and e.origin_xy is not None:
             ox, oy = e.origin_xy
             n = math.hypot(e.x_m - ox, e.y_m - oy)
             if n > 1e-9:
                 best.rays.append((ox, oy, (e.x_m - ox) / n, (e.y_m - oy) / n))
+        self._merge_into(best)
         return best
+
+    def _merge_into(self, track: Track) -> None:
+        """Tracks of one object that started apart (early views far off) and have come within the gate: one."""
+        x, y = track.position(self.robust)
+        for other in [t for t in self.tracks if t is not track and t.kind == track.kind]:
+            ox, oy = other.position(self.robust)
+            if math.hypot(ox - x, oy - y) <= self.gate_m:
+                track.xs += other.xs
+                track.ys += other.ys
+                track.whole += other.whole
+                track.cut += other.cut
+                track.rays += other.rays
+                self.tracks.remove(other)
 
     def hazards(self) -> list[Hazard]:
         out = []
         for t in self.tracks:
             if len(t.xs) >= self.min_views:
                 x, y = t.position(self.robust)
+                if t.cut and all(t.cut):
+                    continue  # seen only cut by the image border (a biased centroid): the mission looks again
                 if t.rays and t.triangulated() is None:
                     continue  # bearing-only and not yet observable: no position to report
                 cov = np.cov(np.stack([t.xs, t.ys])) if len(t.xs) > 1 else np.full((2, 2), np.nan)

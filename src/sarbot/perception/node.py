@@ -37,7 +37,8 @@ class PerceptionParams:
     fire_max_half_size_m: float = 1.0
     min_area_px: int = 400
     max_range_m: float = 4.0  # farther detections are too uncertain to place
-    edge_margin_px: int = 4  # blobs cut by the image border are skipped (their centroid is biased)
+    edge_margin_px: int = 4  # blobs this close to the image border are cut by it (their centroid is biased)
+    keep_cut_views: bool = True  # keep them as partial views: the track exists, and the mission looks again
     gate_m: float = 0.8
     min_views: int = 2
     min_width_fraction: float = 0.6  # of the object's expected width in pixels at the measured range
@@ -60,11 +61,12 @@ class DetectionEvent:
 
 @dataclass(frozen=True, slots=True)
 class FrameResult:
-    """One analysed camera frame: each kept detection with its map-frame estimate and whether it was whole."""
+    """One analysed camera frame: each kept detection with its map-frame estimate, whether it was whole and
+    whether the image border cut it."""
 
     stamp_s: float
     pose: Pose2D
-    placed: list[tuple[Detection, Estimate, bool]]
+    placed: list[tuple[Detection, Estimate, bool, bool]]  # detection, estimate, whole, cut by the border
 
 
 class PerceptionNode:
@@ -98,7 +100,7 @@ class PerceptionNode:
         run on a worker thread while the mission goes on; :meth:`integrate` applies it."""
         rgb = image.rgb
         blob = BlobParams(min_area_px=self.p.min_area_px)
-        out: list[tuple[Detection, Estimate, bool]] = []
+        out: list[tuple[Detection, Estimate, bool, bool]] = []
         hot = self.fire_detector.detect(rgb, image.stamp_s) if valid_frame(rgb) else []
         for kind, dets, mask_fn, radius in (
             ("victim", detect_victims(rgb, blob, image.stamp_s), victim_mask, self.p.victim_radius_m),
@@ -110,7 +112,8 @@ class PerceptionNode:
             mask = mask_fn(rgb) > 0 if mask_fn is not None else None
             for det in dets:
                 x0, _, x1, _ = det.box_px
-                if x0 <= self.p.edge_margin_px or x1 >= image.width_px - self.p.edge_margin_px:
+                cut = x0 <= self.p.edge_margin_px or x1 >= image.width_px - self.p.edge_margin_px
+                if cut and (kind == "smoke" or not self.p.keep_cut_views):
                     continue
                 if kind == "smoke":
                     est: Estimate | None = self._bearing_only(det, image, pose)
@@ -119,16 +122,16 @@ class PerceptionNode:
                     est = self._place(det, image, depth, _object_mask(mask, det), pose, scan, radius)
                 if est is None or (kind != "smoke" and est.range_m > self.p.max_range_m):
                     continue
-                out.append((det, est, self._whole(det, image, est, radius)))
+                out.append((det, est, not cut and self._whole(det, image, est, radius), cut))
         return FrameResult(image.stamp_s, pose, out)
 
     def integrate(self, result: FrameResult) -> list[DetectionEvent]:
         """Fuse one analysed frame into the hazard tracks; the frame's detection events."""
         self.frames += 1
         events = []
-        for det, est, whole in result.placed:
+        for det, est, whole, cut in result.placed:
             self.detections[det.kind] += 1
-            self.tracker.add(est, whole=whole)
+            self.tracker.add(est, whole=whole, cut=cut)
             events.append(DetectionEvent(result.stamp_s, det, est, result.pose, self.detections[det.kind]))
         if events:
             hz = self.tracker.hazards()
