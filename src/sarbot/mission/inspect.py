@@ -13,6 +13,7 @@ target and holds still for the camera. Each target is visited once, and the numb
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -149,9 +150,16 @@ class Inspector:
         return best
 
     def step(
-        self, now: float, pose: Pose2D, tracks: list[Track], grid: OccupancyGrid, costmap: Costmap, nav: Navigator
+        self,
+        now: float,
+        pose: Pose2D,
+        tracks: list[Track],
+        grid: OccupancyGrid,
+        costmap: Callable[[], Costmap],
+        nav: Navigator,
     ) -> Twist | None:
-        """A command while inspecting (None: the navigator drives, or nothing left to inspect)."""
+        """A command while inspecting (None: the navigator drives, or nothing left to inspect). ``costmap`` is
+        called only when a new target is chosen."""
         if self._phase == "go":
             if nav.goal is None or not nav.goal.done:
                 return None
@@ -172,14 +180,14 @@ class Inspector:
             return None
         for t in self.pending(tracks):
             self.done_tracks.add(id(t))
-            if self._go((float(np.mean(t.xs)), float(np.mean(t.ys))), grid, costmap, pose, nav, now):
+            if self._go((float(np.mean(t.xs)), float(np.mean(t.ys))), grid, costmap(), pose, nav, now):
                 return None
         if self.coverage is not None:
             for x, y, _ in self.coverage.unseen_clusters(grid, near=(pose.x, pose.y)):
                 if any(math.hypot(x - a, y - b) < self.spot_radius_m for a, b in self.done_spots):
                     continue
                 self.done_spots.append((x, y))
-                if self._go((x, y), grid, costmap, pose, nav, now):
+                if self._go((x, y), grid, costmap(), pose, nav, now):
                     return None
         self.finished = True
         return None

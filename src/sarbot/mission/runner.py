@@ -26,7 +26,7 @@ from sarbot.mission.camera_gate import CameraGate
 from sarbot.mission.config import MissionConfig, explorer_params, nav_params, perception_params
 from sarbot.mission.inspect import CameraCoverage, Inspector
 from sarbot.mission.metrics import CoverageMeter
-from sarbot.nav.costmap import build_costmap
+from sarbot.nav.costmap import Costmap, build_costmap
 from sarbot.nav.navigator import GoalStatus, Navigator
 from sarbot.perception.node import DetectionEvent, FrameResult, PerceptionNode
 from sarbot.sim.backend import MujocoRobot
@@ -96,6 +96,8 @@ class Mission:
         )
         self._pending: Future[FrameResult] | None = None
         self._worker_cpu_s = 0.0
+        self._costmap_cache: Costmap | None = None
+        self._costmap_of: OccupancyGrid | None = None
         self.inspector = Inspector(
             coverage=CameraCoverage(math.radians(self.cfg.sim.camera.hfov_deg)) if pc.visual_sweep else None,
             max_visits=pc.max_inspections if pc.inspect_partial or pc.visual_sweep else 0,
@@ -250,6 +252,18 @@ class Mission:
         self.log.wall_s = time.perf_counter() - self._wall0
         return self.log
 
+    def _costmap(self) -> Costmap:
+        """The inflated costmap of the current map, built once per map refresh (building one costs up to 70 ms)."""
+        assert self.grid is not None
+        if self._costmap_of is not self.grid:
+            np_ = self.nav.p
+            self._costmap_cache = build_costmap(
+                self.grid, np_.inscribed_radius_m, np_.inflation_radius_m, np_.cost_scaling
+            )
+            self._costmap_of = self.grid
+        assert self._costmap_cache is not None
+        return self._costmap_cache
+
     def _decide(self, now: float) -> Any:
         if self.grid is None:
             return Twist()
@@ -267,16 +281,12 @@ class Mission:
                 self.explorer.goal_failed(now)
         new_goal = None
         if self.explorer.due(now, idle):
-            np_ = self.nav.p
-            costmap = build_costmap(self.grid, np_.inscribed_radius_m, np_.inflation_radius_m, np_.cost_scaling)
-            new_goal = self.explorer.step(now, pose, self.grid, costmap, idle)
+            new_goal = self.explorer.step(now, pose, self.grid, self._costmap(), idle)
         if "explorer" not in self.log.startup:
             self._ready("explorer")  # 6. the explorer has searched the first map
         if self.explorer.done and self.perception is not None and not self.explorer.returning:
             # 7. look again at hazards seen only in part, then finish
-            np_ = self.nav.p
-            costmap = build_costmap(self.grid, np_.inscribed_radius_m, np_.inflation_radius_m, np_.cost_scaling)
-            cmd = self.inspector.step(now, pose, self.perception.tracker.tracks, self.grid, costmap, self.nav)
+            cmd = self.inspector.step(now, pose, self.perception.tracker.tracks, self.grid, self._costmap, self.nav)
             self.log.cpu_s["explore"] += time.thread_time() - t0
             if cmd is not None:
                 return cmd

@@ -1,0 +1,107 @@
+"""Perception benchmark (issue 5): per-frame cost of the detectors at 640 x 480, and localization error tables.
+
+1. Cost: HSV victims, HSV fire, YOLOv8n (ONNX Runtime at the model's input size, 1 and 2 threads) on rendered
+   warehouse frames (target <= 40 ms on 2 cores).
+2. Localization (warehouse, robot placed by the simulator): single-view error by range (1-3 m) and off-axis angle
+   (-25..25 degrees, as far as the object stays whole in view), for a victim and the fire, with the depth and
+   the LiDAR range; and the fused error over the first N = 1..6 views.
+
+Run: ``.venv/bin/python benchmarks/perception.py [--detector yolo|hsv] [--repeat 30]``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import time
+
+import numpy as np
+
+from sarbot.core.transforms import Pose2D, pose2d_from_se3
+from sarbot.perception.detectors import detect_fire_hsv, detect_victims
+from sarbot.perception.fusion import HazardTracker
+from sarbot.perception.node import PerceptionNode, PerceptionParams
+from sarbot.perception.yolo import YoloDetector
+from sarbot.sim.backend import MujocoRobot
+from sarbot.world.scenario import load_scenario
+
+TARGETS = {"victim": ((-5.0, 5.0), 135.0, 22.0), "fire": ((5.0, 3.0), 0.0, 12.0)}
+
+
+def timing(robot: MujocoRobot, repeat: int) -> None:
+    frames = []
+    for pose in (Pose2D(3.0, 3.0, 0.0), Pose2D(-3.5, 3.5, 2.36), Pose2D(0.0, 0.0, 0.0)):
+        robot.reset(pose)
+        frames.append(robot.capture()[0].rgb)
+    rows = [
+        ("HSV victims", lambda f: detect_victims(f)),
+        ("HSV fire", lambda f: detect_fire_hsv(f)),
+    ]
+    for threads in (1, 2):
+        det = YoloDetector(threads=threads)
+        rows.append((f"YOLOv8n {det.imgsz} px, {threads} thread{'s' if threads > 1 else ''}", det.detect))
+    print("| detector (640 x 480 frame) | ms per frame (median) |")
+    print("| --- | --- |")
+    for name, fn in rows:
+        for f in frames:
+            fn(f)  # warm up
+        ts = []
+        for k in range(repeat):
+            f = frames[k % len(frames)]
+            t0 = time.perf_counter()
+            fn(f)
+            ts.append(1000 * (time.perf_counter() - t0))
+        print(f"| {name} | {statistics.median(ts):.1f} |")
+
+
+def localization(robot: MujocoRobot, detector: str) -> None:
+    print("\n| object | range source | range (m) | off-axis (deg) | single-view error (cm) |")
+    print("| --- | --- | --- | --- | --- |")
+    fused_rows = []
+    for kind, (target, approach, max_off) in TARGETS.items():
+        for source in ("depth", "lidar"):
+            node = PerceptionNode(
+                PerceptionParams(range_source=source, min_views=1, fire_detector=detector),
+                robot.base_T_camera,
+                pose2d_from_se3(robot.base_T_scan),
+            )
+            tracker = HazardTracker(min_views=1)
+            fused = []
+            for dist in (1.0, 2.0, 3.0):
+                for off in np.linspace(-max_off, max_off, 5):
+                    a = math.radians(approach)
+                    pose = Pose2D(target[0] - dist * math.cos(a), target[1] - dist * math.sin(a), a + math.radians(off))
+                    robot.reset(pose)
+                    image, depth = robot.capture()
+                    ev = [e for e in node.process(image, depth, pose, robot.observe().scan) if e.detection.kind == kind]
+                    if not ev:
+                        print(f"| {kind} | {source} | {dist:.0f} | {off:+.0f} | not detected |")
+                        continue
+                    e = ev[0].estimate
+                    err = math.hypot(e.x_m - target[0], e.y_m - target[1])
+                    print(f"| {kind} | {source} | {dist:.0f} | {off:+.0f} | {100 * err:.1f} |")
+                    if len(tracker.tracks) == 0 or len(tracker.tracks[0].xs) < 6:
+                        tracker.add(e)
+                        h = tracker.hazards()[0]
+                        fused.append(math.hypot(h.x_m - target[0], h.y_m - target[1]))
+            fused_rows.append((kind, source, fused[:6]))
+    print("\n| object | range source | fused error after 1..6 views (cm) |")
+    print("| --- | --- | --- |")
+    for kind, source, f in fused_rows:
+        print(f"| {kind} | {source} | {' / '.join(f'{100 * v:.1f}' for v in f)} |")
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--detector", default="yolo", choices=["yolo", "hsv"])
+    ap.add_argument("--repeat", type=int, default=30)
+    args = ap.parse_args()
+    robot = MujocoRobot(load_scenario("warehouse"), rng=np.random.default_rng(1))
+    timing(robot, args.repeat)
+    localization(robot, args.detector)
+    robot.close()
+
+
+if __name__ == "__main__":
+    main()
