@@ -1,0 +1,78 @@
+"""Mission acceptance (issue 7): full default missions (camera and detector on) over seeds, one row per seed and
+the criteria: coverage >= 99.5 % (>= 99 % outside the warehouse), every hazard found within 5 cm, no false
+reports, zero collisions, goal success >= 98 %, SLAM mean error <= 2 cm.
+
+Run: ``.venv/bin/python benchmarks/acceptance.py [--scenario warehouse] [--seeds 10] [--jobs 2]``. Missions run
+as separate processes (``--jobs`` at a time); wall-clock figures are only comparable with ``--jobs 1``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+from concurrent.futures import ThreadPoolExecutor
+from pathlib import Path
+from typing import Any
+
+
+def mission(scenario: str, seed: int, out: Path, max_time: float) -> dict[str, Any]:
+    cmd = [sys.executable, "-m", "sarbot.cli", "run", "--scenario", scenario, "--seed", str(seed), "--quiet"]
+    cmd += ["--max-time", str(max_time), "--out", str(out)]
+    env = dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
+    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, env=env)
+    return json.loads((out / "report.json").read_text())
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--scenario", default="warehouse")
+    ap.add_argument("--seeds", type=int, default=10)
+    ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument("--max-time", type=float, default=900.0)
+    args = ap.parse_args()
+    min_cov = 0.995 if args.scenario == "warehouse" else 0.99
+    with tempfile.TemporaryDirectory() as tmp, ThreadPoolExecutor(args.jobs) as pool:
+        futures = [
+            pool.submit(mission, args.scenario, s, Path(tmp) / f"s{s}", args.max_time) for s in range(1, args.seeds + 1)
+        ]
+        reports = [f.result() for f in futures]
+    print(
+        "| seed | coverage | hazards found / truth | worst error (cm) | false | collisions | goal success | "
+        "SLAM mean (cm) | mission (s) | wall (s) | pass |"
+    )
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    passed = 0
+    for s, r in enumerate(reports, 1):
+        hs = r["hazard_summary"]
+        kinds = [k for k in ("fire", "smoke", "victim") if k in hs and hs[k]["truth"]]
+        found = sum(hs[k]["found"] for k in kinds)
+        truth = sum(hs[k]["truth"] for k in kinds)
+        errs = [h["error_m"] for h in r["hazards"] if h["error_m"] is not None]
+        worst = max(errs) if errs else None
+        nav = r["navigation"]
+        ok = (
+            r["coverage"] >= min_cov
+            and found == truth
+            and worst is not None
+            and worst <= 0.05
+            and hs["false_reports"] == 0
+            and nav["collisions"] == 0
+            and nav["goal_success_rate"] >= 0.98
+            and r["slam"]["ate_mean_m"] <= 0.02
+        )
+        passed += ok
+        print(
+            f"| {s} | {r['coverage']:.4f} | {found} / {truth} | {'-' if worst is None else f'{100 * worst:.1f}'} | "
+            f"{hs['false_reports']} | {nav['collisions']} | {100 * nav['goal_success_rate']:.0f} % | "
+            f"{100 * r['slam']['ate_mean_m']:.1f} | {r['sim_time_s']:.0f} | {r['wall_time_s']:.0f} | "
+            f"{'yes' if ok else 'no'} |"
+        )
+    print(f"\n{passed} of {len(reports)} missions meet every criterion ({args.scenario}).")
+
+
+if __name__ == "__main__":
+    main()
