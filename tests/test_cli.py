@@ -156,3 +156,12 @@ def test_make_dataset_then_eval_detector(tmp_path: Path) -> None:
     assert figures["images"] == 3
     assert 0.0 <= figures["map50"] <= 1.0
     assert set(figures["classes"]) == {"fire", "smoke"}
+
+
+def test_run_with_a_missing_detector_model(tmp_path: Path) -> None:
+    cfg = tmp_path / "c.yaml"
+    cfg.write_text("perception:\n  fire_detector: yolo\n  yolo:\n    model: /nowhere/m.onnx\n")
+    r = sarbot("run", "--config", str(cfg), "--max-time", "5", "--out", str(tmp_path / "o"))
+    assert r.returncode == 2
+    assert "m.onnx: detector model not found" in r.stderr
+    assert "Traceback" not in r.stderr

@@ -61,6 +61,7 @@ def run(
     from sarbot.io.bag import BagError
     from sarbot.mission.config import ConfigError, load_config
     from sarbot.mission.output import default_run_dir
+    from sarbot.perception.yolo import ModelError
     from sarbot.sim.camera import RenderError
 
     if strategy not in [*strategy_names(), "scripted"]:
@@ -136,7 +137,7 @@ def run(
                 )
         except RenderError as exc:
             _fail(str(exc))
-        except (BagError, OSError) as exc:
+        except (BagError, ModelError, OSError) as exc:
             _fail(str(exc))
         progress.update(task, completed=max_time)
     table = Table(title=f"mission {scn.name} ({strategy}, seed {seed})")
