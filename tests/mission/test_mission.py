@@ -83,7 +83,7 @@ def test_hazards_found(reports: list[dict[str, object]]) -> None:
     hs = reports[0]["hazard_summary"]
     assert hs["victim"]["found"] == 1 and hs["fire"]["found"] == 1  # type: ignore[index]
     assert hs["false_reports"] == 0  # type: ignore[index]
-    assert hs["victim"]["mean_error_m"] < 0.1 and hs["fire"]["mean_error_m"] < 0.25  # type: ignore[index]
+    assert hs["victim"]["mean_error_m"] < 0.1 and hs["fire"]["mean_error_m"] < 0.1  # type: ignore[index]
 
 
 def test_same_seed_same_report(reports: list[dict[str, object]]) -> None:

@@ -67,3 +67,41 @@ def test_missing_or_broken_model_is_a_clear_error(tmp_path: Path) -> None:
     bad.write_bytes(b"not a model")
     with pytest.raises(ModelError, match="not a readable ONNX model"):
         YoloDetector(bad)
+
+
+def test_shipped_model_finds_the_sim_fire_and_nothing_elsewhere() -> None:
+    """The shipped model on rendered warehouse frames: the fire from 1.5-4 m and up to 15 degrees off-axis is
+    found, with a box around it; frames of walls, boxes and victims give no fire or smoke."""
+    import math
+
+    from sarbot.core.transforms import Pose2D
+    from sarbot.sim.backend import MujocoRobot
+    from sarbot.world.scenario import load_scenario
+
+    det = YoloDetector()
+    assert set(det.kind_of.values()) == {"fire", "smoke"}
+    robot = MujocoRobot(load_scenario("warehouse"), rng=np.random.default_rng(0))
+    try:
+        for dist, off in ((1.5, 0.0), (2.5, 10.0), (4.0, -15.0), (3.0, 5.0)):
+            robot.reset(Pose2D(5.0 - dist, 3.0, math.radians(off)))
+            image, _ = robot.capture()
+            fires = [d for d in det.detect(image.rgb) if d.kind == "fire"]
+            assert fires, (dist, off)
+            u = (fires[0].box_px[0] + fires[0].box_px[2]) / 2
+            f = 320 / math.tan(math.radians(31))
+            expected_u = 319.5 + f * math.tan(math.radians(off))  # the fire's centre column
+            assert abs(u - expected_u) < 40, (u, expected_u)
+        for pose in (Pose2D(0, 0, math.pi), Pose2D(-3.5, 3.5, 2.36), Pose2D(2.0, -2.0, -1.2), Pose2D(-6, -6, 0.8)):
+            robot.reset(pose)
+            image, _ = robot.capture()
+            assert det.detect(image.rgb) == [], pose
+    finally:
+        robot.close()
+
+
+def test_bad_frames_give_no_detections() -> None:
+    det = YoloDetector()
+    assert det.detect(np.zeros((480, 640, 3), dtype=np.uint8)) == []
+    assert det.detect(np.full((480, 640, 3), 255, dtype=np.uint8)) == []
+    assert det.detect(np.zeros((480, 640), dtype=np.uint8)) == []
+    assert det.detect(np.zeros((4, 4, 3), dtype=np.uint8)) == []

@@ -97,7 +97,7 @@ class PerceptionConfig(_Model):
     gate_new_cells: Annotated[int, Field(ge=0)] = 4
     gate_max_gap_s: Pos = 4.0
     async_detection: bool = True  # detect on a worker thread; results applied at the next camera tick
-    fire_detector: str = "hsv"  # "yolo" (the shipped YOLOv8n ONNX model) or "hsv" (paper-mode colour rule)
+    fire_detector: str = "yolo"  # "yolo" (the shipped YOLOv8n ONNX model) or "hsv" (paper-mode colour rule)
     yolo: YoloConfig = Field(default_factory=YoloConfig)
 
     @field_validator("fire_detector")

@@ -27,7 +27,12 @@ class BlobParams:
 
 
 def valid_frame(rgb: npt.NDArray[np.uint8]) -> bool:
-    return rgb.ndim == 3 and rgb.shape[2] == 3 and rgb.dtype == np.uint8 and rgb.shape[0] >= 8 and rgb.shape[1] >= 8
+    """An HxWx3 uint8 frame with something in it: a uniform frame (a black or saturated white camera, a lens
+    covered) holds nothing to detect, and a learned detector may still fire on it (all white looks like haze)."""
+    if not (rgb.ndim == 3 and rgb.shape[2] == 3 and rgb.dtype == np.uint8 and rgb.shape[0] >= 8 and rgb.shape[1] >= 8):
+        return False
+    sample = rgb[::8, ::8]
+    return int(sample.max()) - int(sample.min()) >= 12
 
 
 def blobs(

@@ -42,7 +42,7 @@ class PerceptionParams:
     gate_m: float = 0.8
     min_views: int = 2
     min_width_fraction: float = 0.6  # of the object's expected width in pixels at the measured range
-    fire_detector: str = "hsv"  # registry name: "yolo" (the shipped YOLOv8n model) or "hsv" (paper-mode fallback)
+    fire_detector: str = "yolo"  # registry name: "yolo" (the shipped YOLOv8n model) or "hsv" (paper-mode fallback)
     yolo_model: str | None = None  # None: the model shipped in the package
     yolo_conf: float = 0.35
     yolo_threads: int = 1

@@ -164,8 +164,11 @@ class YoloDetector:
         self.conf_threshold, self.iou_threshold = conf_threshold, iou_threshold
 
     def raw(self, rgb: npt.NDArray[np.uint8]) -> list[RawDetection]:
-        """All classes' detections (used by ``eval-detector``); [] for frames that are not HxWx3 uint8."""
-        if rgb.ndim != 3 or rgb.shape[2] != 3 or rgb.dtype != np.uint8 or min(rgb.shape[:2]) < 8:
+        """All classes' detections (used by ``eval-detector``); [] for frames that are not HxWx3 uint8 or are
+        uniform (see :func:`~sarbot.perception.detectors.valid_frame`)."""
+        from sarbot.perception.detectors import valid_frame
+
+        if not valid_frame(rgb):
             return []
         blob, lb = letterbox(rgb, self.imgsz)
         (out,) = self.session.run(None, {self.input_name: blob})
