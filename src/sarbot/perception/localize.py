@@ -63,6 +63,29 @@ def depth_range(
     return float(np.percentile(vals, percentile)) if vals.size else None
 
 
+def plan_range(
+    depth_m: npt.NDArray[np.float32],
+    mask: npt.NDArray[np.bool_] | None,
+    det: Detection,
+    hfov_rad: float,
+    percentile: float = 10.0,
+) -> float | None:
+    """Horizontal distance from the camera to the object's front in plan view: each pixel's point at its z-depth
+    projected onto the ground plane (sqrt(x^2 + z^2), x = (u - c) z / f), a low percentile over the object's
+    pixels. Unlike the z-depth, it does not shrink when the object stands off the optical axis (a face square to
+    the line of sight is not square to the optical axis: its near edge has a smaller z)."""
+    x0, y0, x1, y1 = det.box_px
+    w = depth_m.shape[1]
+    f = (w / 2.0) / math.tan(hfov_rad / 2.0)
+    z = depth_m[y0:y1, x0:x1].astype(np.float64)
+    u = np.arange(x0, x1, dtype=np.float64)[None, :] - (w - 1) / 2.0
+    r = np.hypot(u * z / f, z)
+    if mask is not None:
+        r = r[mask[y0:y1, x0:x1]]
+    vals = r[np.isfinite(r)]
+    return float(np.percentile(vals, percentile)) if vals.size else None
+
+
 def lidar_range(scan: LaserScan, bearing_in_scan_rad: float, window_rad: float = math.radians(2.0)) -> float | None:
     """Nearest finite return among the beams within ``window_rad`` of a bearing (scan frame): the object's front."""
     d = np.abs((scan.angles_rad - bearing_in_scan_rad + math.pi) % (2 * math.pi) - math.pi)

@@ -22,6 +22,7 @@ from sarbot.perception.localize import (
     localize,
     localize_lidar,
     localize_reference,
+    plan_range,
 )
 
 FloatArray = npt.NDArray[np.float64]
@@ -164,6 +165,14 @@ class PerceptionNode:
         # colour rule's blob misses the face's darker bands, so its width is not the fire's: with it, the
         # middle of the face (the median) and the assumed half size, as before.
         pct = 10.0 if (det.kind == "victim" or self._measured_fire_size) else 50.0
+        if det.kind == "fire" and self._measured_fire_size and depth is not None and self.p.range_source == "depth":
+            # in plan view: the front's horizontal distance along the level ray through the box's centre column,
+            # then half the visible width on (exact for a square footprint at any yaw and bearing)
+            rh = plan_range(depth.depth_m, mask, det, hfov, pct)
+            if rh is not None:
+                level = Detection(det.kind, det.box_px, (det.centroid_px[0], (h - 1) / 2.0), det.score, det.area_px)
+                off = self._depth_offset(det, image, rh, radius)
+                return localize(level, pose, self.base_T_cam, w, h, hfov, rh, False, off, "depth")
         r = (
             depth_range(depth.depth_m, mask, det, pct)
             if (depth is not None and self.p.range_source == "depth")
