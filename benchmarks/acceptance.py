@@ -14,14 +14,16 @@ import os
 import subprocess
 import sys
 import tempfile
+from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
 
-def mission(scenario: str, seed: int, out: Path, max_time: float) -> dict[str, Any]:
+def mission(scenario: str, seed: int, out: Path, max_time: float, extra: Sequence[str] = ()) -> dict[str, Any]:
+    """One ``sarbot run`` in its own process (so its peak RSS is its own); its report."""
     cmd = [sys.executable, "-m", "sarbot.cli", "run", "--scenario", scenario, "--seed", str(seed), "--quiet"]
-    cmd += ["--max-time", str(max_time), "--out", str(out)]
+    cmd += ["--max-time", str(max_time), "--out", str(out), *extra]
     env = dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
     subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, env=env)
     return json.loads((out / "report.json").read_text())

@@ -9,28 +9,20 @@ YOLO, >= 50x without camera, peak RSS <= 500 MB (reference: 883 MB; CPU shares S
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import subprocess
-import sys
 import tempfile
 from pathlib import Path
+from typing import Any
+
+from acceptance import mission  # benchmarks/ is on the path when this script runs
 
 MODES = ("yolo", "hsv", "none")  # camera with YOLO, camera with the HSV fire rule, no camera
 
 
-def run(mode: str, scenario: str, seed: int, max_time: float, work: Path) -> dict[str, object]:
+def run(mode: str, scenario: str, seed: int, max_time: float, work: Path) -> dict[str, Any]:
     cfg = work / f"{mode}.yaml"
-    detector = "yolo" if mode == "yolo" else "hsv"
-    cfg.write_text(f"perception:\n  fire_detector: {detector}\n")
-    out = work / mode
-    cmd = [sys.executable, "-m", "sarbot.cli", "run", "--scenario", scenario, "--seed", str(seed)]
-    cmd += ["--max-time", str(max_time), "--out", str(out), "--config", str(cfg)]
-    if mode == "none":
-        cmd.append("--no-camera")
-    env = dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
-    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, env=env)
-    return json.loads((out / "report.json").read_text())
+    cfg.write_text(f"perception:\n  fire_detector: {'yolo' if mode == 'yolo' else 'hsv'}\n")
+    extra = ["--config", str(cfg), *(["--no-camera"] if mode == "none" else [])]
+    return mission(scenario, seed, work / mode, max_time, extra)
 
 
 def main() -> None:
