@@ -64,6 +64,8 @@ class SlamNode:
         self._score_sum = 0.0
         self.rejected_matches = 0
         self.rejected_closures = 0
+        self.unconfirmed_closures = 0
+        self._pending_loop: tuple[int, int, Pose2D, FloatArray, tuple[float, float, float]] | None = None
 
     # --- read side ----------------------------------------------------------------------------------------------
     @property
@@ -269,7 +271,29 @@ class SlamNode:
         if not self._consistent(best, k, measured, cov):
             self.rejected_closures += 1
             return False
+        if cfg.loop_confirmations <= 1:
+            self.graph.add_edge("loop", best, k, measured, cov)
+            return True
+        # the correction this closure would apply to the current pose, in the map frame
+        corr = (
+            result.pose.x - pose.x,
+            result.pose.y - pose.y,
+            math.remainder(result.pose.theta - pose.theta, 2 * math.pi),
+        )
+        p = self._pending_loop
+        self._pending_loop = (best, k, measured, cov, corr)
+        if p is None or k - p[1] > 3 * cfg.loop_every_keyframes + 3:
+            return False
+        agree = (
+            math.hypot(corr[0] - p[4][0], corr[1] - p[4][1]) <= cfg.loop_confirm_xy_m
+            and abs(math.remainder(corr[2] - p[4][2], 2 * math.pi)) <= cfg.loop_confirm_theta_rad
+        )
+        if not agree:
+            self.unconfirmed_closures += 1
+            return False
+        self.graph.add_edge("loop", p[0], p[1], p[2], p[3])
         self.graph.add_edge("loop", best, k, measured, cov)
+        self._pending_loop = None
         return True
 
     def _consistent(self, i: int, k: int, measured: Pose2D, cov: FloatArray) -> bool:
