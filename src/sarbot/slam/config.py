@@ -53,8 +53,11 @@ class SlamConfig(BaseModel):
     loop_drift_frac: Pos = 0.005  # expected drift between the ends of a loop, per metre of path
     loop_drift_rad_per_m: Pos = 0.003
     loop_max_ambiguity: Annotated[float, Field(ge=0, le=1)] = 1.0  # second-best distinct pose / best (1: off)
-    # a closure is added only when the next closure attempt (within a few keyframes) implies the same correction
-    # of the robot's pose: a look-alike match along a bare wall slides from one attempt to the next (1: off)
+    # a closure that would move the robot more than the direct limits is added only when the next closure attempt
+    # (within a few keyframes) implies the same correction: a look-alike match along a bare wall slides from one
+    # attempt to the next (1: off)
     loop_confirmations: Annotated[int, Field(ge=1, le=2)] = 2
+    loop_direct_xy_m: Pos = 0.15
+    loop_direct_theta_rad: Pos = 0.026
     loop_confirm_xy_m: Pos = 0.08
     loop_confirm_theta_rad: Pos = 0.026

@@ -280,6 +280,9 @@ class SlamNode:
             result.pose.y - pose.y,
             math.remainder(result.pose.theta - pose.theta, 2 * math.pi),
         )
+        if math.hypot(corr[0], corr[1]) <= cfg.loop_direct_xy_m and abs(corr[2]) <= cfg.loop_direct_theta_rad:
+            self.graph.add_edge("loop", best, k, measured, cov)  # a small correction: the drift this SLAM has
+            return True
         p = self._pending_loop
         self._pending_loop = (best, k, measured, cov, corr)
         if p is None or k - p[1] > 3 * cfg.loop_every_keyframes + 3:
