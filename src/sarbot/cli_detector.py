@@ -73,7 +73,7 @@ def train_detector_cmd(
     export: Annotated[Path | None, typer.Option(help="also export the best weights to this ONNX file")] = None,
     fresh: Annotated[bool, typer.Option("--fresh", help="start over instead of resuming")] = False,
 ) -> None:
-    """Train YOLOv8 with the reference's augmentations and optimiser (needs: pip install 'sarbot[train]')."""
+    """Train YOLOv8 with the reference's augmentations and optimiser (needs the optional 'train' extra)."""
     from sarbot.perception.training import TrainingUnavailableError, TrainSpec, export_onnx, train
 
     if not data.is_file():
