@@ -8,6 +8,8 @@ from pathlib import Path
 import pytest
 import yaml
 
+from tests.contract import REPORT_KEYS
+
 GOOD = {
     "name": "tiny",
     "size": [4, 4],
@@ -57,23 +59,7 @@ def test_run_writes_outputs(tmp_path: Path) -> None:
     res = sarbot("run", "--scenario", str(path), "--out", str(out), "--max-time", "200", "--seed", "4")
     assert res.returncode == 0, res.stderr
     report = json.loads((out / "report.json").read_text())
-    for key in (
-        "scenario",
-        "strategy",
-        "seed",
-        "sim_time_s",
-        "wall_time_s",
-        "coverage",
-        "time_to_75_s",
-        "time_to_90_s",
-        "path_length_m",
-        "termination",
-        "slam",
-        "navigation",
-        "hazards",
-        "hazard_summary",
-        "resources",
-    ):
+    for key in REPORT_KEYS:
         assert key in report
     assert report["scenario"] == "tiny" and report["seed"] == 4
     assert report["termination"] in ("no_frontiers", "all_blacklisted") and report["navigation"]["collisions"] == 0

@@ -7,6 +7,7 @@ import pytest
 
 from sarbot.mission.run import run_mission
 from sarbot.world.scenario import parse_scenario
+from tests.contract import REPORT_KEYS
 
 TINY = {
     "name": "tiny",
@@ -16,23 +17,6 @@ TINY = {
     "victims": [{"center": [-1.9, 1.2], "radius": 0.25}],
     "robot": {"start": [-1.5, -1.0, 0.0]},
 }
-KEYS = [
-    "scenario",
-    "strategy",
-    "seed",
-    "sim_time_s",
-    "wall_time_s",
-    "coverage",
-    "time_to_75_s",
-    "time_to_90_s",
-    "path_length_m",
-    "termination",
-    "slam",
-    "navigation",
-    "hazards",
-    "hazard_summary",
-    "resources",
-]
 
 
 @pytest.fixture(scope="module")
@@ -48,7 +32,7 @@ def reports(tmp_path_factory: pytest.TempPathFactory) -> list[dict[str, object]]
 
 def test_report_has_every_key_with_sane_values(reports: list[dict[str, object]]) -> None:
     r = reports[0]
-    for key in KEYS:
+    for key in REPORT_KEYS:
         assert key in r
     assert r["termination"] in ("no_frontiers", "all_blacklisted")  # finished by itself
     assert 0.97 <= r["coverage"] <= 1.0  # type: ignore[operator]
