@@ -89,3 +89,49 @@ def test_cut_only_tracks_are_leads_not_reports() -> None:
     assert t.hazards() == []
     t.add(est("victim", 1.0, 1.0), whole=True, cut=False)
     assert len(t.hazards()) == 1
+
+
+def test_reanchor_moves_views_with_their_keyframe_and_merges_tracks() -> None:
+    """Views hang on the SLAM keyframe they were taken from: when the graph moves that keyframe (a loop closure),
+    the views follow it rigidly; views without an anchor stay where they were."""
+    from sarbot.core.messages import PoseAnchor
+    from sarbot.core.transforms import Pose2D
+
+    kf_before = {0: Pose2D(0.0, 0.0, 0.0), 1: Pose2D(2.0, 0.0, 0.3)}
+    kf_after = {0: Pose2D(0.0, 0.0, 0.0), 1: Pose2D(2.1, -0.2, 0.25)}
+    t = HazardTracker(gate_m=0.8, min_views=1)
+    # the victim seen from a pose 0.5 m ahead of keyframe 1, at 1.5 m straight ahead of it
+    off = Pose2D(0.5, 0.0, 0.0)
+    frame = kf_before[1].compose(off)
+    truth_local = np.array([[1.5, 0.0]])
+    x, y = frame.transform_points(truth_local)[0]
+    t.add(est("victim", x, y), frame=frame, anchor=PoseAnchor(1, off))
+    t.add(est("fire", 4.0, 4.0))  # no anchor
+    # a smoke ray from keyframe 1's pose, pointing along its heading
+    o = kf_before[1]
+    ray_est = Estimate(
+        "smoke", o.x + 2 * math.cos(o.theta), o.y + 2 * math.sin(o.theta), 2.0, o.theta, "bearing", (o.x, o.y)
+    )
+    t.add(ray_est, frame=o, anchor=PoseAnchor(1, Pose2D.identity()))
+
+    t.reanchor(lambda a: kf_after[a.keyframe].compose(a.offset))
+    victim = next(tr for tr in t.tracks if tr.kind == "victim")
+    expected = kf_after[1].compose(off).transform_points(truth_local)[0]
+    assert (victim.xs[0], victim.ys[0]) == pytest.approx(tuple(expected), abs=1e-9)
+    fire = next(tr for tr in t.tracks if tr.kind == "fire")
+    assert (fire.xs[0], fire.ys[0]) == (4.0, 4.0)
+    smoke = next(tr for tr in t.tracks if tr.kind == "smoke")
+    n = kf_after[1]
+    assert smoke.rays[0] == pytest.approx((n.x, n.y, math.cos(n.theta), math.sin(n.theta)), abs=1e-9)
+    # re-anchoring starts from the original views: a second call with the old poses restores them
+    t.reanchor(lambda a: kf_before[a.keyframe].compose(a.offset))
+    assert (victim.xs[0], victim.ys[0]) == pytest.approx((x, y), abs=1e-9)
+
+    # two tracks of one victim, apart only because one view's pose was off, become one once re-placed
+    t2 = HazardTracker(gate_m=0.5, min_views=1)
+    t2.add(est("victim", 1.0, 1.0))
+    wrong = Pose2D(1.0, 0.0, 0.0)  # the online pose, 1 m off in x; the keyframe really sits at the origin
+    t2.add(est("victim", 2.0, 1.0), frame=wrong, anchor=PoseAnchor(0, Pose2D.identity()))
+    assert len(t2.tracks) == 2
+    t2.reanchor(lambda a: Pose2D.identity().compose(a.offset))
+    assert len(t2.tracks) == 1 and t2.tracks[0].xs == pytest.approx([1.0, 1.0])

@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from scipy import ndimage
 
+from sarbot.core.messages import PoseAnchor
 from sarbot.core.transforms import Pose2D, pose2d_from_se3
 from sarbot.mission.scripted import ScriptedDrive
 from sarbot.sim.backend import MujocoRobot
@@ -14,12 +15,14 @@ from sarbot.slam.node import SlamNode
 from sarbot.world.geometry import rasterize
 from sarbot.world.scenario import load_scenario
 
+Run = tuple[SlamNode, MujocoRobot, list[float], dict[float, Pose2D], list[tuple[PoseAnchor, float]]]
+
 # a loop in the warehouse's south-west quarter, around the box at (-4, -4), with walls in range
 ROUTE = [(-1.8, -1.8), (-6.2, -1.8), (-6.2, -6.3), (-1.8, -6.3), (-1.8, -1.8), (-6.2, -1.8)]
 
 
 @pytest.fixture(scope="module")
-def run() -> tuple[SlamNode, MujocoRobot, list[float], dict[float, Pose2D]]:
+def run() -> Run:
     scn = load_scenario("warehouse")
     robot = MujocoRobot(scn, rng=np.random.default_rng(3))
     slam = SlamNode(base_T_scan=pose2d_from_se3(robot.base_T_scan))
@@ -27,6 +30,7 @@ def run() -> tuple[SlamNode, MujocoRobot, list[float], dict[float, Pose2D]]:
     online: list[float] = []
     truth: dict[float, Pose2D] = {}
     last = [-1.0]
+    anchors: list[tuple[PoseAnchor, float]] = []
 
     def tick(_: float) -> None:
         obs = robot.observe()
@@ -37,13 +41,16 @@ def run() -> tuple[SlamNode, MujocoRobot, list[float], dict[float, Pose2D]]:
             gt = robot.ground_truth().pose
             truth[obs.scan.stamp_s] = gt
             online.append(pose.distance_to(gt))
+            a = slam.anchor(pose)
+            assert a is not None
+            anchors.append((a, obs.scan.stamp_s))
 
     assert drive.run(robot, 400.0, tick) == "route_complete"
-    return slam, robot, online, truth
+    return slam, robot, online, truth, anchors
 
 
-def test_pose_error_and_loop_closure(run: tuple[SlamNode, MujocoRobot, list[float], dict[float, Pose2D]]) -> None:
-    slam, robot, online, truth = run
+def test_pose_error_and_loop_closure(run: Run) -> None:
+    slam, robot, online, truth, _ = run
     final = np.array(
         [p.distance_to(truth[kf.stamp_s]) for p, kf in zip(slam.keyframe_poses(), slam.keyframes, strict=True)]
     )
@@ -53,8 +60,8 @@ def test_pose_error_and_loop_closure(run: tuple[SlamNode, MujocoRobot, list[floa
     assert robot.ground_truth().collisions == 0
 
 
-def test_walls_within_one_cell(run: tuple[SlamNode, MujocoRobot, list[float], dict[float, Pose2D]]) -> None:
-    slam, robot, _, _ = run
+def test_walls_within_one_cell(run: Run) -> None:
+    slam, robot, _, _, _ = run
     grid = slam.map()
     truth = rasterize(robot.scenario, 0.05)
     assert set(np.unique(grid.data).tolist()) <= {-1, 0, 100}
@@ -67,3 +74,14 @@ def test_walls_within_one_cell(run: tuple[SlamNode, MujocoRobot, list[float], di
     d = dist_cells[tj[inside], ti[inside]]
     assert len(d) > 500
     assert np.mean(d <= 1.5) >= 0.97  # within one cell (diagonal neighbours included)
+
+
+def test_anchored_poses_follow_the_optimised_graph(run: Run) -> None:
+    """A pose held as a keyframe anchor (how hazard views are kept) lands, once the loop has closed, nearer the
+    truth than the online estimate it was taken from."""
+    slam, _, online, truth, anchors = run
+    resolve = slam.resolver()
+    resolved = np.array([resolve(a).distance_to(truth[t]) for a, t in anchors])
+    assert len(resolved) == len(online)
+    assert resolved.mean() < np.mean(online) and resolved.max() < np.max(online)
+    assert resolved.mean() <= 0.02

@@ -121,3 +121,13 @@ class Hazard:
     y_m: float
     views: int
     covariance: FloatArray = field(default_factory=lambda: np.full((2, 2), np.nan))
+
+
+@dataclass(frozen=True, slots=True)
+class PoseAnchor:
+    """A map-frame pose held relative to a SLAM keyframe: ``offset`` is the pose in keyframe ``keyframe``'s frame.
+    A view placed from such a pose follows its keyframe when the pose graph is optimised (a landmark's views
+    attached to the graph rather than to the map frame, as in graph SLAM with landmarks)."""
+
+    keyframe: int
+    offset: Pose2D

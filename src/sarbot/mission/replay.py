@@ -145,7 +145,7 @@ def replay_bag(
             image = rosmsg.image_from(msg, hfov)
             pose = st.slam.pose.compose(st.scan_odom.pose.between(st.odom.pose))
             st.frames += 1
-            for e in node.process(image, None, pose, st.last_scan):
+            for e in node.process(image, None, pose, st.last_scan, st.slam.anchor(pose)):
                 if on_detection is not None:
                     on_detection(e)
     if st.odom is not None:
@@ -159,6 +159,8 @@ def replay_bag(
     grid = slam.map()
     write_map(grid, out_dir / "map.pgm")
     write_tum(out_dir / "trajectory.tum", [t for t, _ in estimate], [p for _, p in estimate])
+    if node is not None:
+        node.reanchor(slam.resolver())
     hazards = node.hazards() if node is not None else []
     img = grid_image(grid, 2)
     draw_path(img, grid, 2, [(p.x, p.y) for _, p in estimate], (200, 40, 40), 1)

@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 
 from sarbot.core.grid import OccupancyGrid
-from sarbot.core.messages import Image, LaserScan, Odometry, Twist
+from sarbot.core.messages import Image, LaserScan, Odometry, PoseAnchor, Twist
 from sarbot.core.transforms import Pose2D, pose2d_from_se3
 from sarbot.explore.explorer import Explorer
 from sarbot.mission.camera_gate import CameraGate
@@ -165,20 +165,24 @@ class Mission:
             self.log.cpu_s["perception"] += time.thread_time() - t0
             return
         image, depth = self.robot.capture()
+        anchor = self.slam.anchor(pose)
         self.last_image = image
         if self.inspector.coverage is not None and self.grid is not None:  # what the camera has seen
             self.inspector.coverage.mark(cam, self.grid)
         if self._executor is not None:
-            self._pending = self._executor.submit(self._analyse_timed, image, depth, pose, obs.scan)
+            self._pending = self._executor.submit(self._analyse_timed, image, depth, pose, obs.scan, anchor)
         else:
-            self._emit_events(self.perception.integrate(self.perception.analyse(image, depth, pose, obs.scan)))
+            result = self.perception.analyse(image, depth, pose, obs.scan, anchor)
+            self._emit_events(self.perception.integrate(result))
         self.log.cpu_s["perception"] += time.thread_time() - t0
 
-    def _analyse_timed(self, image: Image, depth: Any, pose: Pose2D, scan: LaserScan | None) -> FrameResult:
+    def _analyse_timed(
+        self, image: Image, depth: Any, pose: Pose2D, scan: LaserScan | None, anchor: PoseAnchor | None
+    ) -> FrameResult:
         """The worker's job; its CPU time (its own thread's) is added to perception when the result is applied."""
         assert self.perception is not None
         t0 = time.thread_time()
-        result = self.perception.analyse(image, depth, pose, scan)
+        result = self.perception.analyse(image, depth, pose, scan, anchor)
         self._worker_cpu_s = time.thread_time() - t0
         return result
 
@@ -190,6 +194,15 @@ class Mission:
         self._pending = None
         self.log.cpu_s["perception"] += self._worker_cpu_s
         self._emit_events(self.perception.integrate(result))
+
+    def _reanchor(self) -> None:
+        """Re-place the hazard views on the optimised keyframes (a loop closure corrects the poses they were
+        taken from)."""
+        if self.perception is None or not self.perception.tracker.tracks:
+            return
+        t0 = time.thread_time()
+        self.perception.reanchor(self.slam.resolver())
+        self.log.cpu_s["perception"] += time.thread_time() - t0
 
     def _emit_events(self, events: list[DetectionEvent]) -> None:
         if self.on_detection is not None:
@@ -217,6 +230,7 @@ class Mission:
                     t0 = time.thread_time()
                     self.grid = self.slam.map()
                     self.log.cpu_s["slam"] += time.thread_time() - t0
+                    self._reanchor()
                     next_map = now + cfg.rates.map_refresh_s
                 if now >= next_cov - 1e-9 and self.grid is not None:
                     self.log.coverage.append((round(now, 3), self.meter.measure(self.grid)))
@@ -249,6 +263,7 @@ class Mission:
         if self.grid is not None or self.slam.keyframes:
             self.grid = self.slam.map()
             self.log.coverage.append((round(self.robot.time_s, 3), self.meter.measure(self.grid)))
+            self._reanchor()
         self.log.wall_s = time.perf_counter() - self._wall0
         return self.log
 

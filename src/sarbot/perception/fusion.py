@@ -8,16 +8,23 @@ so a single spurious detection is not a report.
 Bearing-only estimates (smoke: the depth camera and the LiDAR see through it) carry their viewing ray; such a
 track is placed by the least-squares intersection of its rays (:mod:`sarbot.perception.triangulate`) once they
 are far enough apart, and a new ray joins the track it passes closest to.
+
+A view may carry the SLAM anchor of the pose it was placed from (:class:`sarbot.core.messages.PoseAnchor`).
+:meth:`HazardTracker.reanchor` re-places every such view on the pose graph's current keyframe poses: the pose a
+view was taken from is the online estimate, which before a loop closure can be tens of centimetres off; after
+the closure the keyframe it hangs on is not (landmark views attached to the graph, as in graph SLAM).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 
-from sarbot.core.messages import Hazard
+from sarbot.core.messages import Hazard, PoseAnchor
+from sarbot.core.transforms import Pose2D
 from sarbot.perception.localize import Estimate
 from sarbot.perception.triangulate import intersect_rays, ray_distance
 
@@ -30,6 +37,66 @@ class Track:
     whole: list[bool] = field(default_factory=list)  # the object was seen whole (not cut by the image edge)
     rays: list[tuple[float, float, float, float]] = field(default_factory=list)  # bearing-only: ox, oy, dx, dy
     cut: list[bool] = field(default_factory=list)  # the object was cut by the image border: a lead, not a report
+    # per view: the SLAM anchor of the pose it was placed from, and the view in that pose's frame (point, and the
+    # ray's origin and direction for a bearing-only view), so that it can be re-placed when the graph moves
+    anchors: list[PoseAnchor | None] = field(default_factory=list)
+    local: list[tuple[float, float, tuple[float, float, float, float] | None]] = field(default_factory=list)
+
+    def __post_init__(self) -> None:
+        # views given to the constructor are not anchored (they stay where they are)
+        n = len(self.xs) - len(self.local)
+        if n > 0:
+            self.anchors += [None] * n
+            self.local += [(x, y, None) for x, y in zip(self.xs[-n:], self.ys[-n:], strict=True)]
+        self.whole += [True] * (len(self.xs) - len(self.whole))
+        self.cut += [False] * (len(self.xs) - len(self.cut))
+
+    def add_view(
+        self,
+        x: float,
+        y: float,
+        whole: bool,
+        cut: bool,
+        ray: tuple[float, float, float, float] | None = None,
+        frame: Pose2D | None = None,
+        anchor: PoseAnchor | None = None,
+    ) -> None:
+        self.xs.append(x)
+        self.ys.append(y)
+        self.whole.append(whole)
+        self.cut.append(cut)
+        if ray is not None:
+            self.rays.append(ray)
+        if frame is None or anchor is None:
+            self.anchors.append(None)
+            self.local.append((x, y, ray))
+            return
+        inv = frame.inverse()
+        lx, ly = inv.transform_points([[x, y]])[0]
+        lray = None
+        if ray is not None:
+            ox, oy = inv.transform_points([[ray[0], ray[1]]])[0]
+            c, s = math.cos(inv.theta), math.sin(inv.theta)
+            lray = (float(ox), float(oy), c * ray[2] - s * ray[3], s * ray[2] + c * ray[3])
+        self.anchors.append(anchor)
+        self.local.append((float(lx), float(ly), lray))
+
+    def reanchor(self, resolve: Callable[[PoseAnchor], Pose2D]) -> None:
+        """Re-place the anchored views from where their poses lie now (``resolve``); others stay."""
+        rays = []
+        for k, (a, (lx, ly, lray)) in enumerate(zip(self.anchors, self.local, strict=True)):
+            if a is None:
+                if lray is not None:
+                    rays.append(lray)
+                continue
+            f = resolve(a)
+            self.xs[k], self.ys[k] = (float(v) for v in f.transform_points([[lx, ly]])[0])
+            if lray is not None:
+                ox, oy = f.transform_points([[lray[0], lray[1]]])[0]
+                c, s = math.cos(f.theta), math.sin(f.theta)
+                rays.append((float(ox), float(oy), c * lray[2] - s * lray[3], s * lray[2] + c * lray[3]))
+        if len(rays) == len(self.rays):
+            self.rays = rays
 
     def triangulated(self) -> tuple[float, float] | None:
         if len(self.rays) < 2:
@@ -71,7 +138,15 @@ class HazardTracker:
         self.gate_m, self.min_views, self.robust = gate_m, min_views, robust
         self.tracks: list[Track] = []
 
-    def add(self, e: Estimate, whole: bool = True, cut: bool = False) -> Track:
+    def add(
+        self,
+        e: Estimate,
+        whole: bool = True,
+        cut: bool = False,
+        frame: Pose2D | None = None,
+        anchor: PoseAnchor | None = None,
+    ) -> Track:
+        """Associate one estimate (placed from pose ``frame``, held by SLAM as ``anchor``) with a track."""
         best, best_d = None, math.inf
         for t in self.tracks:
             if t.kind != e.kind:
@@ -90,17 +165,23 @@ class HazardTracker:
         if best is None or best_d > self.gate_m:
             best = Track(e.kind)
             self.tracks.append(best)
-        best.xs.append(e.x_m)
-        best.ys.append(e.y_m)
-        best.whole.append(whole)
-        best.cut.append(cut)
+        view_ray = None
         if e.source == "bearing" and e.origin_xy is not None:
             ox, oy = e.origin_xy
             n = math.hypot(e.x_m - ox, e.y_m - oy)
             if n > 1e-9:
-                best.rays.append((ox, oy, (e.x_m - ox) / n, (e.y_m - oy) / n))
+                view_ray = (ox, oy, (e.x_m - ox) / n, (e.y_m - oy) / n)
+        best.add_view(e.x_m, e.y_m, whole, cut, view_ray, frame, anchor)
         self._merge_into(best)
         return best
+
+    def reanchor(self, resolve: Callable[[PoseAnchor], Pose2D]) -> None:
+        """Re-place every anchored view on the SLAM graph's current poses, then merge tracks that now meet."""
+        for t in self.tracks:
+            t.reanchor(resolve)
+        for t in list(self.tracks):
+            if t in self.tracks:
+                self._merge_into(t)
 
     def _merge_into(self, track: Track) -> None:
         """Tracks of one object that started apart (early views far off) and have come within the gate: one."""
@@ -113,6 +194,8 @@ class HazardTracker:
                 track.whole += other.whole
                 track.cut += other.cut
                 track.rays += other.rays
+                track.anchors += other.anchors
+                track.local += other.local
                 self.tracks.remove(other)
 
     def hazards(self) -> list[Hazard]:

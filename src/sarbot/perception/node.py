@@ -4,12 +4,13 @@ the views into hazards, and describe each detection event (the reference's DETEC
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
 
-from sarbot.core.messages import DepthImage, Detection, Hazard, Image, LaserScan
+from sarbot.core.messages import DepthImage, Detection, Hazard, Image, LaserScan, PoseAnchor
 from sarbot.core.transforms import Pose2D, wrap_angle
 from sarbot.perception.detectors import BlobParams, detect_victims, fire_mask, valid_frame, victim_mask
 from sarbot.perception.fire import FireDetector, FireDetectorParams, make_fire_detector
@@ -68,6 +69,7 @@ class FrameResult:
     stamp_s: float
     pose: Pose2D
     placed: list[tuple[Detection, Estimate, bool, bool]]  # detection, estimate, whole, cut by the border
+    anchor: PoseAnchor | None = None  # the pose as SLAM holds it (see HazardTracker.reanchor)
 
 
 class PerceptionNode:
@@ -91,14 +93,27 @@ class PerceptionNode:
         self.detections: dict[str, int] = {"fire": 0, "victim": 0, "smoke": 0}
 
     def process(
-        self, image: Image, depth: DepthImage | None, pose: Pose2D, scan: LaserScan | None
+        self,
+        image: Image,
+        depth: DepthImage | None,
+        pose: Pose2D,
+        scan: LaserScan | None,
+        anchor: PoseAnchor | None = None,
     ) -> list[DetectionEvent]:
         """Detect, place and fuse one frame: :meth:`analyse` then :meth:`integrate`."""
-        return self.integrate(self.analyse(image, depth, pose, scan))
+        return self.integrate(self.analyse(image, depth, pose, scan, anchor))
 
-    def analyse(self, image: Image, depth: DepthImage | None, pose: Pose2D, scan: LaserScan | None) -> FrameResult:
-        """Detections of one frame placed in the map frame. Reads no tracker state and changes none, so it may
-        run on a worker thread while the mission goes on; :meth:`integrate` applies it."""
+    def analyse(
+        self,
+        image: Image,
+        depth: DepthImage | None,
+        pose: Pose2D,
+        scan: LaserScan | None,
+        anchor: PoseAnchor | None = None,
+    ) -> FrameResult:
+        """Detections of one frame placed in the map frame from ``pose`` (held by SLAM as ``anchor``). Reads no
+        tracker state and changes none, so it may run on a worker thread while the mission goes on;
+        :meth:`integrate` applies it."""
         rgb = image.rgb
         blob = BlobParams(min_area_px=self.p.min_area_px)
         out: list[tuple[Detection, Estimate, bool, bool]] = []
@@ -124,7 +139,7 @@ class PerceptionNode:
                 if est is None or (kind != "smoke" and est.range_m > self.p.max_range_m):
                     continue
                 out.append((det, est, not cut and self._whole(det, image, est, radius), cut))
-        return FrameResult(image.stamp_s, pose, out)
+        return FrameResult(image.stamp_s, pose, out, anchor)
 
     def integrate(self, result: FrameResult) -> list[DetectionEvent]:
         """Fuse one analysed frame into the hazard tracks; the frame's detection events."""
@@ -132,7 +147,7 @@ class PerceptionNode:
         events = []
         for det, est, whole, cut in result.placed:
             self.detections[det.kind] += 1
-            self.tracker.add(est, whole=whole, cut=cut)
+            self.tracker.add(est, whole=whole, cut=cut, frame=result.pose, anchor=result.anchor)
             events.append(DetectionEvent(result.stamp_s, det, est, result.pose, self.detections[det.kind]))
         if events:
             hz = self.tracker.hazards()
@@ -246,6 +261,10 @@ class PerceptionNode:
 
     def hazards(self) -> list[Hazard]:
         return self.tracker.hazards()
+
+    def reanchor(self, resolve: Callable[[PoseAnchor], Pose2D]) -> None:
+        """Re-place the anchored views where SLAM now puts the poses they were taken from."""
+        self.tracker.reanchor(resolve)
 
 
 def _object_mask(colour: npt.NDArray[np.bool_], det: Detection) -> npt.NDArray[np.bool_]:

@@ -8,13 +8,14 @@ graph -> update the map (integrate the scan, or rebuild from the optimised keyfr
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 
 from sarbot.core.grid import OccupancyGrid
-from sarbot.core.messages import LaserScan, Odometry
+from sarbot.core.messages import LaserScan, Odometry, PoseAnchor
 from sarbot.core.transforms import Pose2D
 from sarbot.slam.config import SlamConfig
 from sarbot.slam.graph import PoseGraph
@@ -85,6 +86,18 @@ class SlamNode:
         """Every keyframe's current (optimised) pose."""
         self.graph.refresh()
         return self.graph.poses
+
+    def anchor(self, pose: Pose2D) -> PoseAnchor | None:
+        """``pose`` (a map-frame pose near the latest estimate) held relative to the latest keyframe."""
+        if not len(self.graph):
+            return None
+        k = len(self.graph) - 1
+        return PoseAnchor(k, self.graph.pose(k).between(pose))
+
+    def resolver(self) -> Callable[[PoseAnchor], Pose2D]:
+        """Where anchored poses lie now, on the graph's current (optimised) keyframe poses."""
+        poses = self.keyframe_poses()
+        return lambda a: poses[a.keyframe].compose(a.offset)
 
     def map(self) -> OccupancyGrid:
         """The occupancy grid (rebuilt from the optimised keyframes when a loop closure moved them)."""
