@@ -68,22 +68,31 @@ def plan_range(
     mask: npt.NDArray[np.bool_] | None,
     det: Detection,
     hfov_rad: float,
-    percentile: float = 10.0,
+    min_pixels: int = 3,
 ) -> float | None:
-    """Horizontal distance from the camera to the object's front in plan view: each pixel's point at its z-depth
-    projected onto the ground plane (sqrt(x^2 + z^2), x = (u - c) z / f), a low percentile over the object's
-    pixels. Unlike the z-depth, it does not shrink when the object stands off the optical axis (a face square to
-    the line of sight is not square to the optical axis: its near edge has a smaller z)."""
+    """Horizontal distance from the camera to the object's front in plan view. Each pixel's point at its z-depth
+    is projected onto the ground plane (sqrt(x^2 + z^2), x = (u - c) z / f): unlike the z-depth, it does not
+    shrink when the object stands off the optical axis. The front is the nearest column of the object (the
+    median over each column's pixels, then a 3-column running median against stray columns): a box seen corner-on
+    has a V-shaped profile, whose low percentile over all pixels lies behind the corner (by 10 % of the half
+    diagonal for the 10th percentile: 6 cm for a 0.8 m box)."""
     x0, y0, x1, y1 = det.box_px
     w = depth_m.shape[1]
     f = (w / 2.0) / math.tan(hfov_rad / 2.0)
     z = depth_m[y0:y1, x0:x1].astype(np.float64)
     u = np.arange(x0, x1, dtype=np.float64)[None, :] - (w - 1) / 2.0
     r = np.hypot(u * z / f, z)
+    ok = np.isfinite(r)
     if mask is not None:
-        r = r[mask[y0:y1, x0:x1]]
-    vals = r[np.isfinite(r)]
-    return float(np.percentile(vals, percentile)) if vals.size else None
+        ok &= mask[y0:y1, x0:x1]
+    counts = ok.sum(axis=0)
+    cols = np.flatnonzero(counts >= min_pixels)
+    if cols.size == 0:
+        return None
+    profile = np.array([np.median(r[ok[:, c], c]) for c in cols])
+    if profile.size >= 3:
+        profile = np.median(np.stack([profile[:-2], profile[1:-1], profile[2:]]), axis=0)
+    return float(profile.min())
 
 
 def lidar_range(scan: LaserScan, bearing_in_scan_rad: float, window_rad: float = math.radians(2.0)) -> float | None:

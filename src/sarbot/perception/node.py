@@ -183,7 +183,7 @@ class PerceptionNode:
         if det.kind == "fire" and self._measured_fire_size and depth is not None and self.p.range_source == "depth":
             # in plan view: the front's horizontal distance along the level ray through the box's centre column,
             # then half the visible width on (exact for a square footprint at any yaw and bearing)
-            rh = plan_range(depth.depth_m, mask, det, hfov, pct)
+            rh = plan_range(depth.depth_m, mask, det, hfov)
             if rh is not None:
                 level = Detection(det.kind, det.box_px, (det.centroid_px[0], (h - 1) / 2.0), det.score, det.area_px)
                 off = self._depth_offset(det, image, rh, radius)
