@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from sarbot.core.messages import Detection
-from sarbot.perception.localize import plan_range
+from sarbot.perception.localize import fit_circle_centre, plan_range, surface_columns
 from sarbot.world.geometry import Shape2D, cast_rays
 
 W, H, HFOV = 640, 480, math.radians(62.0)
@@ -59,3 +59,45 @@ def test_stray_pixels_and_empty_masks() -> None:
     noisy[det.box_px[1] + 5, det.box_px[0] + 40] = 0.3  # one stray near pixel (dust, a glint)
     assert plan_range(noisy, mask, det, HFOV) == pytest.approx(front, abs=0.01)
     assert plan_range(depth, np.zeros_like(mask), det, HFOV) is None
+
+
+@settings(max_examples=50, deadline=None)
+@given(
+    st.floats(-5, 5),
+    st.floats(-5, 5),
+    st.floats(0.1, 0.6),
+    st.floats(-math.pi, math.pi),
+    st.floats(math.radians(20), math.radians(80)),
+)
+def test_circle_of_known_radius_from_a_partial_arc(cx: float, cy: float, r: float, facing: float, half: float) -> None:
+    """Any visible arc of 40 degrees or more fixes the centre, from an initial guess up to r/2 off, with points
+    from the background mixed in."""
+    rng = np.random.default_rng(0)
+    a = facing + np.linspace(-half, half, 60)
+    pts = np.stack([cx + r * np.cos(a), cy + r * np.sin(a)], axis=1) + rng.normal(0, 0.001, (60, 2))
+    pts = np.vstack([pts, [[cx + 3 * math.cos(facing), cy + 3 * math.sin(facing)]]])  # a background column
+    init = np.array([cx, cy]) + 0.5 * r * np.array([math.cos(facing + 1.0), math.sin(facing + 1.0)])
+    c = fit_circle_centre(pts, r, init)
+    assert c is not None
+    assert math.hypot(c[0] - cx, c[1] - cy) < 0.005
+
+
+def test_circle_fit_needs_points() -> None:
+    assert fit_circle_centre(np.zeros((3, 2)), 0.3, np.zeros(2)) is None
+
+
+def test_surface_columns_of_a_cylinder_lie_on_it() -> None:
+    """Plan-view surface points of a cylinder straight ahead lie on its rim (camera at the origin, +z ahead)."""
+    d, r = 2.0, 0.3
+    shape = Shape2D("victim", "v", "circle", d, 0.0, 1.0, radius=r)
+    u = np.arange(W) - (W - 1) / 2.0
+    ang = -np.arctan2(u, F)
+    z = cast_rays((0.0, 0.0), ang, [shape], 20.0) * np.cos(ang)
+    depth = np.full((H, W), np.inf, dtype=np.float32)
+    depth[200:300, :] = z[None, :]
+    cols = np.flatnonzero(np.isfinite(z))
+    det = Detection("victim", (int(cols[0]), 200, int(cols[-1]) + 1, 300), (float(cols.mean()), 250.0), 1.0, 1)
+    pts = surface_columns(depth, np.isfinite(depth), det, HFOV)
+    assert len(pts) == len(cols)
+    # optical (x right, z ahead) -> plan (ahead, left): the rim is at distance r from (d, 0)
+    assert np.allclose(np.hypot(pts[:, 1] - d, -pts[:, 0]), r, atol=2e-3)

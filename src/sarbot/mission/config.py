@@ -85,6 +85,7 @@ class PerceptionConfig(_Model):
     range_source: Literal["depth", "lidar", "constant"] = "depth"
     constant_range_m: Pos = 2.0
     victim_radius_m: Annotated[float, Field(ge=0)] = 0.3
+    victim_circle_fit: bool = True  # with depth: the centre of the circle of that radius through the visible arc
     fire_half_size_m: Annotated[float, Field(ge=0)] = 0.4  # assumed by the colour rule; YOLO boxes measure it
     min_area_px: Annotated[int, Field(ge=1)] = 400
     max_range_m: Pos = 4.0
@@ -207,6 +208,7 @@ def perception_params(cfg: MissionConfig) -> PerceptionParams:
         range_source=p.range_source,
         constant_range_m=p.constant_range_m,
         victim_radius_m=p.victim_radius_m,
+        victim_circle_fit=p.victim_circle_fit,
         fire_half_size_m=p.fire_half_size_m,
         min_area_px=p.min_area_px,
         max_range_m=p.max_range_m,

@@ -6,7 +6,8 @@
 - Range: constant d (reference "paper mode": 2 m), the depth image (10th percentile over the detection's mask
   pixels: the object's front, robust to stray pixels), or the nearest LiDAR return around the bearing.
 - Object centre: the visible surface point pushed along the ray by the object's radius (victim cylinder radius,
-  half the fire box's size).
+  half the fire box's size); for a round victim seen in depth, the circle of its known radius fitted to the
+  visible arc (exact also when an obstacle hides part of it).
 """
 
 from __future__ import annotations
@@ -93,6 +94,68 @@ def plan_range(
     if profile.size >= 3:
         profile = np.median(np.stack([profile[:-2], profile[1:-1], profile[2:]]), axis=0)
     return float(profile.min())
+
+
+def surface_columns(
+    depth_m: npt.NDArray[np.float32],
+    mask: npt.NDArray[np.bool_] | None,
+    det: Detection,
+    hfov_rad: float,
+    min_pixels: int = 3,
+) -> FloatArray:
+    """The object's visible surface in plan view: one point per image column of the detection (the median
+    z-depth over the column's object pixels), as (x, z) in the optical frame (x right, z forward), Nx2."""
+    x0, y0, x1, y1 = det.box_px
+    w = depth_m.shape[1]
+    f = (w / 2.0) / math.tan(hfov_rad / 2.0)
+    z = depth_m[y0:y1, x0:x1].astype(np.float64)
+    ok = np.isfinite(z)
+    if mask is not None:
+        ok &= mask[y0:y1, x0:x1]
+    cols = np.flatnonzero(ok.sum(axis=0) >= min_pixels)
+    if cols.size == 0:
+        return np.zeros((0, 2))
+    zc = np.array([np.median(z[ok[:, c], c]) for c in cols])
+    u = (x0 + cols).astype(np.float64) - (w - 1) / 2.0
+    return np.stack([u * zc / f, zc], axis=1)
+
+
+def fit_circle_centre(
+    points_xy: FloatArray,
+    radius_m: float,
+    initial_xy: FloatArray,
+    gate_m: float = 0.1,
+    trim_m: float = 0.02,
+    iterations: int = 10,
+) -> FloatArray | None:
+    """Centre of a circle of known radius through points on part of its rim: Gauss-Newton on the residuals
+    |p_i - c| - r (the geometric fit of Chernov 2010 with r fixed). A round object's centre follows from any
+    visible arc, also when an obstacle hides part of it (the centroid ray of a partly hidden victim is off).
+    Points farther than ``gate_m`` from the initial circle are not the object (background in a mask column);
+    after a first fit, points off it by more than ``trim_m`` go and the fit is repeated. None when the points
+    cannot carry it (under 5 points, or no convergence)."""
+    c = np.asarray(initial_xy, dtype=np.float64).copy()
+    pts = np.asarray(points_xy, dtype=np.float64)
+    pts = pts[np.abs(np.hypot(*(pts - c).T) - radius_m) <= gate_m]
+    for rnd in range(2):
+        if len(pts) < 5:
+            return None
+        step = np.full(2, np.inf)
+        for _ in range(iterations):
+            d = pts - c
+            n = np.hypot(d[:, 0], d[:, 1])
+            if np.any(n < 1e-9):
+                return None
+            J = -d / n[:, None]  # d(|p - c|)/dc
+            step, *_ = np.linalg.lstsq(J, radius_m - n, rcond=None)
+            c += step
+            if float(np.hypot(*step)) < 1e-6:
+                break
+        if float(np.hypot(*step)) >= 1e-4:
+            return None
+        if rnd == 0:
+            pts = pts[np.abs(np.hypot(*(pts - c).T) - radius_m) <= trim_m]
+    return c
 
 
 def lidar_range(scan: LaserScan, bearing_in_scan_rad: float, window_rad: float = math.radians(2.0)) -> float | None:

@@ -11,7 +11,7 @@ import numpy as np
 import numpy.typing as npt
 
 from sarbot.core.messages import DepthImage, Detection, Hazard, Image, LaserScan, PoseAnchor
-from sarbot.core.transforms import Pose2D, wrap_angle
+from sarbot.core.transforms import Pose2D, se3_from_pose2d, transform_points3, wrap_angle
 from sarbot.perception.detectors import BlobParams, detect_victims, fire_mask, valid_frame, victim_mask
 from sarbot.perception.fire import FireDetector, FireDetectorParams, make_fire_detector
 from sarbot.perception.fusion import HazardTracker
@@ -19,11 +19,13 @@ from sarbot.perception.localize import (
     Estimate,
     RangeSource,
     depth_range,
+    fit_circle_centre,
     lidar_range,
     localize,
     localize_lidar,
     localize_reference,
     plan_range,
+    surface_columns,
 )
 
 FloatArray = npt.NDArray[np.float64]
@@ -34,6 +36,7 @@ class PerceptionParams:
     range_source: RangeSource = "depth"  # "depth" (LiDAR as fallback), "lidar", or "constant" (paper mode)
     constant_range_m: float = 2.0
     victim_radius_m: float = 0.3
+    victim_circle_fit: bool = True  # with depth: the victim's centre from a circle fitted to its visible arc
     fire_half_size_m: float = 0.4  # assumed half size with the colour rule (its blob is not the fire's extent)
     fire_size_from_width: bool = True  # with a learned detector, whose box is the fire's extent: measure it
     fire_max_half_size_m: float = 1.0
@@ -194,9 +197,12 @@ class PerceptionNode:
             else None
         )
         if r is not None:
-            return localize(
+            est = localize(
                 det, pose, self.base_T_cam, w, h, hfov, r, True, self._depth_offset(det, image, r, radius), "depth"
             )
+            if det.kind == "victim" and self.p.victim_circle_fit and depth is not None:
+                est = self._fit_round(est, depth, mask, det, hfov, pose, radius)
+            return est
         if scan is None:
             return None
         # LiDAR: the beam towards the object, seen from the LiDAR (not the camera: they sit 14 cm apart). The
@@ -219,6 +225,28 @@ class PerceptionNode:
         assert lr is not None
         e = localize_lidar(pose, self.base_T_scan, b_scan, lr, self._depth_offset(det, image, lr, radius))
         return Estimate(det.kind, e.x_m, e.y_m, e.range_m, e.bearing_rad, "lidar")
+
+    def _fit_round(
+        self,
+        est: Estimate,
+        depth: DepthImage,
+        mask: npt.NDArray[np.bool_],
+        det: Detection,
+        hfov: float,
+        pose: Pose2D,
+        radius: float,
+    ) -> Estimate:
+        """The centre of the circle of the victim's radius through its visible surface (plan view), starting
+        from the front-plus-radius estimate; that estimate stands when the fit fails or wanders off."""
+        cols = surface_columns(depth.depth_m, mask, det, hfov)
+        if len(cols) < 5:
+            return est
+        cam = np.stack([cols[:, 0], np.zeros(len(cols)), cols[:, 1]], axis=1)  # level rays through the surface
+        pts = transform_points3(se3_from_pose2d(pose) @ self.base_T_cam, cam)[:, :2]
+        c = fit_circle_centre(pts, radius, np.array([est.x_m, est.y_m]))
+        if c is None or math.hypot(c[0] - est.x_m, c[1] - est.y_m) > radius:
+            return est
+        return Estimate(est.kind, float(c[0]), float(c[1]), est.range_m, est.bearing_rad, est.source)
 
     def _bearing_only(self, det: Detection, image: Image, pose: Pose2D) -> Estimate:
         """A ray through the box centre from the camera, with a provisional point at a nominal range."""
