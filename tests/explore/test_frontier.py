@@ -108,24 +108,3 @@ def test_visible_unknown_stops_at_walls() -> None:
     half_disc = 0.5 * np.pi * (40 * 0.05) ** 2
     assert open_side[0] == pytest.approx(half_disc, rel=0.15)
     assert walled[0] == 0.0
-
-
-def test_coarse_path_cost_agrees_with_the_full_resolution_search() -> None:
-    """Oracle: the 2x coarser goal-ranking search against the full-resolution one on a room with a wall and a
-    door: the same cells reachable, path lengths within two coarse cells."""
-    g = np.zeros((120, 160), dtype=np.int8)
-    g[[0, -1], :] = OCC
-    g[:, [0, -1]] = OCC
-    g[:, 80] = OCC
-    g[50:66, 80] = F  # a 0.8 m door
-    grid = OccupancyGrid(g, 0.05, 0.0, 0.0)
-    cm = build_costmap(grid, 0.15, 0.3, 3.0)
-    pose = Pose2D(1.0, 1.0, 0.0)
-    coarse = Context(grid, cm, pose, 0.0, np.random.default_rng(0), 3.5).path_cost()
-    exact = Context(grid, cm, pose, 0.0, np.random.default_rng(0), 3.5, path_cost_stride=1).path_cost()
-    both = np.isfinite(exact) & np.isfinite(coarse)
-    assert np.isfinite(exact).sum() > 5000
-    assert np.mean(np.isfinite(coarse) == np.isfinite(exact)) > 0.99
-    assert np.max(np.abs(coarse[both] - exact[both])) <= 0.2
-    far = exact[both] > 5.0  # through the door: the detour is measured, not the straight line
-    assert far.any() and np.all(coarse[both][far] >= 0.95 * exact[both][far])

@@ -49,34 +49,20 @@ class Context:
     blacklist: dict[tuple[float, float], float] = field(default_factory=dict)
     current: Goal | None = None
     plan_max_cost: int = 220  # the navigator's planner keeps out of cells at or above this cost
-    path_cost_stride: int = 2  # the goal-ranking path lengths are computed on cells this many times coarser
     _dist: npt.NDArray[np.float64] | None = None
 
     def path_cost(self) -> npt.NDArray[np.float64]:
-        """Path length (m) from the robot to every cell over traversable space (inf where unreachable).
-
-        Computed on cells ``path_cost_stride`` times coarser (a coarse cell costs its cheapest fine cell, so a
-        passage one fine cell wide stays open), then spread back to the fine cells; cells the fine costmap
-        blocks stay unreachable. The explorer ranks goals by it, the navigator plans the actual path at full
-        resolution: a 2x coarser grid cuts the cost of this whole-map search fourfold (about 38 -> 9 ms in the
-        warehouse) for errors of a coarse cell or two in the ranking distances."""
+        """Path length (m) from the robot to every cell over traversable space (inf where unreachable)."""
         if self._dist is None:
-            fine = traversal_cost(self.costmap, 0.0, max_cost=self.plan_max_cost)
-            k = max(1, self.path_cost_stride)
-            h, w = fine.shape
-            hc, wc = -(-h // k), -(-w // k)
-            padded = np.full((hc * k, wc * k), np.inf)
-            padded[:h, :w] = fine
-            cost = padded.reshape(hc, k, wc, k).min(axis=(1, 3))
+            cost = traversal_cost(self.costmap, 0.0, max_cost=self.plan_max_cost)
             i, j = (int(v) for v in self.costmap.world_to_cell(self.pose.x, self.pose.y))
-            start = (min(max(j, 0), h - 1) // k, min(max(i, 0), w - 1) // k)
+            h, w = cost.shape
+            start = (min(max(j, 0), h - 1), min(max(i, 0), w - 1))
             if not np.isfinite(cost[start]):
+                cost = cost.copy()
                 cost[start] = 1.0
             dist, _ = MCP_Geometric(cost, fully_connected=True).find_costs([start])
-            full = np.repeat(np.repeat(np.asarray(dist, dtype=np.float64), k, axis=0), k, axis=1)[:h, :w]
-            full = full * (k * self.grid.resolution_m)
-            full[~np.isfinite(fine)] = np.inf
-            self._dist = full
+            self._dist = np.asarray(dist, dtype=np.float64) * self.grid.resolution_m
         return self._dist
 
     def blacklisted(self, xy: tuple[float, float], radius_m: float = 0.6) -> bool:
