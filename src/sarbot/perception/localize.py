@@ -77,20 +77,11 @@ def plan_range(
     median over each column's pixels, then a 3-column running median against stray columns): a box seen corner-on
     has a V-shaped profile, whose low percentile over all pixels lies behind the corner (by 10 % of the half
     diagonal for the 10th percentile: 6 cm for a 0.8 m box)."""
-    x0, y0, x1, y1 = det.box_px
-    w = depth_m.shape[1]
-    f = (w / 2.0) / math.tan(hfov_rad / 2.0)
-    z = depth_m[y0:y1, x0:x1].astype(np.float64)
-    u = np.arange(x0, x1, dtype=np.float64)[None, :] - (w - 1) / 2.0
-    r = np.hypot(u * z / f, z)
-    ok = np.isfinite(r)
-    if mask is not None:
-        ok &= mask[y0:y1, x0:x1]
-    counts = ok.sum(axis=0)
-    cols = np.flatnonzero(counts >= min_pixels)
-    if cols.size == 0:
+    cols = surface_columns(depth_m, mask, det, hfov_rad, min_pixels)
+    if len(cols) == 0:
         return None
-    profile = np.array([np.median(r[ok[:, c], c]) for c in cols])
+    # a column's median depth gives its median plan distance too (at a fixed column, monotone in depth)
+    profile = np.hypot(cols[:, 0], cols[:, 1])
     if profile.size >= 3:
         profile = np.median(np.stack([profile[:-2], profile[1:-1], profile[2:]]), axis=0)
     return float(profile.min())
