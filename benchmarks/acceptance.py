@@ -2,7 +2,8 @@
 the criteria: coverage >= 99.5 % (>= 99 % outside the warehouse), every hazard found within 5 cm, no false
 reports, zero collisions, goal success >= 98 %, SLAM mean error <= 2 cm.
 
-Run: ``.venv/bin/python benchmarks/acceptance.py [--scenario warehouse] [--seeds 10] [--jobs 2]``. Missions run
+Run: ``.venv/bin/python benchmarks/acceptance.py [--scenario warehouse] [--seeds 10] [--jobs 2] [--config F.yaml]``
+(``--config``: a ``sarbot run --config`` override for every mission, to compare settings). Missions run
 as separate processes (``--jobs`` at a time); wall-clock figures are only comparable with ``--jobs 1``.
 """
 
@@ -35,11 +36,14 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=10)
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--max-time", type=float, default=900.0)
+    ap.add_argument("--config", type=Path, default=None, help="a sarbot run --config file for every mission")
     args = ap.parse_args()
     min_cov = 0.995 if args.scenario == "warehouse" else 0.99
+    extra = ["--config", str(args.config.resolve())] if args.config is not None else []
     with tempfile.TemporaryDirectory() as tmp, ThreadPoolExecutor(args.jobs) as pool:
         futures = [
-            pool.submit(mission, args.scenario, s, Path(tmp) / f"s{s}", args.max_time) for s in range(1, args.seeds + 1)
+            pool.submit(mission, args.scenario, s, Path(tmp) / f"s{s}", args.max_time, extra)
+            for s in range(1, args.seeds + 1)
         ]
         reports = [f.result() for f in futures]
     print(
