@@ -244,7 +244,7 @@ class SlamNode:
         if self._since_loop_try < cfg.loop_every_keyframes:
             return False
         kf = self.keyframes[k]
-        if len(kf.points_base) < cfg.min_match_points:
+        if len(kf.points_base) < max(cfg.min_match_points, cfg.loop_min_points):
             return False
         poses = self.graph.poses
         best, best_d = -1, math.inf
@@ -277,6 +277,12 @@ class SlamNode:
             point_correlation=cfg.point_correlation,
         )
         if result.score < cfg.loop_min_score or result.ambiguity > cfg.loop_max_ambiguity:
+            return False
+        sigma_xy = math.sqrt(float(np.max(np.linalg.eigvalsh(result.covariance[:2, :2]))))
+        if sigma_xy > cfg.loop_max_sigma_xy_m:
+            # the scan constrains heading but not position (a look-alike stretch of wall): its position would
+            # be the match's guess, and a later confirmation could agree with the same guess
+            self.rejected_closures += 1
             return False
         anchor = poses[best]
         measured = anchor.between(result.pose)

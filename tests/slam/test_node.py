@@ -1,0 +1,44 @@
+"""SlamNode on synthetic scans: loop-closure gating in a corridor that fixes heading but not position."""
+
+import math
+
+import numpy as np
+
+from sarbot.core.messages import Odometry
+from sarbot.core.transforms import Pose2D
+from sarbot.slam.config import SlamConfig
+from sarbot.slam.node import SlamNode
+from sarbot.world.geometry import Shape2D
+
+from .conftest import scan_at
+
+
+def corridor() -> list[Shape2D]:
+    """Two bare walls 2 m apart and 40 m long: seen from inside with a 3.5 m LiDAR, every stretch looks alike."""
+    return [
+        Shape2D("wall", "n", "box", 0.0, 1.0, 1.0, hx=20.0, hy=0.05),
+        Shape2D("wall", "s", "box", 0.0, -1.0, 1.0, hx=20.0, hy=0.05),
+    ]
+
+
+def drive(config: SlamConfig) -> SlamNode:
+    """8 m along the corridor, a U-turn, 8 m back: the way back revisits every place."""
+    shapes = corridor()
+    rng = np.random.default_rng(5)
+    path = [Pose2D(0.05 * k, 0.0, 0.0) for k in range(161)]
+    turn = [Pose2D(8.0, 0.0, math.pi * k / 20) for k in range(1, 21)]
+    back = [Pose2D(8.0 - 0.05 * k, 0.0, math.pi) for k in range(1, 161)]
+    slam = SlamNode(config)
+    for t, p in enumerate(path + turn + back):
+        scan = scan_at(p, shapes, rng, stamp=0.2 * t)
+        slam.process(scan, Odometry(0.2 * t, p, 0.0, 0.0))
+    return slam
+
+
+def test_a_closure_that_cannot_fix_position_is_not_added() -> None:
+    gated = drive(SlamConfig())
+    assert gated.rejected_closures >= 1
+    assert gated.loop_closures == 0
+    # without the gate the same look-alike matches pass the score, chi-square and confirmation tests
+    ungated = drive(SlamConfig(loop_max_sigma_xy_m=100.0))
+    assert ungated.loop_closures >= 1
