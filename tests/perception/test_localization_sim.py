@@ -72,3 +72,22 @@ def test_two_victims_stay_two(robot: MujocoRobot) -> None:
             node.process(image, depth, pose, robot.observe().scan)
     victims = [h for h in node.hazards() if h.kind == "victim"]
     assert len(victims) == 2
+
+
+@pytest.mark.parametrize("pose", [Pose2D(2.7, 6.04, math.pi), Pose2D(2.7, 5.0, math.atan2(0.6, -5.7))])
+def test_fire_behind_a_pillar_is_not_placed_on_the_pillar(pose: Pose2D) -> None:
+    """In the hall a pillar (r 0.35 m, 0.9 m tall) stands 1.5 m in front of the fire at (-3, 5.6); from the
+    east the model still draws the fire's box around it. The depth of the pillar in the box's middle is not the
+    fire's: the visible flame pixels are ranged instead (here beyond 4 m: no estimate), and never the pillar."""
+    hall = MujocoRobot(load_scenario("hall"), rng=np.random.default_rng(1))
+    try:
+        hall.reset(pose)
+        image, depth = hall.capture()
+        node = PerceptionNode(PerceptionParams(min_views=1), hall.base_T_camera, pose2d_from_se3(hall.base_T_scan))
+        hot = node.fire_detector.detect(image.rgb, image.stamp_s)
+        assert any(d.kind == "fire" for d in hot)  # the model does see a fire there
+        for e in node.process(image, depth, pose, hall.observe().scan):
+            if e.detection.kind == "fire":
+                assert math.hypot(e.estimate.x_m + 1.5, e.estimate.y_m - 5.6) > 0.5
+    finally:
+        hall.close()

@@ -138,7 +138,8 @@ class PerceptionNode:
                     est: Estimate | None = self._bearing_only(det, image, pose)
                 else:
                     assert mask is not None
-                    est = self._place(det, image, depth, _object_mask(mask, det), pose, scan, radius)
+                    obj = _object_mask(mask, det, self.p.min_area_px, depth.depth_m if depth is not None else None)
+                    est = self._place(det, image, depth, obj, pose, scan, radius)
                 if est is None or (kind != "smoke" and est.range_m > self.p.max_range_m):
                     continue
                 out.append((det, est, not cut and self._whole(det, image, est, radius), cut))
@@ -295,17 +296,31 @@ class PerceptionNode:
         self.tracker.reanchor(resolve)
 
 
-def _object_mask(colour: npt.NDArray[np.bool_], det: Detection) -> npt.NDArray[np.bool_]:
+def _object_mask(
+    colour: npt.NDArray[np.bool_],
+    det: Detection,
+    min_pixels: int = 400,
+    depth_m: npt.NDArray[np.float32] | None = None,
+    occluder_gap_m: float = 0.5,
+) -> npt.NDArray[np.bool_]:
     """The detection's pixels for its depth: the colour mask inside its box when the mask covers enough of it
-    (an HSV blob, or a learned box around a flame-coloured face), else the box's central part (a learned box
-    around something the colour rule misses; its rim holds background)."""
+    or holds ``min_pixels`` (an HSV blob, a learned box around a flame-coloured face, or one drawn around a fire
+    mostly hidden by something in front), else the box's central part (a learned box around something the
+    colour rule misses; its rim holds background). A learned box extends behind an occluder (a pillar in front of
+    the fire): when the few colour pixels there are lie clearly deeper than the box's central part, the centre is
+    the occluder, and the colour pixels are the fire."""
     x0, y0, x1, y1 = det.box_px
     inside = colour[y0:y1, x0:x1]
-    if inside.size and inside.mean() >= 0.15:
+    if inside.size and (inside.mean() >= 0.15 or int(inside.sum()) >= min_pixels):
         return colour
     m = np.zeros_like(colour)
     w, h = x1 - x0, y1 - y0
     m[y0 + h // 4 : y1 - h // 4, x0 + w // 4 : x1 - w // 4] = True
+    if depth_m is not None and int(inside.sum()) >= 50:
+        z_colour = depth_m[colour & np.isfinite(depth_m)]
+        z_centre = depth_m[m & np.isfinite(depth_m)]
+        if z_colour.size >= 50 and z_centre.size and np.median(z_colour) > np.percentile(z_centre, 10) + occluder_gap_m:
+            return colour
     return m
 
 
