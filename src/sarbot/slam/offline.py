@@ -34,6 +34,7 @@ CARMEN_CONFIG = SlamConfig(
     local_map_keyframes=20,
     match_points=180,
     min_match_points=40,  # 180-beam SICK scans at up to 8 m
+    loop_min_points=40,
     odom_trans_frac=0.05,
     odom_rot_frac=0.05,
     odom_rot_per_m=0.01,
