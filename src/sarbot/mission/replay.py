@@ -156,7 +156,7 @@ def replay_bag(
     if slam is None:
         raise BagError(f"{bag}: no scan arrived after an odometry message; nothing to replay")
     out_dir.mkdir(parents=True, exist_ok=True)
-    grid = slam.map()
+    grid = slam.map(fresh=True)
     write_map(grid, out_dir / "map.pgm")
     write_tum(out_dir / "trajectory.tum", [t for t, _ in estimate], [p for _, p in estimate])
     if node is not None:

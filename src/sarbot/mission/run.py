@@ -138,7 +138,7 @@ def run_mission(
         "startup": startup_summary(log),
         "exploration": {"goals": len(mission.explorer.state.goals), "blacklisted": len(mission.explorer.blacklist)},
     }
-    grid = mission.grid if mission.grid is not None else mission.slam.map()
+    grid = mission.grid if mission.grid is not None else mission.slam.map(fresh=True)
     report = write_outputs(
         out_dir,
         scenario,

@@ -261,7 +261,7 @@ class Mission:
             self.nav.update(self.robot.time_s, self.pose(), self.grid, None) if self.grid is not None else _stop()
         )
         if self.grid is not None or self.slam.keyframes:
-            self.grid = self.slam.map()
+            self.grid = self.slam.map(fresh=True)
             self.log.coverage.append((round(self.robot.time_s, 3), self.meter.measure(self.grid)))
             self._reanchor()
         self.log.wall_s = time.perf_counter() - self._wall0

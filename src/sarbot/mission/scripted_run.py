@@ -108,7 +108,7 @@ def run_scripted(
         "scripted",
         seed,
         {"sim": cfg.model_dump(mode="json"), "slam": slam.config.model_dump(mode="json")},
-        slam.map(),
+        slam.map(fresh=True),
         slam,
         est_log,
         truth_log,

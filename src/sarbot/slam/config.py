@@ -40,6 +40,10 @@ class SlamConfig(BaseModel):
     odom_rot_per_m: Pos = 0.01
     odom_sigma_floor_xy_m: Pos = 0.005
     odom_sigma_floor_theta_rad: Pos = 0.002
+    # after a loop closure the map is rebuilt from the optimised keyframes: at the next map() (0), or once this
+    # many keyframes have come since the last rebuild (new scans go into the old map meanwhile; saves rebuilds
+    # when closures come in bursts)
+    map_rebuild_min_keyframes: Annotated[int, Field(ge=0)] = 0
     # loop closure
     loop_search_radius_m: Pos = 2.0
     loop_min_travel_m: Pos = 6.0  # a candidate must lie this much path length back

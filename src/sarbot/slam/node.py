@@ -54,6 +54,7 @@ class SlamNode:
         self.keyframes: list[Keyframe] = []
         self._map = LogOddsMap(self.config.resolution_m)
         self._map_dirty = False
+        self._rebuilt_at = 0  # keyframe count at the last map rebuild
         self._pose = self._start
         self._last_kf_odom: Pose2D | None = None
         self._last_odom: Pose2D | None = None
@@ -99,9 +100,12 @@ class SlamNode:
         poses = self.keyframe_poses()
         return lambda a: poses[a.keyframe].compose(a.offset)
 
-    def map(self) -> OccupancyGrid:
-        """The occupancy grid (rebuilt from the optimised keyframes when a loop closure moved them)."""
-        if self._map_dirty:
+    def map(self, fresh: bool = False) -> OccupancyGrid:
+        """The occupancy grid, rebuilt from the optimised keyframes when a loop closure moved them: at once, or
+        (``map_rebuild_min_keyframes``) once that many keyframes have come since the last rebuild, new scans
+        going into the old map meanwhile; ``fresh`` rebuilds now (the final map)."""
+        due = len(self.keyframes) - self._rebuilt_at >= self.config.map_rebuild_min_keyframes
+        if self._map_dirty and (fresh or due):
             self._rebuild_map()
         return self._map.to_grid()
 
@@ -235,7 +239,7 @@ class SlamNode:
                 self.graph.optimize(extra_iterations=3)
         if closed:
             self._map_dirty = True
-        elif not self._map_dirty:
+        if not self._map_dirty or self.config.map_rebuild_min_keyframes > 0:
             self._integrate(k)
 
     def _try_loop_closure(self, k: int, pose: Pose2D) -> bool:
@@ -352,3 +356,4 @@ class SlamNode:
         for k in range(len(self.keyframes)):
             self._integrate(k)
         self._map_dirty = False
+        self._rebuilt_at = len(self.keyframes)

@@ -100,7 +100,7 @@ def run_carmen(
     write_tum(out_dir / "trajectory.tum", stamps, est)
     write_tum(out_dir / "reference.tum", stamps, ref)
     write_tum(out_dir / "odometry.tum", stamps, odo)
-    grid = slam.map()
+    grid = slam.map(fresh=True)
     write_map(grid, out_dir / "map.pgm")
     img = grid_image(grid, scale=1)
     draw_path(img, grid, 1, [(p.x, p.y) for p in ref], (40, 170, 40), 1)
