@@ -42,3 +42,20 @@ def test_a_closure_that_cannot_fix_position_is_not_added() -> None:
     # without the gate the same look-alike matches pass the score, chi-square and confirmation tests
     ungated = drive(SlamConfig(loop_max_sigma_xy_m=100.0))
     assert ungated.loop_closures >= 1
+
+
+def test_rate_limited_rebuilds_end_in_the_same_fresh_map() -> None:
+    """With map rebuilds deferred after loop closures, the map read with ``fresh=True`` is the full rebuild from
+    the optimised keyframes: the same grid as with immediate rebuilds."""
+    base = SlamConfig(loop_max_sigma_xy_m=100.0)  # the corridor's look-alike closures: closures to rebuild for
+    eager = drive(base)
+    lazy = drive(base.model_copy(update={"map_rebuild_min_keyframes": 1000}))
+    assert eager.loop_closures >= 1 and lazy.loop_closures == eager.loop_closures
+    stale = lazy.map()  # not rebuilt: the scans since the closures went into the old map
+    assert lazy._map_dirty
+    fresh = lazy.map(fresh=True)
+    assert not lazy._map_dirty
+    reference = eager.map(fresh=True)
+    assert fresh.data.shape == reference.data.shape
+    assert np.array_equal(fresh.data, reference.data)
+    assert stale.data.shape[0] > 0
