@@ -48,7 +48,7 @@ def test_rate_limited_rebuilds_end_in_the_same_fresh_map() -> None:
     """With map rebuilds deferred after loop closures, the map read with ``fresh=True`` is the full rebuild from
     the optimised keyframes: the same grid as with immediate rebuilds."""
     base = SlamConfig(loop_max_sigma_xy_m=100.0)  # the corridor's look-alike closures: closures to rebuild for
-    eager = drive(base)
+    eager = drive(base.model_copy(update={"map_rebuild_min_keyframes": 0}))
     lazy = drive(base.model_copy(update={"map_rebuild_min_keyframes": 1000}))
     assert eager.loop_closures >= 1 and lazy.loop_closures == eager.loop_closures
     stale = lazy.map()  # not rebuilt: the scans since the closures went into the old map

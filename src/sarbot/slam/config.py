@@ -43,7 +43,7 @@ class SlamConfig(BaseModel):
     # after a loop closure the map is rebuilt from the optimised keyframes: at the next map() (0), or once this
     # many keyframes have come since the last rebuild (new scans go into the old map meanwhile; saves rebuilds
     # when closures come in bursts)
-    map_rebuild_min_keyframes: Annotated[int, Field(ge=0)] = 0
+    map_rebuild_min_keyframes: Annotated[int, Field(ge=0)] = 10
     # loop closure
     loop_search_radius_m: Pos = 2.0
     loop_min_travel_m: Pos = 6.0  # a candidate must lie this much path length back
