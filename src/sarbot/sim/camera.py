@@ -3,8 +3,8 @@
 One render pass gives both images: the colour buffer and the depth buffer are read back together
 (``mjr_readPixels``), so depth is aligned pixel for pixel with colour and costs no second pass. Depth is z-depth
 along the optical axis in metres, recovered from MuJoCo's reversed-Z float depth buffer (the inverse of the
-OpenGL perspective projection, as in MuJoCo's own Renderer). Like a real depth camera, depth sees the surface of
-dense smoke. Shadows, reflections and the skybox are off (a software renderer draws 640x480 in about 12 ms).
+OpenGL perspective projection, as in MuJoCo's own Renderer). Translucent geoms (smoke, flame tongues) are not
+written to the depth buffer: depth sees through them (a real depth camera would range dense smoke). Shadows, reflections and the skybox are off (a software renderer draws 640x480 in about 12 ms).
 """
 
 from __future__ import annotations
