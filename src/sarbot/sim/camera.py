@@ -4,7 +4,8 @@ One render pass gives both images: the colour buffer and the depth buffer are re
 (``mjr_readPixels``), so depth is aligned pixel for pixel with colour and costs no second pass. Depth is z-depth
 along the optical axis in metres, recovered from MuJoCo's reversed-Z float depth buffer (the inverse of the
 OpenGL perspective projection, as in MuJoCo's own Renderer). Translucent geoms (smoke, flame tongues) are not
-written to the depth buffer: depth sees through them (a real depth camera would range dense smoke). Shadows, reflections and the skybox are off (a software renderer draws 640x480 in about 12 ms).
+written to the depth buffer: depth sees through them (a real depth camera would range dense smoke). Shadows,
+reflections and the skybox are off (a software renderer draws 640x480 in about 12 ms).
 """
 
 from __future__ import annotations
