@@ -28,6 +28,18 @@ from sarbot.core.transforms import Pose2D
 from sarbot.perception.localize import Estimate
 from sarbot.perception.triangulate import intersect_rays, ray_distance
 
+Ray = tuple[float, float, float, float]  # origin x, y and unit direction x, y (m)
+
+
+def _moved(pose: Pose2D, x: float, y: float, ray: Ray | None) -> tuple[float, float, Ray | None]:
+    """A point and an optional ray carried through ``pose`` (its frame -> the outer frame)."""
+    px, py = pose.transform_points([[x, y]])[0]
+    if ray is None:
+        return float(px), float(py), None
+    ox, oy = pose.transform_points([[ray[0], ray[1]]])[0]
+    c, s = math.cos(pose.theta), math.sin(pose.theta)
+    return float(px), float(py), (float(ox), float(oy), c * ray[2] - s * ray[3], s * ray[2] + c * ray[3])
+
 
 @dataclass
 class Track:
@@ -35,12 +47,12 @@ class Track:
     xs: list[float] = field(default_factory=list)
     ys: list[float] = field(default_factory=list)
     whole: list[bool] = field(default_factory=list)  # the object was seen whole (not cut by the image edge)
-    rays: list[tuple[float, float, float, float]] = field(default_factory=list)  # bearing-only: ox, oy, dx, dy
+    rays: list[Ray] = field(default_factory=list)  # bearing-only views
     cut: list[bool] = field(default_factory=list)  # the object was cut by the image border: a lead, not a report
     # per view: the SLAM anchor of the pose it was placed from, and the view in that pose's frame (point, and the
     # ray's origin and direction for a bearing-only view), so that it can be re-placed when the graph moves
     anchors: list[PoseAnchor | None] = field(default_factory=list)
-    local: list[tuple[float, float, tuple[float, float, float, float] | None]] = field(default_factory=list)
+    local: list[tuple[float, float, Ray | None]] = field(default_factory=list)
 
     def __post_init__(self) -> None:
         # views given to the constructor are not anchored (they stay where they are)
@@ -57,7 +69,7 @@ class Track:
         y: float,
         whole: bool,
         cut: bool,
-        ray: tuple[float, float, float, float] | None = None,
+        ray: Ray | None = None,
         frame: Pose2D | None = None,
         anchor: PoseAnchor | None = None,
     ) -> None:
@@ -71,15 +83,8 @@ class Track:
             self.anchors.append(None)
             self.local.append((x, y, ray))
             return
-        inv = frame.inverse()
-        lx, ly = inv.transform_points([[x, y]])[0]
-        lray = None
-        if ray is not None:
-            ox, oy = inv.transform_points([[ray[0], ray[1]]])[0]
-            c, s = math.cos(inv.theta), math.sin(inv.theta)
-            lray = (float(ox), float(oy), c * ray[2] - s * ray[3], s * ray[2] + c * ray[3])
         self.anchors.append(anchor)
-        self.local.append((float(lx), float(ly), lray))
+        self.local.append(_moved(frame.inverse(), x, y, ray))
 
     def reanchor(self, resolve: Callable[[PoseAnchor], Pose2D]) -> None:
         """Re-place the anchored views from where their poses lie now (``resolve``); others stay."""
@@ -89,13 +94,10 @@ class Track:
                 if lray is not None:
                     rays.append(lray)
                 continue
-            f = resolve(a)
-            self.xs[k], self.ys[k] = (float(v) for v in f.transform_points([[lx, ly]])[0])
-            if lray is not None:
-                ox, oy = f.transform_points([[lray[0], lray[1]]])[0]
-                c, s = math.cos(f.theta), math.sin(f.theta)
-                rays.append((float(ox), float(oy), c * lray[2] - s * lray[3], s * lray[2] + c * lray[3]))
-        if len(rays) == len(self.rays):
+            self.xs[k], self.ys[k], ray = _moved(resolve(a), lx, ly, lray)
+            if ray is not None:
+                rays.append(ray)
+        if len(rays) == len(self.rays):  # (rays given to the constructor have no view: they stay as they are)
             self.rays = rays
 
     def triangulated(self) -> tuple[float, float] | None:
@@ -119,7 +121,7 @@ class Track:
 
 
 def rays_cross(
-    first: tuple[float, float, float, float], origin: np.ndarray, direction: np.ndarray, max_range_m: float = 12.0
+    first: Ray, origin: np.ndarray, direction: np.ndarray, max_range_m: float = 12.0
 ) -> bool:
     """Do two viewing rays meet in front of both cameras within ``max_range_m`` (or coincide: the same view)?"""
     o1, d1 = np.array(first[:2]), np.array(first[2:])
