@@ -120,9 +120,7 @@ class Track:
         return float(np.mean(xs)), float(np.mean(ys))
 
 
-def rays_cross(
-    first: Ray, origin: np.ndarray, direction: np.ndarray, max_range_m: float = 12.0
-) -> bool:
+def rays_cross(first: Ray, origin: np.ndarray, direction: np.ndarray, max_range_m: float = 12.0) -> bool:
     """Do two viewing rays meet in front of both cameras within ``max_range_m`` (or coincide: the same view)?"""
     o1, d1 = np.array(first[:2]), np.array(first[2:])
     d2 = direction / np.linalg.norm(direction)
