@@ -73,6 +73,7 @@ def train_detector_cmd(
     seed: Annotated[int, typer.Option()] = 0,
     export: Annotated[Path | None, typer.Option(help="also export the best weights to this ONNX file")] = None,
     fresh: Annotated[bool, typer.Option("--fresh", help="start over instead of resuming")] = False,
+    close_mosaic: Annotated[int, typer.Option("--close-mosaic", min=0, help="last N epochs without mosaic")] = 10,
 ) -> None:
     """Train YOLOv8 with the reference's augmentations and optimiser (needs the optional 'train' extra)."""
     from sarbot.perception.training import TrainingUnavailableError, TrainSpec, export_onnx, train
@@ -81,7 +82,7 @@ def train_detector_cmd(
         _fail(f"{data}: data.yaml not found")
     if imgsz % 32:
         _fail(f"--imgsz {imgsz}: must be a multiple of 32")
-    spec = TrainSpec(data, out, name, model, epochs, imgsz, batch, device=device, seed=seed)
+    spec = TrainSpec(data, out, name, model, epochs, imgsz, batch, device=device, seed=seed, close_mosaic=close_mosaic)
     try:
         best = train(spec, resume=not fresh)
         console.print(f"best weights: {best}")

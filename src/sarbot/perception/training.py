@@ -47,6 +47,7 @@ class TrainSpec:
     seed: int = 0
     patience: int = 30
     fraction: float = 1.0  # share of the train split to use (quick runs)
+    close_mosaic: int = 10  # the last N epochs train without mosaic (ultralytics default)
 
 
 def reference_augmentations() -> dict[str, float]:
@@ -76,12 +77,14 @@ def train_args(spec: TrainSpec) -> dict[str, Any]:
         "deterministic": True,
         "patience": spec.patience,
         "fraction": spec.fraction,
+        "close_mosaic": spec.close_mosaic,
         "optimizer": "Adam",
         "lr0": 0.001,
         "project": str(spec.out.resolve()),
         "name": spec.name,
         "exist_ok": True,
-        "pretrained": False,
+        # ultralytics loads a .pt model's weights only with pretrained=True: fine-tuning starts from them
+        "pretrained": spec.model.endswith(".pt"),
         "plots": False,
         "verbose": False,
         **reference_augmentations(),
