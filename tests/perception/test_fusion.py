@@ -42,6 +42,22 @@ def test_whole_views_outrank_partial_ones() -> None:
     assert (h.x_m, h.y_m) == pytest.approx((5.02, 3.0)) and h.views == 3
 
 
+def test_views_cut_by_the_border_give_way_to_uncut_ones() -> None:
+    """A fire smaller than the assumed size is never 'whole'; its uncut views still outrank the cut ones, whose
+    centroids lean towards the image's inside (the tiny world's fire: 1.3 cm from uncut views, 13 cm mixed)."""
+    t = HazardTracker(min_views=1)
+    for x in (1.64, 1.65, 1.66):
+        t.add(est("fire", x, -1.0), whole=False, cut=True)
+    assert t.hazards() == []  # only cut views: a lead for the mission, not a report
+    assert t.tracks[0].position(robust=True) == pytest.approx((1.65, -1.0))
+    for x in (1.80, 1.81):
+        t.add(est("fire", x, -1.1), whole=False, cut=False)
+    for x in (1.63, 1.64, 1.65):
+        t.add(est("fire", x, -1.0), whole=False, cut=True)
+    h = t.hazards()[0]
+    assert (h.x_m, h.y_m) == pytest.approx((1.805, -1.1)) and h.views == 8
+
+
 def test_bearing_sign_convention() -> None:
     # a pixel right of the centre lies at a smaller bearing than the heading (angles grow to the left)
     assert bearing(639.0, 640, 1.0, 0.0) < 0.0 < bearing(0.0, 640, 1.0, 0.0)

@@ -70,3 +70,38 @@ def test_odometry_noise_is_configurable(warehouse: Scenario) -> None:
     robot.advance(5.0)
     gt, odom = robot.ground_truth().pose, robot.observe().odometry.pose
     assert odom.x / gt.x == pytest.approx(1.05, abs=0.01)
+
+
+def _turn_and_arc(robot: MujocoRobot) -> None:
+    robot.command(Twist(0.0, 1.5))
+    robot.advance(4.0)
+    robot.command(Twist(0.2, 0.8))
+    robot.advance(4.0)
+
+
+def test_imu_heading_follows_the_true_turn(warehouse: Scenario) -> None:
+    """With the gyro's noise and bias off, IMU-heading odometry turns exactly as the robot did; the wheels'
+    heading slips in the same drive."""
+    errors = {}
+    for source in ("wheels", "imu"):
+        odo = OdometryConfig(heading_source=source, gyro_noise_dps_sqrthz=0.0, gyro_bias_sd_dps=0.0)
+        robot = MujocoRobot(warehouse, SimConfig(odometry=odo), rng=np.random.default_rng(3))
+        start = robot.ground_truth().pose
+        _turn_and_arc(robot)
+        turned = robot.ground_truth().pose.theta - start.theta
+        errors[source] = abs(wrap_angle(robot.observe().odometry.pose.theta - turned))
+        robot.close()
+    assert errors["imu"] < 1e-9
+    assert errors["wheels"] > 1e-4
+
+
+def test_gyro_bias_drifts_the_heading_at_rest(warehouse: Scenario) -> None:
+    odo = OdometryConfig(heading_source="imu", gyro_noise_dps_sqrthz=0.0, gyro_bias_sd_dps=0.05)
+    robot = MujocoRobot(warehouse, SimConfig(odometry=odo), rng=np.random.default_rng(5))
+    robot.advance(10.0)
+    at10 = robot.observe().odometry.pose.theta
+    robot.advance(10.0)
+    at20 = robot.observe().odometry.pose.theta
+    robot.close()
+    assert abs(at10) > 1e-5  # a constant bias, drawn from the seeded generator
+    assert at20 == pytest.approx(2 * at10, rel=1e-6)

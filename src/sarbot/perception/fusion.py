@@ -108,12 +108,17 @@ class Track:
         return None if hit is None else (float(hit[0][0]), float(hit[0][1]))
 
     def position(self, robust: bool) -> tuple[float, float]:
-        """Median (robust, from 3 views) or mean of the views; of the whole views only, once there are any.
-        Bearing-only tracks: the rays' intersection once it is observable."""
+        """Median (robust, from 3 views) or mean of the views: of the whole views once there are any, else of
+        those not cut by the image border (a cut object's centroid is biased), else of all. Bearing-only tracks:
+        the rays' intersection once it is observable."""
         tri = self.triangulated()
         if tri is not None:
             return tri
-        use = [k for k, w in enumerate(self.whole) if w] or list(range(len(self.xs)))
+        use = (
+            [k for k, w in enumerate(self.whole) if w]
+            or [k for k, c in enumerate(self.cut) if not c]
+            or list(range(len(self.xs)))
+        )
         xs, ys = [self.xs[k] for k in use], [self.ys[k] for k in use]
         if robust and len(xs) >= 3:
             return float(np.median(xs)), float(np.median(ys))

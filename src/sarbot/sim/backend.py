@@ -100,6 +100,14 @@ class MujocoRobot:
         self._odom_pose = Pose2D.identity()
         self._odom_v = self._odom_w = 0.0
         self._last_wheels = (float(self.data.qpos[self._qadr_l]), float(self.data.qpos[self._qadr_r]))
+        self._last_yaw = pose.theta
+        oc = self.config.odometry
+        # drawn only when the IMU is used, so that wheel-only runs keep their random streams
+        self._gyro_bias_radps = (
+            math.radians(oc.gyro_bias_sd_dps) * float(self._rng.standard_normal())
+            if oc.heading_source == "imu"
+            else 0.0
+        )
         self._collisions = 0
         self._in_collision = False
         self._scan_period_ticks = max(1, round(self.config.control_hz / self.config.lidar.rate_hz))
@@ -112,6 +120,7 @@ class MujocoRobot:
         self._set_base_pose(pose)
         self.data.qvel[:] = 0.0
         mujoco.mj_forward(self.model, self.data)
+        self._last_yaw = pose.theta  # a teleport turns neither the wheels nor the gyro
 
     def _set_base_pose(self, pose: Pose2D) -> None:
         q = self.data.qpos
@@ -219,6 +228,15 @@ class MujocoRobot:
             dr += abs(dr) * oc.wheel_noise_frac * float(self._rng.standard_normal())
         radius = rc.wheel_radius_m * (1.0 + oc.wheel_radius_error_frac)
         ds, dth = kin.odometry_increment(dl, dr, radius, rc.wheel_separation_m)
+        if oc.heading_source == "imu":
+            yaw = yaw_from_quat(self.data.qpos[3:7])
+            arw = math.radians(oc.gyro_noise_dps_sqrthz) * math.sqrt(self._dt_control)  # angle noise per tick
+            dth = (
+                math.remainder(yaw - self._last_yaw, 2 * math.pi)
+                + self._gyro_bias_radps * self._dt_control
+                + arw * float(self._rng.standard_normal())
+            )
+            self._last_yaw = yaw
         self._odom_pose = kin.integrate_arc(self._odom_pose, ds, dth)
         self._odom_v, self._odom_w = ds / self._dt_control, dth / self._dt_control
 

@@ -3,7 +3,7 @@ Waffle (ROBOTIS e-Manual, turtlebot3_description) and DESIGN.md section 1."""
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -46,10 +46,18 @@ class LidarConfig(_Model):
 
 
 class OdometryConfig(_Model):
-    """Wheel-encoder odometry: integrated from the simulated wheel joint angles, plus optional extra noise."""
+    """Wheel-encoder odometry: integrated from the simulated wheel joint angles, plus optional extra noise.
+
+    ``heading_source: imu`` takes the heading increments from the Waffle's IMU gyro instead of the wheel
+    difference (as the TurtleBot3's own odometry does with ``use_imu``): the base's yaw change per control tick (a
+    gyro integrated at its own rate), plus the gyro's angle random walk (rate noise density, MPU-9250: 0.01 deg/s
+    per sqrt(Hz)) and a constant residual bias drawn once per reset (after the start-up calibration)."""
 
     wheel_noise_frac: Annotated[float, Field(ge=0)] = 0.01  # SD of each encoder increment, fraction of it
     wheel_radius_error_frac: float = 0.0  # systematic calibration error of the odometry's wheel radius
+    heading_source: Literal["wheels", "imu"] = "imu"
+    gyro_noise_dps_sqrthz: Annotated[float, Field(ge=0)] = 0.01
+    gyro_bias_sd_dps: Annotated[float, Field(ge=0)] = 0.005
 
 
 class CameraConfig(_Model):
