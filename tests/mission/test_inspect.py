@@ -46,3 +46,28 @@ def test_camera_coverage_marks_what_is_in_view() -> None:
     xs = sorted(round(x, 1) for x, _, _ in after)
     assert xs[0] < 1.0  # the west wall is still unseen
     assert sum(n for _, _, n in after) < sum(n for _, _, n in before)
+
+
+def test_viewpoint_looks_at_the_unseen_side() -> None:
+    """A box seen from the west hides an unseen east face: the viewpoint for that face is east of the box, not the
+    nearer west spot (warehouse seed 1 looked at the seen side and never saw the victim behind it)."""
+    from sarbot.mission.inspect import CameraCoverage
+
+    data = np.zeros((120, 120), dtype=np.int8)
+    data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
+    data[50:70, 50:70] = 0
+    data[50:70, 50] = data[50:70, 69] = data[50, 50:70] = data[69, 50:70] = 100  # the box's outline (as mapped)
+    grid = OccupancyGrid(data, 0.05, 0.0, 0.0)
+    cm = build_costmap(grid, 0.23, 0.8, 4.0)
+    cov = CameraCoverage(math.radians(62.0), range_m=4.0)
+    for seen_from in (Pose2D(1.0, 3.0, 0.0), Pose2D(3.0, 5.5, -math.pi / 2), Pose2D(3.0, 0.5, math.pi / 2)):
+        cov.mark(seen_from, grid)  # the west, north and south faces
+    (east,) = cov.unseen_cluster_cells(grid)  # the walls are not objects: only the box's east face is left
+    assert east[0] > 3.3
+    robot = Pose2D(1.0, 3.0, 0.0)
+    plain = Inspector(coverage=cov).viewpoint((3.0, 3.0), grid, cm, robot)
+    aimed = Inspector(coverage=cov).viewpoint((3.0, 3.0), grid, cm, robot, east[2])
+    assert plain is not None and aimed is not None
+    assert plain[0] < 3.0 < aimed[0]
+    facing = Pose2D(aimed[0], aimed[1], math.atan2(3.0 - aimed[1], 3.0 - aimed[0]))
+    assert cov.visible(facing, grid) & east[2]

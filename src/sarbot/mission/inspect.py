@@ -68,6 +68,16 @@ class CameraCoverage:
         walls can never be seen. With ``max_object_cells``, only the surfaces of objects count: connected
         occupied components of at most that many cells (boxes, crates, people, fires), not the building's walls,
         which hold nothing to find."""
+        return [(x, y, len(c)) for x, y, c in self.unseen_cluster_cells(grid, min_cells, max_object_cells, near)]
+
+    def unseen_cluster_cells(
+        self,
+        grid: OccupancyGrid,
+        min_cells: int = 6,
+        max_object_cells: int | None = 400,
+        near: tuple[float, float] | None = None,
+    ) -> list[tuple[float, float, set[tuple[int, int]]]]:
+        """As :meth:`unseen_clusters`, with each cluster's cells (world cell indices, as in :attr:`seen`)."""
         from scipy import ndimage
 
         eight = np.ones((3, 3), dtype=bool)
@@ -91,11 +101,12 @@ class CameraCoverage:
             cj, ci = np.nonzero(labels == k)
             if len(ci) >= min_cells:
                 x, y = grid.cell_to_world(ci.mean(), cj.mean())
-                out.append((float(x), float(y), len(ci)))
+                cells = {(int(a) + oi, int(b) + oj) for a, b in zip(ci, cj, strict=True)}
+                out.append((float(x), float(y), cells))
         if near is not None:
             out.sort(key=lambda c: math.hypot(c[0] - near[0], c[1] - near[1]))
         else:
-            out.sort(key=lambda c: -c[2])
+            out.sort(key=lambda c: -len(c[2]))
         return out
 
 
@@ -125,8 +136,17 @@ class Inspector:
         return [t for t in tracks if id(t) not in self.done_tracks and t.xs and not any(t.whole)]
 
     def viewpoint(
-        self, target: tuple[float, float], grid: OccupancyGrid, costmap: Costmap, pose: Pose2D
+        self,
+        target: tuple[float, float],
+        grid: OccupancyGrid,
+        costmap: Costmap,
+        pose: Pose2D,
+        cells: set[tuple[int, int]] | None = None,
     ) -> tuple[float, float] | None:
+        """The nearest free, reachable, low-cost spot ``view_distance_m`` from ``target``; with ``cells`` (an
+        unseen surface), the nearest of those from which the camera, facing the target, would see at least half
+        as many of them as the best spot does (the nearest side of an object may not be the unseen one: warehouse
+        seed 1 looked at a box's seen side and never saw the victim beside it)."""
         # reachable through anything short of lethal (the robot may stand in an inflated zone after a close look),
         # but the viewpoint itself must lie clear of the inflation's core
         cost = traversal_cost(costmap, 0.0, max_cost=252)
@@ -135,7 +155,7 @@ class Inspector:
         if not (0 <= i < w and 0 <= j < h):
             return None
         reach = reachable(cost, (j, i))
-        best, best_d = None, math.inf
+        spots: list[tuple[float, float, float, int]] = []  # x, y, distance from the robot, unseen cells in view
         for a in np.linspace(0.0, 2 * math.pi, 16, endpoint=False):
             x = target[0] + self.view_distance_m * math.cos(a)
             y = target[1] + self.view_distance_m * math.sin(a)
@@ -144,10 +164,17 @@ class Inspector:
                 continue
             if costmap.costs[cj, ci] >= self.max_viewpoint_cost:
                 continue
-            d = math.hypot(x - pose.x, y - pose.y)
-            if d < best_d:
-                best, best_d = (x, y), d
-        return best
+            n = 0
+            if cells and self.coverage is not None:
+                facing = Pose2D(x, y, math.atan2(target[1] - y, target[0] - x))
+                n = len(self.coverage.visible(facing, grid) & cells)
+            spots.append((x, y, math.hypot(x - pose.x, y - pose.y), n))
+        if not spots:
+            return None
+        most = max(s[3] for s in spots)
+        good = [s for s in spots if s[3] >= 0.5 * most]
+        x, y, _, _ = min(good, key=lambda s: s[2])
+        return (x, y)
 
     def step(
         self,
@@ -183,11 +210,11 @@ class Inspector:
             if self._go((float(np.mean(t.xs)), float(np.mean(t.ys))), grid, costmap(), pose, nav, now):
                 return None
         if self.coverage is not None:
-            for x, y, _ in self.coverage.unseen_clusters(grid, near=(pose.x, pose.y)):
+            for x, y, cells in self.coverage.unseen_cluster_cells(grid, near=(pose.x, pose.y)):
                 if any(math.hypot(x - a, y - b) < self.spot_radius_m for a, b in self.done_spots):
                     continue
                 self.done_spots.append((x, y))
-                if self._go((x, y), grid, costmap(), pose, nav, now):
+                if self._go((x, y), grid, costmap(), pose, nav, now, cells):
                     return None
         self.finished = True
         return None
@@ -200,8 +227,9 @@ class Inspector:
         pose: Pose2D,
         nav: Navigator,
         now: float,
+        cells: set[tuple[int, int]] | None = None,
     ) -> bool:
-        vp = self.viewpoint(target, grid, costmap, pose)
+        vp = self.viewpoint(target, grid, costmap, pose, cells)
         if vp is None:
             return False
         self._target = target

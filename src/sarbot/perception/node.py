@@ -42,6 +42,7 @@ class PerceptionParams:
     fire_max_half_size_m: float = 1.0
     min_area_px: int = 400
     max_range_m: float = 4.0  # farther detections are too uncertain to place
+    fire_max_box_fraction: float = 0.6  # a fire box wider than this share of the image is treated as cut
     edge_margin_px: int = 4  # blobs this close to the image border are cut by it (their centroid is biased)
     keep_cut_views: bool = True  # keep them as partial views: the track exists, and the mission looks again
     gate_m: float = 0.8
@@ -132,6 +133,9 @@ class PerceptionNode:
             for det in dets:
                 x0, _, x1, _ = det.box_px
                 cut = x0 <= self.p.edge_margin_px or x1 >= image.width_px - self.p.edge_margin_px
+                # a fire box this wide is a close-up (under a metre): the model's box no longer spans the flames
+                # there (warehouse seed 6: 21-27 cm off), so such a view is a lead, as a cut one
+                cut = cut or (kind == "fire" and x1 - x0 > self.p.fire_max_box_fraction * image.width_px)
                 if cut and (kind == "smoke" or not self.p.keep_cut_views):
                     continue
                 if kind == "smoke":
