@@ -113,6 +113,7 @@ class CameraCoverage:
 @dataclass
 class Inspector:
     view_distance_m: float = 1.8
+    fire_view_distance_m: float = 2.5  # a fire (up to 0.8 m wide) fits the view with margin; its box is best at 2-3 m
     face_tolerance_rad: float = math.radians(3.0)
     face_timeout_s: float = 6.0
     hold_s: float = 1.5
@@ -142,6 +143,7 @@ class Inspector:
         costmap: Costmap,
         pose: Pose2D,
         cells: set[tuple[int, int]] | None = None,
+        distance_m: float | None = None,
     ) -> tuple[float, float] | None:
         """The nearest free, reachable, low-cost spot ``view_distance_m`` from ``target``; with ``cells`` (an
         unseen surface), the nearest of those from which the camera, facing the target, would see at least half
@@ -155,10 +157,11 @@ class Inspector:
         if not (0 <= i < w and 0 <= j < h):
             return None
         reach = reachable(cost, (j, i))
+        dist = self.view_distance_m if distance_m is None else distance_m
         spots: list[tuple[float, float, float, int]] = []  # x, y, distance from the robot, unseen cells in view
         for a in np.linspace(0.0, 2 * math.pi, 16, endpoint=False):
-            x = target[0] + self.view_distance_m * math.cos(a)
-            y = target[1] + self.view_distance_m * math.sin(a)
+            x = target[0] + dist * math.cos(a)
+            y = target[1] + dist * math.sin(a)
             ci, cj = (int(v) for v in grid.world_to_cell(x, y))
             if not (0 <= ci < w and 0 <= cj < h) or grid.data[cj, ci] != FREE or not reach[cj, ci]:
                 continue
@@ -207,7 +210,8 @@ class Inspector:
             return None
         for t in self.pending(tracks):
             self.done_tracks.add(id(t))
-            if self._go((float(np.mean(t.xs)), float(np.mean(t.ys))), grid, costmap(), pose, nav, now):
+            d = self.fire_view_distance_m if t.kind == "fire" else None
+            if self._go((float(np.mean(t.xs)), float(np.mean(t.ys))), grid, costmap(), pose, nav, now, None, d):
                 return None
         if self.coverage is not None:
             for x, y, cells in self.coverage.unseen_cluster_cells(grid, near=(pose.x, pose.y)):
@@ -228,8 +232,9 @@ class Inspector:
         nav: Navigator,
         now: float,
         cells: set[tuple[int, int]] | None = None,
+        distance_m: float | None = None,
     ) -> bool:
-        vp = self.viewpoint(target, grid, costmap, pose, cells)
+        vp = self.viewpoint(target, grid, costmap, pose, cells, distance_m)
         if vp is None:
             return False
         self._target = target
