@@ -83,9 +83,9 @@ def test_two_victims_stay_two(robot: MujocoRobot) -> None:
 )
 def test_fire_behind_a_pillar_is_not_placed_on_the_pillar(pose: Pose2D) -> None:
     """In the hall a pillar (r 0.35 m, 0.9 m tall) stands 1.5 m in front of the fire at (-3, 5.6); from the
-    east the model still draws the fire's box around it. The depth of the pillar in the box's middle is not the
-    fire's: the visible flame pixels are ranged instead (from 5.7 m beyond the 4 m limit: no estimate; from 4.2 m
-about 0.4 m short of the half-hidden fire), and never the pillar."""
+        east the model still draws the fire's box around it. The depth of the pillar in the box's middle is not the
+        fire's: the visible flame pixels are ranged instead (from 5.7 m beyond the 4 m limit: no estimate; from 4.2 m
+    about 0.4 m short of the half-hidden fire), and never the pillar."""
     hall = MujocoRobot(load_scenario("hall"), rng=np.random.default_rng(1))
     try:
         hall.reset(pose)
