@@ -74,22 +74,23 @@ def localization(robot: MujocoRobot, detector: str) -> None:
                     pose = Pose2D(target[0] - dist * math.cos(a), target[1] - dist * math.sin(a), a + math.radians(off))
                     robot.reset(pose)
                     image, depth = robot.capture()
-                    ev = [e for e in node.process(image, depth, pose, robot.observe().scan) if e.detection.kind == kind]
+                    placed = node.analyse(image, depth, pose, robot.observe().scan).placed
+                    ev = [(e, whole, cut) for d, e, whole, cut in placed if d.kind == kind]
                     if not ev:
                         print(f"| {kind} | {source} | {dist:.0f} | {off:+.0f} | not detected |")
                         continue
-                    e = ev[0].estimate
+                    e, whole, cut = ev[0]
                     err = math.hypot(e.x_m - target[0], e.y_m - target[1])
-                    print(f"| {kind} | {source} | {dist:.0f} | {off:+.0f} | {100 * err:.1f} |")
-                    if len(tracker.tracks) == 0 or len(tracker.tracks[0].xs) < 6:
-                        tracker.add(e)
-                        h = tracker.hazards()[0]
-                        fused.append(math.hypot(h.x_m - target[0], h.y_m - target[1]))
-            fused_rows.append((kind, source, fused[:6]))
-    print("\n| object | range source | fused error after 1..6 views (cm) |")
-    print("| --- | --- | --- |")
+                    note = " (lead: cut or close-up)" if cut else ("" if whole else " (partial)")
+                    print(f"| {kind} | {source} | {dist:.0f} | {off:+.0f} | {100 * err:.1f}{note} |")
+                    tracker.add(e, whole=whole, cut=cut)  # flagged as in a mission: leads give way
+                    hx, hy = tracker.tracks[0].position(robust=True)
+                    fused.append(math.hypot(hx - target[0], hy - target[1]))
+            fused_rows.append((kind, source, fused))
+    print("\n| object | range source | fused error after 1..6 views (cm), 1 m views first | all views |")
+    print("| --- | --- | --- | --- |")
     for kind, source, f in fused_rows:
-        print(f"| {kind} | {source} | {' / '.join(f'{100 * v:.1f}' for v in f)} |")
+        print(f"| {kind} | {source} | {' / '.join(f'{100 * v:.1f}' for v in f[:6])} | {100 * f[-1]:.1f} |")
 
 
 def main() -> None:
