@@ -58,6 +58,16 @@ def test_views_cut_by_the_border_give_way_to_uncut_ones() -> None:
     assert (h.x_m, h.y_m) == pytest.approx((1.805, -1.1)) and h.views == 8
 
 
+def test_smoke_has_a_wider_gate_than_solid_hazards() -> None:
+    """Views of one 2 m wide smoke column 1.2 m apart are one track; two victims 1.2 m apart stay two."""
+    t = HazardTracker(gate_m=0.8, min_views=1, smoke_gate_m=1.5)
+    for kind in ("smoke", "victim"):
+        t.add(est(kind, 0.0, 0.0))
+        t.add(est(kind, 1.2, 0.0))
+    assert sorted(h.kind for h in t.hazards()) == ["smoke", "victim", "victim"]
+    assert HazardTracker(gate_m=0.8).gate("smoke") == 0.8  # the same gate unless asked
+
+
 def test_bearing_sign_convention() -> None:
     # a pixel right of the centre lies at a smaller bearing than the heading (angles grow to the left)
     assert bearing(639.0, 640, 1.0, 0.0) < 0.0 < bearing(0.0, 640, 1.0, 0.0)

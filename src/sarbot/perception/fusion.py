@@ -139,9 +139,18 @@ def rays_cross(first: Ray, origin: np.ndarray, direction: np.ndarray, max_range_
 
 
 class HazardTracker:
-    def __init__(self, gate_m: float = 0.8, min_views: int = 2, robust: bool = True) -> None:
+    def __init__(
+        self, gate_m: float = 0.8, min_views: int = 2, robust: bool = True, smoke_gate_m: float | None = None
+    ) -> None:
         self.gate_m, self.min_views, self.robust = gate_m, min_views, robust
+        # a smoke column is wider than the gate (office: 2 m across): rays through its box centres meet up to a
+        # radius from its axis, and one column gave two tracks 1.6 m apart (a false report)
+        self.smoke_gate_m = gate_m if smoke_gate_m is None else smoke_gate_m
         self.tracks: list[Track] = []
+
+    def gate(self, kind: str) -> float:
+        """Association and merge distance (m) for ``kind``."""
+        return self.smoke_gate_m if kind == "smoke" else self.gate_m
 
     def add(
         self,
@@ -167,7 +176,7 @@ class HazardTracker:
                 d = math.hypot(e.x_m - x, e.y_m - y)
             if d < best_d:
                 best, best_d = t, d
-        if best is None or best_d > self.gate_m:
+        if best is None or best_d > self.gate(e.kind):
             best = Track(e.kind)
             self.tracks.append(best)
         view_ray = None
@@ -193,7 +202,7 @@ class HazardTracker:
         x, y = track.position(self.robust)
         for other in [t for t in self.tracks if t is not track and t.kind == track.kind]:
             ox, oy = other.position(self.robust)
-            if math.hypot(ox - x, oy - y) <= self.gate_m:
+            if math.hypot(ox - x, oy - y) <= self.gate(track.kind):
                 track.xs += other.xs
                 track.ys += other.ys
                 track.whole += other.whole
