@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from sarbot.core.messages import Detection
-from sarbot.perception.localize import fit_circle_centre, plan_range, surface_columns
+from sarbot.perception.localize import fit_circle_centre, plan_range, surface_columns, visible_width
 from sarbot.world.geometry import Shape2D, cast_rays
 
 W, H, HFOV = 640, 480, math.radians(62.0)
@@ -41,6 +41,29 @@ def test_plan_range_finds_the_front_at_any_yaw(distance_m: float, yaw_rad: float
     depth, det, front = box_depth(distance_m, yaw_rad)
     mask = np.isfinite(depth)
     assert plan_range(depth, mask, det, HFOV) == pytest.approx(front, abs=0.01)
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.floats(1.5, 4.0), st.floats(0.0, math.pi / 2))
+def test_front_plus_half_the_visible_width_is_the_centre_at_any_yaw(distance_m: float, yaw_rad: float) -> None:
+    """Warehouse seed 8: corner-on views took the box's pixel width at the corner's range, and the fire came out
+    12 cm short of its centre at 2.5 m. Now within 4 cm at any yaw from 1.5 m (the rule is exact face-on and
+    corner-on; near face-on the perspective view hides the side face that the rule counts), the old way up to
+    21 cm short."""
+    depth, det, front = box_depth(distance_m, yaw_rad)
+    width = visible_width(depth, np.isfinite(depth), det, HFOV)
+    assert width is not None
+    assert front + width / 2 == pytest.approx(distance_m, abs=0.045)
+    old = (det.box_px[2] - det.box_px[0]) * front / F
+    assert abs(front + width / 2 - distance_m) <= abs(front + old / 2 - distance_m) + 0.005
+
+
+def test_corner_on_the_visible_width_is_the_diagonal() -> None:
+    depth, det, front = box_depth(2.5, math.pi / 4)
+    width = visible_width(depth, np.isfinite(depth), det, HFOV)
+    assert width == pytest.approx(0.8 * math.sqrt(2), abs=0.01)
+    old = (det.box_px[2] - det.box_px[0]) * front / F  # the box's pixel width at the front's range
+    assert 0.8 * math.sqrt(2) - old > 0.2
 
 
 def test_corner_on_front_is_not_a_percentile_behind_it() -> None:

@@ -87,6 +87,35 @@ def plan_range(
     return float(profile.min())
 
 
+def visible_width(
+    depth_m: npt.NDArray[np.float32],
+    mask: npt.NDArray[np.bool_] | None,
+    det: Detection,
+    hfov_rad: float,
+    edge_columns: int = 3,
+) -> float | None:
+    """The object's extent (m) across the ray through the box's centre column, in plan view: the box's left and
+    right edges placed at the depth of the object's outermost columns (the median of the outer ``edge_columns``
+    on each side: a face seen at a grazing angle spans few columns, and its depth changes fast along them).
+    Seen corner-on, a box's side corners lie as deep as its centre, not as near as its front corner: the box's
+    pixel width at the front's range falls short by that ratio (12 cm of half width for the 0.8 m fire at
+    2.5 m)."""
+    cols = surface_columns(depth_m, mask, det, hfov_rad)
+    if len(cols) < 2:
+        return None
+    k = min(edge_columns, len(cols) // 2)
+    z_left, z_right = float(np.median(cols[:k, 1])), float(np.median(cols[-k:, 1]))
+    w = depth_m.shape[1]
+    f = (w / 2.0) / math.tan(hfov_rad / 2.0)
+    c = (w - 1) / 2.0
+    x0, _, x1, _ = det.box_px
+    left = np.array([(x0 - 0.5 - c) * z_left / f, z_left])  # the box's outer pixel edges
+    right = np.array([(x1 - 0.5 - c) * z_right / f, z_right])
+    b = math.atan2(0.5 * (x0 + x1 - 1) - c, f)  # the ray through the box's centre column
+    across = np.array([math.cos(b), -math.sin(b)])
+    return float(across @ (right - left))
+
+
 def surface_columns(
     depth_m: npt.NDArray[np.float32],
     mask: npt.NDArray[np.bool_] | None,

@@ -26,6 +26,7 @@ from sarbot.perception.localize import (
     localize_reference,
     plan_range,
     surface_columns,
+    visible_width,
 )
 
 FloatArray = npt.NDArray[np.float64]
@@ -195,7 +196,7 @@ class PerceptionNode:
             rh = plan_range(depth.depth_m, mask, det, hfov)
             if rh is not None:
                 level = Detection(det.kind, det.box_px, (det.centroid_px[0], (h - 1) / 2.0), det.score, det.area_px)
-                off = self._depth_offset(det, image, rh, radius)
+                off = self._depth_offset(det, image, rh, radius, visible_width(depth.depth_m, mask, det, hfov))
                 return localize(level, pose, self.base_T_cam, w, h, hfov, rh, False, off, "depth")
         r = (
             depth_range(depth.depth_m, mask, det, pct)
@@ -264,16 +265,20 @@ class PerceptionNode:
             det.kind, cam.x + r * dx / n, cam.y + r * dy / n, r, math.atan2(dy, dx), "bearing", (cam.x, cam.y)
         )
 
-    def _depth_offset(self, det: Detection, image: Image, range_m: float, radius: float) -> float:
+    def _depth_offset(
+        self, det: Detection, image: Image, range_m: float, radius: float, width_m: float | None = None
+    ) -> float:
         """How far behind the object's front the centre lies. Victims: their (known) radius. Fires come in any
-        size: half the box's width in metres at the measured range. A square footprint of side s seen at yaw a
-        shows a width s (cos a + sin a), and its centre lies s (cos a + sin a) / 2 behind its nearest corner: half
-        the visible width, face-on and corner-on alike. Capped at ``fire_max_half_size_m``. With the colour
-        rule: the assumed ``fire_half_size_m``."""
+        size: half their visible width across the ray (``width_m``, from depth at the box's edges; else the box's
+        width at the measured range). A square footprint of side s seen at yaw a shows a width s (cos a + sin a),
+        and its centre lies s (cos a + sin a) / 2 behind its nearest corner: half the visible width, face-on and
+        corner-on alike. Capped at ``fire_max_half_size_m``. With the colour rule: the assumed
+        ``fire_half_size_m``."""
         if det.kind != "fire" or not self._measured_fire_size:
             return radius
-        f = (image.width_px / 2.0) / math.tan(image.hfov_rad / 2.0)
-        width_m = (det.box_px[2] - det.box_px[0]) * range_m / f
+        if width_m is None:
+            f = (image.width_px / 2.0) / math.tan(image.hfov_rad / 2.0)
+            width_m = (det.box_px[2] - det.box_px[0]) * range_m / f
         return min(max(0.5 * width_m, 0.05), self.p.fire_max_half_size_m)
 
     def _whole(self, det: Detection, image: Image, est: Estimate, radius: float) -> bool:
