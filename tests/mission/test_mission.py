@@ -25,7 +25,9 @@ def reports(tmp_path_factory: pytest.TempPathFactory) -> list[dict[str, object]]
     out = []
     for k in range(2):
         d = tmp_path_factory.mktemp(f"run{k}")
-        run_mission(scn, "gain", 7, 240.0, d, camera=True)  # camera on: the detector's worker thread too
+        # camera on: the detector's worker thread too. Exploration ends at 172 s, then the inspector looks at the
+        # fire and at unseen surfaces for 12-17 s each (the fifth started at 221 s: 240 s left no margin)
+        run_mission(scn, "gain", 7, 300.0, d, camera=True)
         out.append(json.loads((d / "report.json").read_text()) | {"_dir": str(d)})
     return out
 
@@ -36,7 +38,7 @@ def test_report_has_every_key_with_sane_values(reports: list[dict[str, object]])
         assert key in r
     assert r["termination"] in ("no_frontiers", "all_blacklisted")  # finished by itself
     assert 0.97 <= r["coverage"] <= 1.0  # type: ignore[operator]
-    assert 0 < r["time_to_75_s"] <= r["time_to_90_s"] < r["sim_time_s"] < 240.0  # type: ignore[operator]
+    assert 0 < r["time_to_75_s"] <= r["time_to_90_s"] < r["sim_time_s"] < 300.0  # type: ignore[operator]
     assert r["path_length_m"] > 2.0  # type: ignore[operator]
     slam = r["slam"]
     assert slam["ate_mean_m"] < 0.05 and slam["ate_max_m"] < 0.15  # type: ignore[index]
