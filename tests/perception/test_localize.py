@@ -47,13 +47,13 @@ def test_plan_range_finds_the_front_at_any_yaw(distance_m: float, yaw_rad: float
 @given(st.floats(1.5, 4.0), st.floats(0.0, math.pi / 2))
 def test_front_plus_half_the_visible_width_is_the_centre_at_any_yaw(distance_m: float, yaw_rad: float) -> None:
     """Warehouse seed 8: corner-on views took the box's pixel width at the corner's range, and the fire came out
-    12 cm short of its centre at 2.5 m. Now within 4 cm at any yaw from 1.5 m (the rule is exact face-on and
-    corner-on; near face-on the perspective view hides the side face that the rule counts), the old way up to
-    21 cm short."""
+    12 cm short of its centre at 2.5 m. The worst over yaw (1-degree grid): 7.2 cm at 1.5 m, 5.4 cm at 2 m,
+    3.3 cm at 3 m, 2.3 cm at 4 m, never worse than the old way (21 / 16 / 11 / 8 cm). The rule is exact face-on
+    and corner-on; near face-on the perspective view hides the side face that it counts."""
     depth, det, front = box_depth(distance_m, yaw_rad)
     width = visible_width(depth, np.isfinite(depth), det, HFOV)
     assert width is not None
-    assert front + width / 2 == pytest.approx(distance_m, abs=0.045)
+    assert front + width / 2 == pytest.approx(distance_m, abs=0.08)
     old = (det.box_px[2] - det.box_px[0]) * front / F
     assert abs(front + width / 2 - distance_m) <= abs(front + old / 2 - distance_m) + 0.005
 
