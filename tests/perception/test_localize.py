@@ -43,7 +43,7 @@ def test_plan_range_finds_the_front_at_any_yaw(distance_m: float, yaw_rad: float
     assert plan_range(depth, mask, det, HFOV) == pytest.approx(front, abs=0.01)
 
 
-@settings(max_examples=25, deadline=None)
+@settings(max_examples=60, deadline=None)
 @given(st.floats(1.5, 4.0), st.floats(0.0, math.pi / 2))
 def test_front_plus_half_the_visible_width_is_the_centre_at_any_yaw(distance_m: float, yaw_rad: float) -> None:
     """Warehouse seed 8: corner-on views took the box's pixel width at the corner's range, and the fire came out
