@@ -70,14 +70,17 @@ def plan_range(
     det: Detection,
     hfov_rad: float,
     min_pixels: int = 3,
+    cols: FloatArray | None = None,
 ) -> float | None:
-    """Horizontal distance from the camera to the object's front in plan view. Each pixel's point at its z-depth
+    """Horizontal distance from the camera to the object's front in plan view (``cols``: the object's
+    :func:`surface_columns`, when the caller has them already). Each pixel's point at its z-depth
     is projected onto the ground plane (sqrt(x^2 + z^2), x = (u - c) z / f): unlike the z-depth, it does not
     shrink when the object stands off the optical axis. The front is the nearest column of the object (the
     median over each column's pixels, then a 3-column running median against stray columns): a box seen corner-on
     has a V-shaped profile, whose low percentile over all pixels lies behind the corner (by 10 % of the half
     diagonal for the 10th percentile: 6 cm for a 0.8 m box)."""
-    cols = surface_columns(depth_m, mask, det, hfov_rad, min_pixels)
+    if cols is None:
+        cols = surface_columns(depth_m, mask, det, hfov_rad, min_pixels)
     if len(cols) == 0:
         return None
     # a column's median depth gives its median plan distance too (at a fixed column, monotone in depth)
@@ -93,14 +96,16 @@ def visible_width(
     det: Detection,
     hfov_rad: float,
     edge_columns: int = 3,
+    cols: FloatArray | None = None,
 ) -> float | None:
     """The object's extent (m) across the ray through the box's centre column, in plan view: the box's left and
     right edges placed at the depth of the object's outermost columns (the median of the outer ``edge_columns``
     on each side: a face seen at a grazing angle spans few columns, and its depth changes fast along them).
     Seen corner-on, a box's side corners lie as deep as its centre, not as near as its front corner: the box's
     pixel width at the front's range falls short by that ratio (12 cm of half width for the 0.8 m fire at
-    2.5 m)."""
-    cols = surface_columns(depth_m, mask, det, hfov_rad)
+    2.5 m). ``cols``: the object's :func:`surface_columns`, when the caller has them already."""
+    if cols is None:
+        cols = surface_columns(depth_m, mask, det, hfov_rad)
     if len(cols) < 2:
         return None
     k = min(edge_columns, len(cols) // 2)

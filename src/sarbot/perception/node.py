@@ -192,11 +192,13 @@ class PerceptionNode:
         pct = 10.0 if (det.kind == "victim" or self._measured_fire_size) else 50.0
         if det.kind == "fire" and self._measured_fire_size and depth is not None and self.p.range_source == "depth":
             # in plan view: the front's horizontal distance along the level ray through the box's centre column,
-            # then half the visible width on (exact for a square footprint at any yaw and bearing)
-            rh = plan_range(depth.depth_m, mask, det, hfov)
+            # then half the visible width on (exact face-on and corner-on; localize.visible_width)
+            cols = surface_columns(depth.depth_m, mask, det, hfov)  # once, for the front and the width
+            rh = plan_range(depth.depth_m, mask, det, hfov, cols=cols)
             if rh is not None:
                 level = Detection(det.kind, det.box_px, (det.centroid_px[0], (h - 1) / 2.0), det.score, det.area_px)
-                off = self._depth_offset(det, image, rh, radius, visible_width(depth.depth_m, mask, det, hfov))
+                width = visible_width(depth.depth_m, mask, det, hfov, cols=cols)
+                off = self._depth_offset(det, image, rh, radius, width)
                 return localize(level, pose, self.base_T_cam, w, h, hfov, rh, False, off, "depth")
         r = (
             depth_range(depth.depth_m, mask, det, pct)
