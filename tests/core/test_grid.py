@@ -2,11 +2,20 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
+from scipy import ndimage
 
-from sarbot.core.grid import MapFormatError, OccupancyGrid, grid_for_extent, read_map, read_pgm, write_map
+from sarbot.core.grid import (
+    MapFormatError,
+    OccupancyGrid,
+    distance_to,
+    grid_for_extent,
+    read_map,
+    read_pgm,
+    write_map,
+)
 
 res = st.sampled_from([0.05, 0.1, 0.025])
 origin = st.floats(-20, 20, allow_nan=False)
@@ -69,3 +78,18 @@ def test_grid_for_extent_covers_rectangle() -> None:
     assert g.origin_x_m <= -8.13 and g.origin_x_m + g.width * 0.05 >= 8.0 - 1e-9
     assert g.origin_y_m + g.height * 0.05 >= 8.07 - 1e-9
     assert np.all(g.data == -1)
+
+
+@settings(max_examples=40, deadline=None)
+@given(
+    hnp.arrays(
+        np.bool_, st.tuples(st.integers(1, 60), st.integers(1, 60)), elements=st.sampled_from([False] * 30 + [True])
+    )
+)
+def test_distance_to_matches_scipy_edt(mask: np.ndarray) -> None:
+    """Oracle: the OpenCV transform is scipy's exact Euclidean distance transform (to float32 precision)."""
+    d = distance_to(mask)
+    if not mask.any():
+        assert np.all(np.isinf(d))
+        return
+    np.testing.assert_allclose(d, ndimage.distance_transform_edt(~mask), rtol=1e-6, atol=1e-5)

@@ -4,7 +4,7 @@ import pytest
 from sarbot.core.grid import OccupancyGrid
 from sarbot.core.transforms import Pose2D
 from sarbot.explore.frontier import clusters, find_frontiers, frontier_cells, safe, to_world
-from sarbot.explore.strategies import Context, StrategyBase, make_strategy, register_strategy, strategy_names
+from sarbot.explore.strategies import Context, Goal, StrategyBase, make_strategy, register_strategy, strategy_names
 from sarbot.nav.costmap import build_costmap
 
 F, U, OCC = 0, -1, 100
@@ -108,3 +108,64 @@ def test_visible_unknown_stops_at_walls() -> None:
     half_disc = 0.5 * np.pi * (40 * 0.05) ** 2
     assert open_side[0] == pytest.approx(half_disc, rel=0.15)
     assert walled[0] == 0.0
+
+
+def _random_scene(seed: int) -> tuple[OccupancyGrid, Pose2D]:
+    """A 12 m x 12 m map: a few known free rooms with walls and boxes in them, unknown elsewhere."""
+    rng = np.random.default_rng(seed)
+    n = 240
+    data = np.full((n, n), U, dtype=np.int8)
+    for _ in range(int(rng.integers(2, 6))):
+        j0, i0 = rng.integers(10, n - 60, 2)
+        hj, hi = rng.integers(30, 110, 2)
+        data[j0 : j0 + hj, i0 : i0 + hi] = F
+    for _ in range(int(rng.integers(3, 9))):
+        j0, i0 = rng.integers(0, n - 10, 2)
+        if rng.random() < 0.5:
+            data[j0 : j0 + 3, i0 : i0 + int(rng.integers(10, 80))] = OCC
+        else:
+            data[j0 : j0 + int(rng.integers(5, 15)), i0 : i0 + int(rng.integers(5, 15))] = OCC
+    free = np.argwhere(data == F)
+    j, i = free[int(rng.integers(len(free)))]
+    return OccupancyGrid(data, 0.05, 0.0, 0.0), Pose2D((i + 0.5) * 0.05, (j + 0.5) * 0.05, float(rng.uniform(-3, 3)))
+
+
+class _CountingContext(Context):
+    bounds: list[float]
+
+    def path_cost_within(self, radius_m: float) -> tuple[np.ndarray, float]:
+        dist, bound = super().path_cost_within(radius_m)
+        self.bounds.append(bound)
+        return dist, bound
+
+
+@pytest.mark.parametrize("with_current", [False, True])
+def test_gain_windowed_search_equals_whole_map_search(with_current: bool) -> None:
+    """Oracle: searching path costs in small windows first gives exactly the goal of the whole-map search
+    (the bound's proof in ``InformationGain.choose``), while most choices end inside a window."""
+    windowed, whole = make_strategy("gain"), make_strategy("gain")
+    windowed.window_radii_m = (1.0, 2.5)  # type: ignore[attr-defined]
+    whole.window_radii_m = ()  # type: ignore[attr-defined]
+    early = compared = 0
+    for seed in range(40):
+        grid, pose = _random_scene(seed)
+        cm = build_costmap(grid, 0.23, 0.8, 4.0)
+        rng = np.random.default_rng(seed)
+        current = None
+        if with_current:
+            free = np.argwhere(grid.data == F)
+            cj, ci = free[int(rng.integers(len(free)))]
+            current = Goal(((ci + 0.5) * 0.05, (cj + 0.5) * 0.05))
+        ref = whole.choose(Context(grid, cm, pose, 0.0, rng, 3.5, current=current))
+        ctx = _CountingContext(grid, cm, pose, 0.0, rng, 3.5, current=current)
+        ctx.bounds = []
+        got = windowed.choose(ctx)
+        compared += 1
+        early += int(bool(ctx.bounds) and np.isfinite(ctx.bounds[-1]))
+        if ref is None:
+            assert got is None
+            continue
+        assert got is not None
+        assert got.xy == ref.xy and got.reason == ref.reason
+        assert got.score == pytest.approx(ref.score, rel=1e-9)
+    assert early >= compared // 4  # the windows did most of the work in a good share of the scenes

@@ -14,7 +14,7 @@ import numpy as np
 import numpy.typing as npt
 from scipy import ndimage
 
-from sarbot.core.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
+from sarbot.core.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid, distance_to
 
 BoolGrid = npt.NDArray[np.bool_]
 EIGHT = np.ones((3, 3), dtype=bool)
@@ -36,7 +36,7 @@ def safe(frontier: BoolGrid, data: npt.NDArray[np.int8], d_safe_cells: float) ->
     occupied = data == OCCUPIED
     if not occupied.any():
         return frontier.copy()
-    d = ndimage.distance_transform_edt(~occupied)
+    d = distance_to(occupied)
     return np.asarray(frontier & (d > d_safe_cells))
 
 

@@ -54,16 +54,40 @@ class Context:
     def path_cost(self) -> npt.NDArray[np.float64]:
         """Path length (m) from the robot to every cell over traversable space (inf where unreachable)."""
         if self._dist is None:
-            cost = traversal_cost(self.costmap, 0.0, max_cost=self.plan_max_cost)
-            i, j = (int(v) for v in self.costmap.world_to_cell(self.pose.x, self.pose.y))
-            h, w = cost.shape
-            start = (min(max(j, 0), h - 1), min(max(i, 0), w - 1))
-            if not np.isfinite(cost[start]):
-                cost = cost.copy()
-                cost[start] = 1.0
-            dist, _ = MCP_Geometric(cost, fully_connected=True).find_costs([start])
-            self._dist = np.asarray(dist, dtype=np.float64) * self.grid.resolution_m
+            self._dist, _ = self.path_cost_within(math.inf)
         return self._dist
+
+    def path_cost_within(self, radius_m: float) -> tuple[npt.NDArray[np.float64], float]:
+        """Exact path lengths (m) up to a bound, and that bound: the search runs in the square window of
+        half-size ``radius_m`` around the robot. Every path shorter than the distance R from the robot to the
+        window's nearest inner edge stays inside the window (each step costs at least its length), so lengths
+        below R are exact; cells at R or more, or outside, get inf, and their true length is known to be >= R.
+        R is inf when the window holds the whole map (then this is :meth:`path_cost`)."""
+        if self._dist is not None:
+            return self._dist, math.inf
+        cost = traversal_cost(self.costmap, 0.0, max_cost=self.plan_max_cost)
+        i, j = (int(v) for v in self.costmap.world_to_cell(self.pose.x, self.pose.y))
+        h, w = cost.shape
+        j, i = min(max(j, 0), h - 1), min(max(i, 0), w - 1)
+        n = h + w if math.isinf(radius_m) else max(1, int(radius_m / self.grid.resolution_m))
+        j0, j1, i0, i1 = max(0, j - n), min(h, j + n + 1), max(0, i - n), min(w, i + n + 1)
+        inner = [
+            k for k, edge in ((j - j0, j0 > 0), (j1 - 1 - j, j1 < h), (i - i0, i0 > 0), (i1 - 1 - i, i1 < w)) if edge
+        ]
+        bound_m = min(inner) * self.grid.resolution_m if inner else math.inf
+        window = cost[j0:j1, i0:i1]
+        start = (j - j0, i - i0)
+        if not np.isfinite(window[start]):
+            window = window.copy()
+            window[start] = 1.0
+        d, _ = MCP_Geometric(window, fully_connected=True).find_costs([start])
+        dist = np.full((h, w), np.inf)
+        dist[j0:j1, i0:i1] = np.asarray(d, dtype=np.float64) * self.grid.resolution_m
+        if math.isinf(bound_m):
+            self._dist = dist
+        else:
+            dist[dist >= bound_m] = np.inf
+        return dist, bound_m
 
     def blacklisted(self, xy: tuple[float, float], radius_m: float = 0.6) -> bool:
         return any(
@@ -107,8 +131,10 @@ class LargestFrontier(StrategyBase):
         return None
 
 
-def _reachable_cells(ctx: Context, c: Cluster) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.float64]]:
-    dist = ctx.path_cost()
+def _reachable_cells(
+    ctx: Context, c: Cluster, dist: npt.NDArray[np.float64] | None = None
+) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.float64]]:
+    dist = ctx.path_cost() if dist is None else dist
     d = dist[c.cells_ij[:, 1], c.cells_ij[:, 0]]
     ok = np.isfinite(d)
     return c.cells_ij[ok], d[ok]
@@ -163,6 +189,11 @@ class InformationGain(StrategyBase):
     # seeds) but lower final coverage here (0.985-1.0 against 0.998-1.0 for the disc count, 5 seeds): off for now.
     ray_cast_gain = False
 
+    # Path costs are searched in a window of these half-sizes around the robot first, and over the whole map only
+    # when the window cannot prove its best goal (most searches end in the first window: a full-map search was
+    # the largest single cost of a mission)
+    window_radii_m = (4.0, 8.0)
+
     def choose(self, ctx: Context) -> Goal | None:
         grid = ctx.grid
         res = grid.resolution_m
@@ -174,10 +205,55 @@ class InformationGain(StrategyBase):
             return None
         # unknown area (m^2) within range of every cell: the unknown mask convolved with a disc (FFT)
         gain_map = signal.fftconvolve(unknown, disc, mode="same") * res * res
+        frontiers = find_frontiers(grid, self.d_safe_cells, min_size=5)
+        if not frontiers:
+            return None
+        # what bounds a cell's score without its path length: its gain, its turn, and the straight line to it
+        cells = np.concatenate([c.cells_ij for c in frontiers])
+        cells = cells[ctx.costmap.costs[cells[:, 1], cells[:, 0]] < min(200, ctx.plan_max_cost)]
+        gain = gain_map[cells[:, 1], cells[:, 0]]
+        x = grid.origin_x_m + (cells[:, 0] + 0.5) * res - ctx.pose.x
+        y = grid.origin_y_m + (cells[:, 1] + 0.5) * res - ctx.pose.y
+        line_m = np.hypot(x, y)
+        turn_m = self.turn_cost_m_per_rad * np.abs(wrap_angles(np.arctan2(y, x) - ctx.pose.theta))
+        margin = self.hysteresis if ctx.current is not None else 1.0
+        radii = () if self.ray_cast_gain else self.window_radii_m
+        for radius_m in (*radii, math.inf):
+            dist, bound_m = ctx.path_cost_within(radius_m)
+            best, current_score = self._rank(ctx, frontiers, gain_map, dist, r)
+            if math.isinf(bound_m):
+                break
+            # A cell whose path length the window does not know has one >= bound and >= the straight line, so
+            # it scores at most gain / (max(bound, line) + turn + 0.5). When the best goal inside beats every such
+            # bound (by the hysteresis margin while a goal runs), no cell outside can change the choice, nor the
+            # kept goal's score: the windowed answer is the whole-map answer.
+            out = ~np.isfinite(dist[cells[:, 1], cells[:, 0]])
+            upper = gain[out] / (np.maximum(bound_m, line_m[out]) + turn_m[out] + 0.5)
+            if best is not None and (not len(upper) or best.score > margin * float(upper.max())):
+                break
+        if best is None:
+            return None
+        # hysteresis: keep heading for the current goal while it is still worth it and not clearly beaten
+        if ctx.current is not None and current_score > -math.inf and best.score < self.hysteresis * current_score:
+            return Goal(ctx.current.xy, current_score, "keep current goal")
+        return best
+
+    def _rank(
+        self,
+        ctx: Context,
+        frontiers: list[Cluster],
+        gain_map: npt.NDArray[np.float64],
+        dist: npt.NDArray[np.float64],
+        r: int,
+    ) -> tuple[Goal | None, float]:
+        """The best goal (each cluster's best cell by gain per metre) and the current goal's score (-inf when no
+        cluster's best cell lies within 1 m of it)."""
+        grid = ctx.grid
+        res = grid.resolution_m
         best: Goal | None = None
         current_score = -math.inf
-        for c in find_frontiers(grid, self.d_safe_cells, min_size=5):
-            cells, d = _reachable_cells(ctx, c)
+        for c in frontiers:
+            cells, d = _reachable_cells(ctx, c, dist)
             if not len(cells):
                 continue
             ok = ctx.costmap.costs[cells[:, 1], cells[:, 0]] < min(200, ctx.plan_max_cost)
@@ -207,9 +283,4 @@ class InformationGain(StrategyBase):
                 current_score = max(current_score, float(score[k]))
             if best is None or score[k] > best.score:
                 best = Goal(xy, float(score[k]), f"gain {g[k]:.1f} m2 at {d[k]:.1f} m")
-        if best is None:
-            return None
-        # hysteresis: keep heading for the current goal while it is still worth it and not clearly beaten
-        if ctx.current is not None and current_score > -math.inf and best.score < self.hysteresis * current_score:
-            return Goal(ctx.current.xy, current_score, "keep current goal")
-        return best
+        return best, current_score

@@ -12,9 +12,8 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
-from scipy import ndimage
 
-from sarbot.core.grid import OCCUPIED, UNKNOWN, OccupancyGrid, cell_to_world, world_to_cell
+from sarbot.core.grid import OCCUPIED, UNKNOWN, OccupancyGrid, cell_to_world, distance_to, world_to_cell
 
 LETHAL = np.uint8(254)
 INSCRIBED = np.uint8(253)
@@ -33,7 +32,7 @@ def inflate(
     """Cost per cell from an obstacle mask (Nav2's inflation formula)."""
     if not obstacles.any():
         return np.zeros(obstacles.shape, dtype=np.uint8)
-    d = ndimage.distance_transform_edt(~obstacles) * resolution_m
+    d = distance_to(obstacles) * resolution_m
     cost = np.zeros(obstacles.shape, dtype=np.float64)
     ring = (d > inscribed_radius_m) & (d <= inflation_radius_m)
     cost[ring] = MAX_NON_OBSTACLE * np.exp(-cost_scaling * (d[ring] - inscribed_radius_m))
