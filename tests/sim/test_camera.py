@@ -85,3 +85,15 @@ def test_depth_is_inf_past_far_clip_and_robot_invisible(robot: MujocoRobot) -> N
     _, depth = robot.capture()
     assert np.all(depth.depth_m > 0)
     assert int(robot.model.geom_group[mujoco.mj_name2id(robot.model, mujoco.mjtObj.mjOBJ_GEOM, "chassis")]) == 3
+
+
+def test_topdown_view_then_the_camera_again(robot: MujocoRobot) -> None:
+    """The top-down view closes the onboard camera's renderer (one context at a time keeps the peak memory down);
+    the next capture reopens it and sees the same frame as before."""
+    robot.teleport(Pose2D(0.0, 0.0, 0.0))
+    before, _ = robot.capture()
+    top = robot.render_topdown(200)
+    assert top.shape == (200, 200, 3) and top.std() > 0
+    after, depth = robot.capture()
+    np.testing.assert_array_equal(after.rgb, before.rgb)
+    assert np.all(depth.depth_m > 0)

@@ -185,7 +185,11 @@ class MujocoRobot:
         return self._camera.segmentation(self.data)
 
     def render_topdown(self, size_px: int = 800) -> np.ndarray:
-        """An orthographic top-down view of the whole scenario with the robot (RGB)."""
+        """An orthographic top-down view of the whole scenario with the robot (RGB). The onboard camera's renderer
+        is closed first (it reopens at the next capture): two rendering contexts at once cost some 100 MB more."""
+        if self._camera is not None:
+            self._camera.close()
+            self._camera = None
         if self._topdown is None:
             self._topdown = CameraRenderer(self.model, TOPDOWN_CAMERA, size_px, size_px, 1e3, show_robot=True)
         return self._topdown.rgb(self.data)
