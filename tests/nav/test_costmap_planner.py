@@ -7,7 +7,7 @@ from hypothesis import strategies as st
 
 from sarbot.core.grid import OccupancyGrid
 from sarbot.nav.costmap import INSCRIBED, LETHAL, build_costmap, inflate
-from sarbot.nav.planner import PlanningError, plan, planner_names, register_planner
+from sarbot.nav.planner import PlanningError, plan, planner_names, register_planner, traversal_cost
 
 
 def test_inflation_matches_nav2_formula() -> None:
@@ -73,6 +73,19 @@ def test_goal_in_obstacle_snaps_and_unreachable_fails_fast() -> None:
         plan(cm2, (1.0, 1.0), (9.0, 1.0))
     with pytest.raises(PlanningError, match="no free cell"):
         plan(cm, (1.0, 1.0), (5.0, 2.0), goal_tolerance_m=0.1)
+    # a goal in a free pocket closed off from the robot snaps to the nearest reachable cell within the tolerance
+    pocket = g.data.copy()
+    pocket[14:27, 60] = 100  # a wall at x = 3.0 m from y = 0.7 to 1.35 m, with a box beside it...
+    pocket[14, 60:71] = 100
+    pocket[26, 60:71] = 100
+    pocket[14:27, 70] = 100  # ...closing off a pocket x 3.0-3.5 m, y 0.7-1.35 m
+    cm3 = build_costmap(OccupancyGrid(pocket, 0.05, 0.0, 0.0), 0.05, 0.3, 4.0)
+    goal = (3.25, 1.0)  # inside the pocket: its own cells are free but cut off
+    assert np.isfinite(traversal_cost(cm3, 0.0)[20, 65])
+    path = plan(cm3, (1.0, 1.0), goal, goal_tolerance_m=0.6)
+    assert 0.2 < math.hypot(path.goal_xy[0] - goal[0], path.goal_xy[1] - goal[1]) <= 0.6
+    with pytest.raises(PlanningError, match="not reachable"):
+        plan(cm3, (1.0, 1.0), goal, goal_tolerance_m=0.15)
     with pytest.raises(PlanningError, match="unknown planner"):
         plan(cm, (1.0, 1.0), (9.0, 1.0), "teleport")
 

@@ -3,7 +3,8 @@
 The LiDAR maps a room long before the forward camera has looked at everything in it, and a victim is only found
 when the camera sees it. :class:`CameraCoverage` records which occupied map cells have been in the camera's view
 (rays over the map within the field of view and 4 m, stopped at the first occupied cell). After exploration the
-inspector visits (1) every hazard seen only in part (the object cut by the image edge: a biased position) and (2)
+inspector visits (1) every hazard seen only in part (the object cut by the image edge: a biased position), and a
+fire seen whole only from afar, and (2)
 the object surfaces the camera never saw (unseen occupied cells of small connected components, not the building's
 walls), nearest first. For each target it picks a viewpoint 1.5-1.8 m away
 with a clear approach (free, low-cost, reachable cells), drives there with the navigator, turns to face the
@@ -114,6 +115,7 @@ class CameraCoverage:
 class Inspector:
     view_distance_m: float = 1.8
     fire_view_distance_m: float = 2.5  # a fire (up to 0.8 m wide) fits the view with margin; its box is best at 2-3 m
+    fire_near_view_m: float = 3.0  # a fire seen whole only from farther than this is looked at again
     face_tolerance_rad: float = math.radians(3.0)
     face_timeout_s: float = 6.0
     hold_s: float = 1.5
@@ -134,7 +136,15 @@ class Inspector:
         return self._phase != "idle"
 
     def pending(self, tracks: list[Track]) -> list[Track]:
-        return [t for t in tracks if id(t) not in self.done_tracks and t.xs and not any(t.whole)]
+        """Tracks to look at again: those never seen whole, and fires never seen whole from within
+        ``fire_near_view_m``."""
+        return [
+            t
+            for t in tracks
+            if id(t) not in self.done_tracks
+            and t.xs
+            and not (t.near_whole(self.fire_near_view_m) if t.kind == "fire" else any(t.whole))
+        ]
 
     def viewpoint(
         self,

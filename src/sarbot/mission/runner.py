@@ -101,6 +101,7 @@ class Mission:
         self.inspector = Inspector(
             coverage=CameraCoverage(math.radians(self.cfg.sim.camera.hfov_deg)) if pc.visual_sweep else None,
             max_visits=pc.max_inspections if pc.inspect_partial or pc.visual_sweep else 0,
+            fire_near_view_m=pc.fire_near_view_m,
         )
         self.grid: OccupancyGrid | None = None
         self.last_image: Image | None = None  # the latest camera frame and command, for recorders and viewers

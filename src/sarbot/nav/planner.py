@@ -155,11 +155,15 @@ def plan(
     start = snap_goal(cost, (sj, si), max(1, round(start_tolerance_m / res)))
     if start is None:
         raise PlanningError(f"start ({start_xy[0]:.2f}, {start_xy[1]:.2f}) is inside an obstacle")
-    goal = snap_goal(cost, (min(max(gj, 0), h - 1), min(max(gi, 0), w - 1)), max(1, round(goal_tolerance_m / res)))
-    if goal is None:
+    goal_cell = (min(max(gj, 0), h - 1), min(max(gi, 0), w - 1))
+    tolerance = max(1, round(goal_tolerance_m / res))
+    if snap_goal(cost, goal_cell, tolerance) is None:
         raise PlanningError(f"goal ({goal_xy[0]:.2f}, {goal_xy[1]:.2f}) has no free cell within {goal_tolerance_m} m")
+    # the goal snaps to the nearest cell that the robot can reach (Nav2's goal tolerance): a goal in a free pocket
+    # that obstacles close off (a frontier behind an object the map has not recorded yet) is approached, not failed
     reach = reachable(cost, start)
-    if not reach[goal]:
+    goal = snap_goal(np.where(reach, cost, np.inf), goal_cell, tolerance)
+    if goal is None:
         raise PlanningError(f"goal ({goal_xy[0]:.2f}, {goal_xy[1]:.2f}) is not reachable from the start")
     cells = _PLANNERS.get(planner)(cost, start, goal)
     if not cells:

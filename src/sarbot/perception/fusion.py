@@ -53,6 +53,7 @@ class Track:
     # ray's origin and direction for a bearing-only view), so that it can be re-placed when the graph moves
     anchors: list[PoseAnchor | None] = field(default_factory=list)
     local: list[tuple[float, float, Ray | None]] = field(default_factory=list)
+    ranges_m: list[float] = field(default_factory=list)  # per view: robot to estimate (nan: not known)
 
     def __post_init__(self) -> None:
         # views given to the constructor are not anchored (they stay where they are)
@@ -62,6 +63,7 @@ class Track:
             self.local += [(x, y, None) for x, y in zip(self.xs[-n:], self.ys[-n:], strict=True)]
         self.whole += [True] * (len(self.xs) - len(self.whole))
         self.cut += [False] * (len(self.xs) - len(self.cut))
+        self.ranges_m += [math.nan] * (len(self.xs) - len(self.ranges_m))
 
     def add_view(
         self,
@@ -77,6 +79,7 @@ class Track:
         self.ys.append(y)
         self.whole.append(whole)
         self.cut.append(cut)
+        self.ranges_m.append(math.nan if frame is None else math.hypot(x - frame.x, y - frame.y))
         if ray is not None:
             self.rays.append(ray)
         if frame is None or anchor is None:
@@ -107,15 +110,22 @@ class Track:
         hit = intersect_rays(r[:, :2], r[:, 2:])
         return None if hit is None else (float(hit[0][0]), float(hit[0][1]))
 
-    def position(self, robust: bool) -> tuple[float, float]:
-        """Median (robust, from 3 views) or mean of the views: of the whole views once there are any, else of
-        those not cut by the image border (a cut object's centroid is biased), else of all. Bearing-only tracks:
-        the rays' intersection once it is observable."""
+    def near_whole(self, near_m: float | None) -> list[int]:
+        """The whole views taken within ``near_m`` of the object (none when ``near_m`` is None)."""
+        if near_m is None:
+            return []
+        return [k for k, (w, r) in enumerate(zip(self.whole, self.ranges_m, strict=True)) if w and r <= near_m]
+
+    def position(self, robust: bool, near_m: float | None = None) -> tuple[float, float]:
+        """Median (robust, from 3 views) or mean of the views: of the whole views taken within ``near_m`` once
+        there are any, else of all whole views, else of those not cut by the image border (a cut object's
+        centroid is biased), else of all. Bearing-only tracks: the rays' intersection once it is observable."""
         tri = self.triangulated()
         if tri is not None:
             return tri
         use = (
-            [k for k, w in enumerate(self.whole) if w]
+            self.near_whole(near_m)
+            or [k for k, w in enumerate(self.whole) if w]
             or [k for k, c in enumerate(self.cut) if not c]
             or list(range(len(self.xs)))
         )
@@ -140,13 +150,23 @@ def rays_cross(first: Ray, origin: np.ndarray, direction: np.ndarray, max_range_
 
 class HazardTracker:
     def __init__(
-        self, gate_m: float = 0.8, min_views: int = 2, robust: bool = True, smoke_gate_m: float | None = None
+        self,
+        gate_m: float = 0.8,
+        min_views: int = 2,
+        robust: bool = True,
+        smoke_gate_m: float | None = None,
+        near_m: dict[str, float] | None = None,
     ) -> None:
         self.gate_m, self.min_views, self.robust = gate_m, min_views, robust
+        # per kind: whole views within this range outrank farther ones (a far fire's box is a few pixels off)
+        self.near_m = dict(near_m or {})
         # a smoke column is wider than the gate (office: 2 m across): rays through its box centres meet up to a
         # radius from its axis, and one column gave two tracks 1.6 m apart (a false report)
         self.smoke_gate_m = gate_m if smoke_gate_m is None else smoke_gate_m
         self.tracks: list[Track] = []
+
+    def position(self, track: Track) -> tuple[float, float]:
+        return track.position(self.robust, self.near_m.get(track.kind))
 
     def gate(self, kind: str) -> float:
         """Association and merge distance (m) for ``kind``."""
@@ -165,7 +185,7 @@ class HazardTracker:
         for t in self.tracks:
             if t.kind != e.kind:
                 continue
-            x, y = t.position(self.robust)
+            x, y = self.position(t)
             if e.origin_xy is not None and t.rays:
                 ray = np.array([e.x_m - e.origin_xy[0], e.y_m - e.origin_xy[1]])
                 if t.triangulated() is not None:
@@ -199,9 +219,9 @@ class HazardTracker:
 
     def _merge_into(self, track: Track) -> None:
         """Tracks of one object that started apart (early views far off) and have come within the gate: one."""
-        x, y = track.position(self.robust)
+        x, y = self.position(track)
         for other in [t for t in self.tracks if t is not track and t.kind == track.kind]:
-            ox, oy = other.position(self.robust)
+            ox, oy = self.position(other)
             if math.hypot(ox - x, oy - y) <= self.gate(track.kind):
                 track.xs += other.xs
                 track.ys += other.ys
@@ -210,13 +230,14 @@ class HazardTracker:
                 track.rays += other.rays
                 track.anchors += other.anchors
                 track.local += other.local
+                track.ranges_m += other.ranges_m
                 self.tracks.remove(other)
 
     def hazards(self) -> list[Hazard]:
         out = []
         for t in self.tracks:
             if len(t.xs) >= self.min_views:
-                x, y = t.position(self.robust)
+                x, y = self.position(t)
                 if t.cut and all(t.cut):
                     continue  # seen only cut by the image border (a biased centroid): the mission looks again
                 if t.rays and t.triangulated() is None:
