@@ -31,6 +31,19 @@ def test_only_partially_seen_tracks_are_pending_once() -> None:
     assert insp.pending([seen_whole, partial]) == []
 
 
+def test_a_fire_seen_whole_only_from_afar_is_pending() -> None:
+    insp = Inspector(fire_near_view_m=3.0)
+    far = Track("fire")
+    far.add_view(5.0, 3.0, whole=True, cut=False, frame=Pose2D(1.0, 3.0, 0.0))  # 4 m off
+    assert insp.pending([far]) == [far]
+    near = Track("fire")
+    near.add_view(5.0, 3.0, whole=True, cut=False, frame=Pose2D(2.5, 3.0, 0.0))  # 2.5 m off
+    near.add_view(5.0, 3.0, whole=True, cut=False, frame=Pose2D(1.0, 3.0, 0.0))
+    victim = Track("victim")
+    victim.add_view(5.0, 3.0, whole=True, cut=False, frame=Pose2D(1.0, 3.0, 0.0))  # victims: any whole view
+    assert insp.pending([near, victim]) == []
+
+
 def test_camera_coverage_marks_what_is_in_view() -> None:
     from sarbot.mission.inspect import CameraCoverage
 

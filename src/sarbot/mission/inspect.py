@@ -3,12 +3,12 @@
 The LiDAR maps a room long before the forward camera has looked at everything in it, and a victim is only found
 when the camera sees it. :class:`CameraCoverage` records which occupied map cells have been in the camera's view
 (rays over the map within the field of view and 4 m, stopped at the first occupied cell). After exploration the
-inspector visits (1) every hazard seen only in part (the object cut by the image edge: a biased position), and a
-fire seen whole only from afar, and (2)
-the object surfaces the camera never saw (unseen occupied cells of small connected components, not the building's
-walls), nearest first. For each target it picks a viewpoint 1.5-1.8 m away
-with a clear approach (free, low-cost, reachable cells), drives there with the navigator, turns to face the
-target and holds still for the camera. Each target is visited once, and the number of visits is bounded.
+inspector visits (1) every hazard seen only in part (the object cut by the image edge: a biased position) and
+every fire seen whole only from afar, and (2) the object surfaces the camera never saw (unseen occupied cells of
+small connected components, not the building's walls), nearest first. For each target it picks a viewpoint
+1.5-1.8 m away (2.5 m for a fire) with a clear approach (free, low-cost, reachable cells), drives there with the
+navigator, turns to face the target and holds still for the camera. Each target is visited once, and the
+number of visits is bounded.
 """
 
 from __future__ import annotations
