@@ -21,8 +21,9 @@ def corridor() -> list[Shape2D]:
     ]
 
 
-def drive(config: SlamConfig) -> SlamNode:
-    """8 m along the corridor, a U-turn, 8 m back: the way back revisits every place."""
+def drive(config: SlamConfig, map_every: int = 0) -> SlamNode:
+    """8 m along the corridor, a U-turn, 8 m back: the way back revisits every place (reading the map every
+    ``map_every`` scans, as a mission does)."""
     shapes = corridor()
     rng = np.random.default_rng(5)
     path = [Pose2D(0.05 * k, 0.0, 0.0) for k in range(161)]
@@ -32,6 +33,8 @@ def drive(config: SlamConfig) -> SlamNode:
     for t, p in enumerate(path + turn + back):
         scan = scan_at(p, shapes, rng, stamp=0.2 * t)
         slam.process(scan, Odometry(0.2 * t, p, 0.0, 0.0))
+        if map_every and t % map_every == 0:
+            slam.map()
     return slam
 
 
@@ -59,3 +62,17 @@ def test_rate_limited_rebuilds_end_in_the_same_fresh_map() -> None:
     assert fresh.data.shape == reference.data.shape
     assert np.array_equal(fresh.data, reference.data)
     assert stale.data.shape[0] > 0
+
+
+def test_rebuilds_on_a_second_thread_end_in_the_same_fresh_map() -> None:
+    """Rebuilt on a second thread, the map swaps in at the next read; the SLAM itself (its poses) does not
+    depend on it, and the final map is the same grid as with rebuilds on the main thread."""
+    base = SlamConfig(loop_max_sigma_xy_m=100.0, map_rebuild_min_keyframes=2)
+    sync = drive(base, map_every=3)
+    threaded = drive(base.model_copy(update={"map_rebuild_async": True}), map_every=3)
+    assert threaded.rebuilds >= 2 and threaded.rebuilds == sync.rebuilds
+    assert threaded.pose == sync.pose
+    during = threaded.map()
+    assert during.data.shape[0] > 0
+    final, reference = threaded.map(fresh=True), sync.map(fresh=True)
+    assert np.array_equal(final.data, reference.data)

@@ -44,6 +44,10 @@ class SlamConfig(BaseModel):
     # many keyframes have come since the last rebuild (new scans go into the old map meanwhile; saves rebuilds
     # when closures come in bursts)
     map_rebuild_min_keyframes: Annotated[int, Field(ge=0)] = 10
+    # rebuild on a second thread, from a snapshot of the keyframes: the rebuilt map replaces the old one at the
+    # next map() call (a fixed point in sim time, so the mission stays deterministic), with the keyframes that
+    # came meanwhile added on top
+    map_rebuild_async: bool = False
     # loop closure
     loop_search_radius_m: Pos = 2.0
     loop_min_travel_m: Pos = 6.0  # a candidate must lie this much path length back

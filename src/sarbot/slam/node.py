@@ -8,6 +8,7 @@ graph -> update the map (integrate the scan, or rebuild from the optimised keyfr
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -55,6 +56,9 @@ class SlamNode:
         self._map = LogOddsMap(self.config.resolution_m)
         self._map_dirty = False
         self._rebuilt_at = 0  # keyframe count at the last map rebuild
+        self._rebuild: tuple[threading.Thread, list[LogOddsMap], int] | None = None  # running on a second thread
+        self._from_snapshot = False  # the map came from a rebuild on the second thread (poses of its snapshot)
+        self.rebuilds = 0
         self._pose = self._start
         self._last_kf_odom: Pose2D | None = None
         self._last_odom: Pose2D | None = None
@@ -104,9 +108,15 @@ class SlamNode:
         """The occupancy grid, rebuilt from the optimised keyframes when a loop closure moved them: at once, or
         (``map_rebuild_min_keyframes``) once that many keyframes have come since the last rebuild, new scans
         going into the old map meanwhile; ``fresh`` rebuilds now (the final map)."""
+        self._take_rebuild()
         due = len(self.keyframes) - self._rebuilt_at >= self.config.map_rebuild_min_keyframes
-        if self._map_dirty and (fresh or due):
-            self._rebuild_map()
+        if fresh and (self._map_dirty or self._from_snapshot):
+            self._rebuild_map()  # the final map: every keyframe at its final pose
+        elif self._map_dirty and due:
+            if self.config.map_rebuild_async:
+                self._start_rebuild()
+            else:
+                self._rebuild_map()
         return self._map.to_grid()
 
     # --- write side ---------------------------------------------------------------------------------------------
@@ -346,14 +356,50 @@ class SlamNode:
     def _integrate(self, k: int) -> None:
         cfg = self.config
         kf = self.keyframes[k]
-        base = self.graph.pose(k)
-        sensor = base.compose(Pose2D(self.base_T_scan.x, self.base_T_scan.y, 0.0))
-        self._map.integrate(sensor, kf.angles_rad, kf.ranges_m.astype(np.float64), cfg.max_range_m, cfg.free_range_m)
+        self._map.integrate(
+            self._sensor_pose(k), kf.angles_rad, kf.ranges_m.astype(np.float64), cfg.max_range_m, cfg.free_range_m
+        )
+
+    def _sensor_pose(self, k: int) -> Pose2D:
+        return self.graph.pose(k).compose(Pose2D(self.base_T_scan.x, self.base_T_scan.y, 0.0))
+
+    def _build(self, sensors: list[Pose2D], keyframes: list[Keyframe]) -> LogOddsMap:
+        """A fresh map from keyframes seen from sensor poses (touches nothing else: safe on a second thread)."""
+        cfg = self.config
+        out = LogOddsMap(cfg.resolution_m)
+        for sensor, kf in zip(sensors, keyframes, strict=True):
+            out.integrate(sensor, kf.angles_rad, kf.ranges_m.astype(np.float64), cfg.max_range_m, cfg.free_range_m)
+        return out
 
     def _rebuild_map(self) -> None:
         self.graph.refresh()
-        self._map = LogOddsMap(self.config.resolution_m)
-        for k in range(len(self.keyframes)):
-            self._integrate(k)
+        n = len(self.keyframes)
+        self._map = self._build([self._sensor_pose(k) for k in range(n)], self.keyframes[:n])
+        self._map_dirty = self._from_snapshot = False
+        self._rebuilt_at = n
+        self.rebuilds += 1
+
+    def _start_rebuild(self) -> None:
+        self.graph.refresh()
+        n = len(self.keyframes)
+        sensors, keyframes = [self._sensor_pose(k) for k in range(n)], self.keyframes[:n]
+        box: list[LogOddsMap] = []
+        job = threading.Thread(target=lambda: box.append(self._build(sensors, keyframes)), daemon=True)
+        job.start()
+        self._rebuild = (job, box, n)
         self._map_dirty = False
-        self._rebuilt_at = len(self.keyframes)
+        self._rebuilt_at = n
+        self.rebuilds += 1
+
+    def _take_rebuild(self) -> None:
+        """Swap in the map rebuilt on the second thread, plus the keyframes that came since its snapshot."""
+        if self._rebuild is None:
+            return
+        job, box, n = self._rebuild
+        job.join()
+        self._rebuild = None
+        if not box:
+            raise RuntimeError("the map rebuild failed on its thread")
+        self._map, self._from_snapshot = box[0], True
+        for k in range(n, len(self.keyframes)):
+            self._integrate(k)
