@@ -3,7 +3,9 @@ coverage, time to 75 / 90 / 99 % coverage, path length, mission duration, goals 
 reference's figures and the limits of DESIGN.md section 4 for scale.
 
 Run: ``.venv/bin/python benchmarks/explore.py [--seeds 10] [--strategies gain largest nearest random]
-[--scenario warehouse] [--max-time 900] [--out runs/explore-bench]`` (one mission takes 30-60 s of wall time).
+[--scenario warehouse] [--max-time 900] [--out runs/explore-bench] [--config F.yaml] [--jobs 2]`` (one mission
+takes 20-60 s of wall time; ``--config`` overrides settings as ``sarbot run --config`` does, e.g. the gain
+strategy's ``explore.gain_*``).
 """
 
 from __future__ import annotations
@@ -11,9 +13,11 @@ from __future__ import annotations
 import argparse
 import json
 import statistics
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
+from sarbot.mission.config import MissionConfig, load_config
 from sarbot.mission.run import run_mission
 from sarbot.world.scenario import load_scenario
 
@@ -52,6 +56,10 @@ def fmt(values: list[float | None]) -> str:
     return f"{m:.3f} +- {sd:.3f}{miss}" if m < 2 else f"{m:.1f} +- {sd:.1f}{miss}"
 
 
+def one(scenario: str, strategy: str, seed: int, max_time: float, out: Path, cfg: MissionConfig) -> dict[str, Any]:
+    return run_mission(load_scenario(scenario), strategy, seed, max_time, out, config=cfg, camera=False)
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seeds", type=int, default=10)
@@ -59,13 +67,19 @@ def main() -> None:
     ap.add_argument("--scenario", default="warehouse")
     ap.add_argument("--max-time", type=float, default=900.0)
     ap.add_argument("--out", type=Path, default=Path("runs/explore-bench"))
+    ap.add_argument("--config", type=Path, default=None, help="a mission config YAML (as sarbot run --config)")
+    ap.add_argument("--jobs", type=int, default=1, help="missions at a time")
     args = ap.parse_args()
-    scn = load_scenario(args.scenario)
+    cfg = load_config(args.config)
     results: dict[str, list[dict[str, Any]]] = {}
-    for strategy in args.strategies:
-        for seed in range(1, args.seeds + 1):
-            d = args.out / f"{strategy}-{seed}"
-            r = run_mission(scn, strategy, seed, args.max_time, d, camera=False)
+    jobs = [(strategy, seed) for strategy in args.strategies for seed in range(1, args.seeds + 1)]
+    with ProcessPoolExecutor(max(1, args.jobs)) as pool:
+        futures = [
+            pool.submit(one, args.scenario, strategy, seed, args.max_time, args.out / f"{strategy}-{seed}", cfg)
+            for strategy, seed in jobs
+        ]
+        for (strategy, seed), fut in zip(jobs, futures, strict=True):
+            r = fut.result()
             results.setdefault(strategy, []).append(r)
             print(
                 f"{strategy} seed {seed}: coverage {r['coverage']:.4f}, t75 {r['time_to_75_s']}, "

@@ -169,3 +169,15 @@ def test_gain_windowed_search_equals_whole_map_search(with_current: bool) -> Non
         assert got.xy == ref.xy and got.reason == ref.reason
         assert got.score == pytest.approx(ref.score, rel=1e-9)
     assert early >= compared // 4  # the windows did most of the work in a good share of the scenes
+
+
+def test_strategy_options_come_from_the_config() -> None:
+    from sarbot.explore.explorer import Explorer
+    from sarbot.mission.config import MissionConfig, explorer_params
+
+    cfg = MissionConfig.model_validate({"explore": {"gain_hysteresis": 2.0, "gain_range_fraction": 1.0}})
+    ex = Explorer(explorer_params(cfg, "gain"), np.random.default_rng(0))
+    assert ex.strategy.hysteresis == 2.0 and ex.strategy.range_fraction == 1.0  # type: ignore[attr-defined]
+    assert ex.strategy.turn_cost_m_per_rad == 0.8  # type: ignore[attr-defined]
+    nearest = make_strategy("nearest", {"hysteresis": 2.0})  # options of other strategies are ignored
+    assert not hasattr(nearest, "hysteresis")

@@ -24,6 +24,7 @@ class ExplorerParams:
     goal_known_fraction: float = 0.9  # drop a goal once this much of the area around it is known (gain only)
     return_to_start: bool = False
     plan_max_cost: int = 220  # as the navigator's planner, so that chosen goals are plannable
+    strategy_options: dict[str, float] = field(default_factory=dict)  # the strategy's own settings (by name)
 
 
 @dataclass
@@ -36,7 +37,7 @@ class ExplorerState:
 class Explorer:
     def __init__(self, params: ExplorerParams, rng: np.random.Generator) -> None:
         self.p = params
-        self.strategy = make_strategy(params.strategy)
+        self.strategy = make_strategy(params.strategy, params.strategy_options)
         self.rng = rng
         self.blacklist: dict[tuple[float, float], float] = {}
         self.state = ExplorerState()

@@ -13,6 +13,7 @@
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -96,7 +97,13 @@ class Context:
 
 
 class StrategyBase:
-    """One method: :meth:`choose` returns the next goal or None (nothing left to explore)."""
+    """One method: :meth:`choose` returns the next goal or None (nothing left to explore). Options (settings by
+    name) override the class's attributes of the same name; others are ignored (each strategy has its own)."""
+
+    def __init__(self, options: Mapping[str, float] | None = None) -> None:
+        for name, v in (options or {}).items():
+            if hasattr(type(self), name):
+                setattr(self, name, v)
 
     def choose(self, ctx: Context) -> Goal | None:  # pragma: no cover - interface
         raise NotImplementedError
@@ -107,8 +114,8 @@ register_strategy = _STRATEGIES.register
 strategy_names = _STRATEGIES.names
 
 
-def make_strategy(name: str) -> StrategyBase:
-    return _STRATEGIES.get(name)()
+def make_strategy(name: str, options: Mapping[str, float] | None = None) -> StrategyBase:
+    return _STRATEGIES.get(name)(options)
 
 
 @register_strategy("largest")
@@ -182,6 +189,7 @@ class InformationGain(StrategyBase):
 
     turn_cost_m_per_rad = 0.8  # a radian of turning towards a goal counts as 0.8 m of path (tuned: 3 seeds)
     hysteresis = 1.5  # a new goal must be this much better than the current one
+    range_fraction = 0.8  # the gain disc's radius as a share of the sensor range
     min_gain_m2 = 0.5
     d_safe_cells = 4  # the costmap already keeps goals off walls; a small margin keeps frontiers honest
     candidates_per_cluster = 24
@@ -198,7 +206,7 @@ class InformationGain(StrategyBase):
         grid = ctx.grid
         res = grid.resolution_m
         unknown = (grid.data == UNKNOWN).astype(np.float32)
-        r = max(1, round(ctx.sensor_range_m * 0.8 / res))
+        r = max(1, round(ctx.sensor_range_m * self.range_fraction / res))
         yy, xx = np.mgrid[-r : r + 1, -r : r + 1]
         disc = (xx**2 + yy**2 <= r * r).astype(np.float32)
         if not unknown.any():

@@ -71,6 +71,11 @@ class ExploreConfig(_Model):
     empty_searches_to_stop: Annotated[int, Field(ge=1)] = 3
     blacklist_s: Pos = 60.0
     return_to_start: bool = False
+    # the gain strategy (explore/strategies.py): a radian of turning counts as this much path; a new goal must be
+    # this much better than the running one; the gain disc's radius as a share of the LiDAR range
+    gain_turn_cost_m_per_rad: Annotated[float, Field(ge=0)] = 0.8
+    gain_hysteresis: Annotated[float, Field(ge=1)] = 1.5
+    gain_range_fraction: Annotated[float, Field(gt=0, le=2)] = 0.8
 
 
 class YoloConfig(_Model):
@@ -202,6 +207,11 @@ def explorer_params(cfg: MissionConfig, strategy: str) -> ExplorerParams:
         blacklist_s=e.blacklist_s,
         sensor_range_m=cfg.sim.lidar.range_max_m,
         return_to_start=e.return_to_start,
+        strategy_options={
+            "turn_cost_m_per_rad": e.gain_turn_cost_m_per_rad,
+            "hysteresis": e.gain_hysteresis,
+            "range_fraction": e.gain_range_fraction,
+        },
     )
 
 
