@@ -43,17 +43,13 @@ def test_whole_views_outrank_partial_ones() -> None:
     assert (h.x_m, h.y_m) == pytest.approx((5.02, 3.0)) and h.views == 3
 
 
-def test_near_whole_fire_views_outrank_far_ones() -> None:
-    """Whole fire views within ``near_m`` of the fire count first; other kinds and a tracker without the rule use
-    every whole view."""
-    for near, expect in (({"fire": 3.0}, 5.02), ({}, 5.07)):
-        t = HazardTracker(min_views=1, near_m=near)
-        t.add(est("fire", 5.12, 3.0), whole=True, frame=Pose2D(1.0, 3.0, 0.0))  # 4.1 m off
-        t.add(est("fire", 5.02, 3.0), whole=True, frame=Pose2D(2.5, 3.0, 0.0))  # 2.5 m off
-        t.add(est("fire", 5.3, 2.8), whole=False, frame=Pose2D(4.0, 3.0, 0.0))
-        h = t.hazards()[0]
-        assert h.x_m == pytest.approx(expect) and h.views == 3
-        assert t.tracks[0].ranges_m[:2] == pytest.approx([4.12, 2.52])
+def test_views_remember_their_range() -> None:
+    t = HazardTracker(min_views=1)
+    t.add(est("fire", 5.12, 3.0), whole=True, frame=Pose2D(1.0, 3.0, 0.0))
+    t.add(est("fire", 5.02, 3.0), whole=True, frame=Pose2D(2.5, 3.0, 0.0))
+    t.add(est("fire", 5.3, 2.8), whole=False)  # placed without a frame: range unknown
+    assert t.tracks[0].ranges_m[:2] == pytest.approx([4.12, 2.52]) and math.isnan(t.tracks[0].ranges_m[2])
+    assert t.tracks[0].near_whole(3.0) == [1]
 
 
 def test_views_cut_by_the_border_give_way_to_uncut_ones() -> None:

@@ -98,7 +98,7 @@ class PerceptionConfig(_Model):
     min_views: Annotated[int, Field(ge=1)] = 2
     gate_m: Pos = 0.8
     smoke_gate_m: Pos = 1.5  # smoke columns are wider than other hazards
-    fire_near_view_m: Pos = 3.0  # whole fire views within this range count first; the inspector wants one
+    fire_near_view_m: Pos = 3.0  # the inspector looks again at a fire seen whole only from farther than this
     inspect_partial: bool = True  # after exploration, look again at hazards seen only in part
     visual_sweep: bool = True  # then visit the object surfaces the camera never saw, nearest first
     max_inspections: Annotated[int, Field(ge=0)] = 12
@@ -228,7 +228,6 @@ def perception_params(cfg: MissionConfig) -> PerceptionParams:
         max_range_m=p.max_range_m,
         gate_m=p.gate_m,
         smoke_gate_m=p.smoke_gate_m,
-        fire_near_view_m=p.fire_near_view_m,
         min_views=p.min_views,
         fire_detector=p.fire_detector,
         yolo_model=p.yolo.model,

@@ -110,22 +110,20 @@ class Track:
         hit = intersect_rays(r[:, :2], r[:, 2:])
         return None if hit is None else (float(hit[0][0]), float(hit[0][1]))
 
-    def near_whole(self, near_m: float | None) -> list[int]:
-        """The whole views taken within ``near_m`` of the object (none when ``near_m`` is None)."""
-        if near_m is None:
-            return []
+    def near_whole(self, near_m: float) -> list[int]:
+        """The whole views taken within ``near_m`` of the object."""
         return [k for k, (w, r) in enumerate(zip(self.whole, self.ranges_m, strict=True)) if w and r <= near_m]
 
-    def position(self, robust: bool, near_m: float | None = None) -> tuple[float, float]:
-        """Median (robust, from 3 views) or mean of the views: of the whole views taken within ``near_m`` once
-        there are any, else of all whole views, else of those not cut by the image border (a cut object's
-        centroid is biased), else of all. Bearing-only tracks: the rays' intersection once it is observable."""
+    def position(self, robust: bool) -> tuple[float, float]:
+        """Median (robust, from 3 views) or mean of the views: of the whole views once there are any, else of
+        those not cut by the image border (a cut object's centroid is biased), else of all. Bearing-only tracks:
+        the rays' intersection once it is observable. (Whole fire views within 3 m ranked above farther ones
+        made the 10-seed warehouse acceptance worse: 3.9 against 3.2 cm worst error on average.)"""
         tri = self.triangulated()
         if tri is not None:
             return tri
         use = (
-            self.near_whole(near_m)
-            or [k for k, w in enumerate(self.whole) if w]
+            [k for k, w in enumerate(self.whole) if w]
             or [k for k, c in enumerate(self.cut) if not c]
             or list(range(len(self.xs)))
         )
@@ -155,18 +153,15 @@ class HazardTracker:
         min_views: int = 2,
         robust: bool = True,
         smoke_gate_m: float | None = None,
-        near_m: dict[str, float] | None = None,
     ) -> None:
         self.gate_m, self.min_views, self.robust = gate_m, min_views, robust
-        # per kind: whole views within this range outrank farther ones (a far fire's box is a few pixels off)
-        self.near_m = dict(near_m or {})
         # a smoke column is wider than the gate (office: 2 m across): rays through its box centres meet up to a
         # radius from its axis, and one column gave two tracks 1.6 m apart (a false report)
         self.smoke_gate_m = gate_m if smoke_gate_m is None else smoke_gate_m
         self.tracks: list[Track] = []
 
     def position(self, track: Track) -> tuple[float, float]:
-        return track.position(self.robust, self.near_m.get(track.kind))
+        return track.position(self.robust)
 
     def gate(self, kind: str) -> float:
         """Association and merge distance (m) for ``kind``."""
