@@ -76,6 +76,7 @@ class ExploreConfig(_Model):
     gain_turn_cost_m_per_rad: Annotated[float, Field(ge=0)] = 0.8
     gain_hysteresis: Annotated[float, Field(ge=1)] = 1.5
     gain_range_fraction: Annotated[float, Field(gt=0, le=2)] = 0.8
+    gain_min_m2: Annotated[float, Field(ge=0)] = 0.5  # frontiers with less unknown area in range are left
 
 
 class YoloConfig(_Model):
@@ -211,6 +212,7 @@ def explorer_params(cfg: MissionConfig, strategy: str) -> ExplorerParams:
             "turn_cost_m_per_rad": e.gain_turn_cost_m_per_rad,
             "hysteresis": e.gain_hysteresis,
             "range_fraction": e.gain_range_fraction,
+            "min_gain_m2": e.gain_min_m2,
         },
     )
 
