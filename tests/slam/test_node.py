@@ -68,10 +68,11 @@ def test_rebuilds_on_a_second_thread_end_in_the_same_fresh_map() -> None:
     """Rebuilt on a second thread, the map swaps in at the next read; the SLAM itself (its poses) does not
     depend on it, and the final map is the same grid as with rebuilds on the main thread."""
     base = SlamConfig(loop_max_sigma_xy_m=100.0, map_rebuild_min_keyframes=2)
-    sync = drive(base, map_every=3)
+    sync = drive(base.model_copy(update={"map_rebuild_async": False}), map_every=3)
     threaded = drive(base.model_copy(update={"map_rebuild_async": True}), map_every=3)
     assert threaded.rebuilds >= 2 and threaded.rebuilds == sync.rebuilds
     assert threaded.pose == sync.pose
+    assert threaded.thread_cpu_s > 0 and sync.thread_cpu_s == 0
     during = threaded.map()
     assert during.data.shape[0] > 0
     final, reference = threaded.map(fresh=True), sync.map(fresh=True)

@@ -265,6 +265,7 @@ class Mission:
             self.grid = self.slam.map(fresh=True)
             self.log.coverage.append((round(self.robot.time_s, 3), self.meter.measure(self.grid)))
             self._reanchor()
+        self.log.cpu_s["slam"] += self.slam.thread_cpu_s  # map rebuilds on the second thread
         self.log.wall_s = time.perf_counter() - self._wall0
         return self.log
 

@@ -47,7 +47,7 @@ class SlamConfig(BaseModel):
     # rebuild on a second thread, from a snapshot of the keyframes: the rebuilt map replaces the old one at the
     # next map() call (a fixed point in sim time, so the mission stays deterministic), with the keyframes that
     # came meanwhile added on top
-    map_rebuild_async: bool = False
+    map_rebuild_async: bool = True
     # loop closure
     loop_search_radius_m: Pos = 2.0
     loop_min_travel_m: Pos = 6.0  # a candidate must lie this much path length back

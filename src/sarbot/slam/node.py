@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import threading
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -58,6 +59,7 @@ class SlamNode:
         self._rebuilt_at = 0  # keyframe count at the last map rebuild
         self._rebuild: tuple[threading.Thread, list[LogOddsMap], int] | None = None  # running on a second thread
         self._from_snapshot = False  # the map came from a rebuild on the second thread (poses of its snapshot)
+        self._cpu_box: list[float] = []  # CPU seconds of each rebuild on the second thread
         self.rebuilds = 0
         self._pose = self._start
         self._last_kf_odom: Pose2D | None = None
@@ -118,6 +120,11 @@ class SlamNode:
             else:
                 self._rebuild_map()
         return self._map.to_grid()
+
+    @property
+    def thread_cpu_s(self) -> float:
+        """CPU seconds spent on the second thread (map rebuilds), which the caller's own clock does not see."""
+        return float(sum(self._cpu_box))
 
     # --- write side ---------------------------------------------------------------------------------------------
     def process(self, scan: LaserScan, odom: Odometry) -> Pose2D:
@@ -384,7 +391,13 @@ class SlamNode:
         n = len(self.keyframes)
         sensors, keyframes = [self._sensor_pose(k) for k in range(n)], self.keyframes[:n]
         box: list[LogOddsMap] = []
-        job = threading.Thread(target=lambda: box.append(self._build(sensors, keyframes)), daemon=True)
+
+        def work() -> None:
+            t0 = time.thread_time()
+            box.append(self._build(sensors, keyframes))
+            self._cpu_box.append(time.thread_time() - t0)
+
+        job = threading.Thread(target=work, daemon=True)
         job.start()
         self._rebuild = (job, box, n)
         self._map_dirty = False
