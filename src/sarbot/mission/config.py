@@ -76,7 +76,7 @@ class ExploreConfig(_Model):
     gain_turn_cost_m_per_rad: Annotated[float, Field(ge=0)] = 0.8
     gain_hysteresis: Annotated[float, Field(ge=1)] = 1.5
     gain_range_fraction: Annotated[float, Field(gt=0, le=2)] = 0.8
-    gain_min_m2: Annotated[float, Field(ge=0)] = 0.5  # frontiers with less unknown area in range are left
+    gain_min_m2: Annotated[float, Field(ge=0)] = 1.0  # frontiers with less unknown area in range are left
 
 
 class YoloConfig(_Model):
