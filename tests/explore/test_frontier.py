@@ -1,5 +1,7 @@
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from sarbot.core.grid import OccupancyGrid
 from sarbot.core.transforms import Pose2D
@@ -184,3 +186,17 @@ def test_strategy_options_come_from_the_config() -> None:
     assert ex.strategy.turn_cost_m_per_rad == 0.8  # type: ignore[attr-defined]
     nearest = make_strategy("nearest", {"hysteresis": 2.0})  # options of other strategies are ignored
     assert not hasattr(nearest, "hysteresis")
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(5, 90), st.integers(5, 90), st.integers(1, 20), st.integers(0, 2**31 - 1))
+def test_convolve_same_is_scipy_fftconvolve(h: int, w: int, r: int, seed: int) -> None:
+    """Oracle: the gain map's convolution equals scipy.signal.fftconvolve(..., "same") bit for bit."""
+    from scipy import signal
+
+    from sarbot.explore.strategies import convolve_same
+
+    image = (np.random.default_rng(seed).random((h, w)) < 0.4).astype(np.float32)
+    yy, xx = np.mgrid[-r : r + 1, -r : r + 1]
+    disc = (xx**2 + yy**2 <= r * r).astype(np.float32)
+    np.testing.assert_array_equal(convolve_same(image, disc), signal.fftconvolve(image, disc, mode="same"))

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 import numpy.typing as npt
-from scipy import signal
+from scipy import fft
 from skimage.graph import MCP_Geometric
 
 from sarbot.core.grid import FREE, UNKNOWN, OccupancyGrid
@@ -138,6 +138,17 @@ class LargestFrontier(StrategyBase):
         return None
 
 
+def convolve_same(image: npt.NDArray[np.float32], kernel: npt.NDArray[np.float32]) -> npt.NDArray[np.float64]:
+    """2-D convolution by FFT, the central part of the image's size: ``scipy.signal.fftconvolve(image, kernel,
+    "same")`` to the last bit (the same transforms and padding), without importing scipy.signal (some 36 MB of
+    memory in a mission process for this one function)."""
+    shape = [image.shape[k] + kernel.shape[k] - 1 for k in range(2)]
+    fshape = [fft.next_fast_len(n, True) for n in shape]
+    full = fft.irfftn(fft.rfftn(image, fshape) * fft.rfftn(kernel, fshape), fshape)[: shape[0], : shape[1]]
+    j0, i0 = ((shape[k] - image.shape[k]) // 2 for k in range(2))
+    return np.array(full[j0 : j0 + image.shape[0], i0 : i0 + image.shape[1]])
+
+
 def _reachable_cells(
     ctx: Context, c: Cluster, dist: npt.NDArray[np.float64] | None = None
 ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.float64]]:
@@ -212,7 +223,7 @@ class InformationGain(StrategyBase):
         if not unknown.any():
             return None
         # unknown area (m^2) within range of every cell: the unknown mask convolved with a disc (FFT)
-        gain_map = signal.fftconvolve(unknown, disc, mode="same") * res * res
+        gain_map = convolve_same(unknown, disc) * res * res
         frontiers = find_frontiers(grid, self.d_safe_cells, min_size=5)
         if not frontiers:
             return None
