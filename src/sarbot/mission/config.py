@@ -46,6 +46,7 @@ class NavConfig(_Model):
     unknown_is_lethal: bool = False  # plan through unknown space (optimistic, for exploration) or not
     replan_period_s: Pos = 1.0
     goal_tolerance_m: Pos = 0.15
+    stalled_goal_tolerance_m: Pos = 0.3  # stalled this close to its goal, the robot has reached it
     inflation_radius_m: Pos = 0.8
     cost_scaling: Pos = 4.0
     progress_m: Pos = 0.5
@@ -189,6 +190,7 @@ def nav_params(cfg: MissionConfig) -> NavParams:
         unknown_is_lethal=n.unknown_is_lethal,
         replan_period_s=n.replan_period_s,
         goal_tolerance_m=n.goal_tolerance_m,
+        stalled_goal_tolerance_m=n.stalled_goal_tolerance_m,
         inflation_radius_m=n.inflation_radius_m,
         cost_scaling=n.cost_scaling,
         progress_m=n.progress_m,

@@ -55,6 +55,9 @@ class NavParams:
     planner: str = "dijkstra"
     replan_period_s: float = 1.0
     goal_tolerance_m: float = 0.15
+    # a robot that stops making progress this close to its goal has reached it (Nav2's goal checker takes 0.25 m):
+    # office seed 2 stalled 22 cm from a goal by a wall and failed it after four recoveries
+    stalled_goal_tolerance_m: float = 0.3
     yaw_tolerance_rad: float = 0.1
     controller: str = "dwa"  # local planner, by name (see nav.controllers)
     goal_snap_m: float = 0.6
@@ -163,11 +166,7 @@ class Navigator:
         g = self.goal
         if g is None or g.done:
             return self._out(0.0, 0.0)
-        at_xy = math.hypot(g.goal_xy[0] - pose.x, g.goal_xy[1] - pose.y) <= self.p.goal_tolerance_m or (
-            self.path is not None
-            and math.hypot(self.path.goal_xy[0] - pose.x, self.path.goal_xy[1] - pose.y) <= self.p.goal_tolerance_m
-        )
-        if at_xy or self._aligning:
+        if self._within(pose, self.p.goal_tolerance_m) or self._aligning:
             # goal checker: position first, then (if asked) the heading, turning in place
             self._aligning = g.yaw_rad is not None
             if g.yaw_rad is not None:
@@ -200,6 +199,11 @@ class Navigator:
         if pose.distance_to(p_ref) >= self.p.progress_m:
             self._progress_ref = (now_s, pose)
         elif now_s - t_ref > self.p.progress_window_s:
+            if self._within(pose, self.p.stalled_goal_tolerance_m):
+                self._aligning = g.yaw_rad is not None  # then turn to the goal's heading, if it has one
+                if not self._aligning:
+                    self._finish(GoalStatus.SUCCEEDED, "stalled within the stalled-goal tolerance")
+                return self._out(0.0, 0.0)
             return self._start_recovery(now_s, pose, "no progress")
         return self._out(result.linear_mps, result.angular_radps)
 
@@ -232,6 +236,16 @@ class Navigator:
             self._plan_error = str(exc)
             return False
         return True
+
+    def _within(self, pose: Pose2D, tolerance_m: float) -> bool:
+        """Whether the robot is within ``tolerance_m`` of the goal, or of the path's (snapped) goal."""
+        assert self.goal is not None
+        gx, gy = self.goal.goal_xy
+        if math.hypot(gx - pose.x, gy - pose.y) <= tolerance_m:
+            return True
+        return self.path is not None and math.hypot(self.path.goal_xy[0] - pose.x, self.path.goal_xy[1] - pose.y) <= (
+            tolerance_m
+        )
 
     # --- recovery -------------------------------------------------------------------------------------------
     def _start_recovery(self, now_s: float, pose: Pose2D, why: str) -> Twist:

@@ -1,0 +1,38 @@
+"""The navigator's goal checks, driven with a robot that does not move (a stall)."""
+
+import numpy as np
+
+from sarbot.core.grid import OccupancyGrid
+from sarbot.core.transforms import Pose2D
+from sarbot.nav.navigator import GoalStatus, Navigator, NavParams
+
+
+def stall(goal_xy: tuple[float, float], seconds: float, yaw: float | None = None) -> Navigator:
+    grid = OccupancyGrid(np.zeros((80, 80), dtype=np.int8), 0.05, 0.0, 0.0)  # 4 m x 4 m, free
+    nav = Navigator(NavParams())
+    pose = Pose2D(2.0, 2.0, 0.0)
+    nav.navigate_to(goal_xy, 0.0, pose, yaw)
+    for k in range(int(seconds * 10)):
+        nav.update(0.1 * k, pose, grid, None)  # the commands are ignored: the robot stays where it is
+    return nav
+
+
+def test_a_stall_close_to_the_goal_reaches_it() -> None:
+    nav = stall((2.22, 2.0), 12.0)  # 22 cm off: beyond the 15 cm tolerance, within the 30 cm stalled one
+    assert nav.goal is not None and nav.goal.status is GoalStatus.SUCCEEDED
+    assert nav.stats.recovery_events == 0
+
+
+def test_a_stall_close_to_the_goal_still_turns_to_its_heading() -> None:
+    nav = stall((2.22, 2.0), 10.5, yaw=1.5)
+    assert nav.goal is not None and nav.goal.status is GoalStatus.ACTIVE
+    cmd = nav.update(10.6, Pose2D(2.0, 2.0, 0.0), OccupancyGrid(np.zeros((80, 80), np.int8), 0.05, 0.0, 0.0), None)
+    assert cmd.linear_mps == 0.0 and cmd.angular_radps > 0  # turning in place towards 1.5 rad
+    nav.update(10.7, Pose2D(2.0, 2.0, 1.5), OccupancyGrid(np.zeros((80, 80), np.int8), 0.05, 0.0, 0.0), None)
+    assert nav.goal.status is GoalStatus.SUCCEEDED
+
+
+def test_a_stall_far_from_the_goal_starts_a_recovery() -> None:
+    nav = stall((3.0, 2.0), 12.0)  # 1 m off
+    assert nav.goal is not None and nav.goal.status is GoalStatus.ACTIVE
+    assert nav.stats.recovery_events >= 1
