@@ -378,18 +378,21 @@ class SlamNode:
             out.integrate(sensor, kf.angles_rad, kf.ranges_m.astype(np.float64), cfg.max_range_m, cfg.free_range_m)
         return out
 
-    def _rebuild_map(self) -> None:
+    def _snapshot(self) -> tuple[list[Pose2D], list[Keyframe]]:
+        """Every keyframe with its optimised sensor pose, as a rebuild starts (and marks the map rebuilt)."""
         self.graph.refresh()
         n = len(self.keyframes)
-        self._map = self._build([self._sensor_pose(k) for k in range(n)], self.keyframes[:n])
-        self._map_dirty = self._from_snapshot = False
+        self._map_dirty = False
         self._rebuilt_at = n
         self.rebuilds += 1
+        return [self._sensor_pose(k) for k in range(n)], self.keyframes[:n]
+
+    def _rebuild_map(self) -> None:
+        self._map = self._build(*self._snapshot())
+        self._from_snapshot = False
 
     def _start_rebuild(self) -> None:
-        self.graph.refresh()
-        n = len(self.keyframes)
-        sensors, keyframes = [self._sensor_pose(k) for k in range(n)], self.keyframes[:n]
+        sensors, keyframes = self._snapshot()
         box: list[LogOddsMap] = []
 
         def work() -> None:
@@ -399,10 +402,7 @@ class SlamNode:
 
         job = threading.Thread(target=work, daemon=True)
         job.start()
-        self._rebuild = (job, box, n)
-        self._map_dirty = False
-        self._rebuilt_at = n
-        self.rebuilds += 1
+        self._rebuild = (job, box, len(keyframes))
 
     def _take_rebuild(self) -> None:
         """Swap in the map rebuilt on the second thread, plus the keyframes that came since its snapshot."""
