@@ -101,6 +101,14 @@ def eval_detector_cmd(
     ] = None,
     limit: Annotated[int | None, typer.Option(min=1, help="evaluate only the first N images")] = None,
     json_out: Annotated[Path | None, typer.Option("--json", help="write the figures to this JSON file")] = None,
+    hard_examples: Annotated[
+        Path | None,
+        typer.Option(
+            "--hard-examples",
+            help="write the paths of images with a false detection or a missed fire to this file (one per line: "
+            "a YOLO image list for training)",
+        ),
+    ] = None,
 ) -> None:
     """mAP50, mAP50-95, precision and recall of an ONNX detector on a labelled split, plus the fire detection
     rate (visible fires >= 20 px) and the false-alarm rate on frames without fire or smoke."""
@@ -169,6 +177,11 @@ def eval_detector_cmd(
         f"fires >= 20 px detected: {rate} of {res.fire_frames}; false-alarm frames: {fa} of {res.empty_frames}; "
         f"inference {res.ms_per_image:.1f} ms/image (conf {conf})"
     )
+    if hard_examples is not None:
+        from sarbot.core.atomic import atomic_write_text
+
+        atomic_write_text(hard_examples, "".join(f"{p.resolve()}\n" for p in res.hard_examples))
+        console.print(f"{len(res.hard_examples)} hard examples -> {hard_examples}")
     if json_out is not None:
         atomic_write_json(
             json_out,

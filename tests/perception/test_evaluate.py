@@ -41,3 +41,34 @@ def test_read_yolo_labels(tmp_path: Path) -> None:
     f.write_text("0 0.5 x 0.2 0.4\n")
     with pytest.raises(ValueError, match=r"a\.txt:1"):
         read_yolo_labels(f, 10, 10)
+
+
+def test_evaluate_counts_false_alarms_and_lists_hard_examples(tmp_path: Path) -> None:
+    import cv2
+
+    from sarbot.perception.evaluate import Sample, evaluate
+
+    fire = np.array([[0, 10, 10, 40, 40]], dtype=float)  # class, x0, y0, x1, y1: 30 px a side
+    cases = {
+        "false_alarm": (np.zeros((0, 5)), [[1, 0.8, 0, 0, 20, 20]]),
+        "found": (fire, [[0, 0.9, 10, 10, 40, 40]]),
+        "missed": (fire, [[0, 0.2, 10, 10, 40, 40]]),  # only below the threshold
+        "quiet": (np.zeros((0, 5)), [[0, 0.1, 0, 0, 20, 20]]),
+        "stray": (fire, [[0, 0.9, 10, 10, 40, 40], [1, 0.7, 44, 44, 60, 60]]),  # found, plus a box on nothing
+    }
+    samples = []
+    for name, (boxes, _) in cases.items():
+        path = tmp_path / f"{name}.jpg"
+        cv2.imwrite(str(path), np.full((64, 64, 3), 40, np.uint8))
+        samples.append(Sample(path, boxes))
+    preds = {tmp_path / f"{n}.jpg": np.array(p, dtype=float).reshape(-1, 6) for n, (_, p) in cases.items()}
+    order = iter(samples)
+
+    def predict(rgb: np.ndarray) -> np.ndarray:
+        assert rgb.shape == (64, 64, 3)
+        return preds[next(order).image]
+
+    res = evaluate(samples, predict, {0: "fire", 1: "smoke"}, conf_threshold=0.35)
+    assert (res.empty_frames, res.false_alarm_rate) == (2, 0.5)
+    assert (res.fire_frames, res.fire_detection_rate) == (3, pytest.approx(2 / 3))
+    assert [p.stem for p in res.hard_examples] == ["false_alarm", "missed", "stray"]

@@ -11,7 +11,7 @@ which anything is reported (false-alarm frames).
 from __future__ import annotations
 
 from collections.abc import Callable, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import cv2
@@ -131,6 +131,9 @@ class EvalResult:
     false_alarm_rate: float | None  # frames without fire/smoke in which something was reported
     empty_frames: int
     ms_per_image: float
+    # images with a confident detection that matches no box (at IoU 0.5) or a visible fire left undetected: what
+    # hard-example mining feeds back into training
+    hard_examples: list[Path] = field(default_factory=list)
 
     @property
     def map50(self) -> float:
@@ -165,6 +168,7 @@ def evaluate(
     stats: list[tuple[FloatArray, npt.NDArray[np.bool_]]] = []
     truth_classes: list[float] = []
     fires_seen = fires_found = empty = false_alarm = 0
+    hard_examples: list[Path] = []
     t_total = 0.0
     for k, s in enumerate(samples):
         bgr = cv2.imread(str(s.image), cv2.IMREAD_COLOR)
@@ -177,7 +181,9 @@ def evaluate(
         tp = match_tp(pred, s.boxes)
         stats.append((pred, tp))
         truth_classes.extend(s.boxes[:, 0].tolist())
-        confident = pred[pred[:, 1] >= conf_threshold] if len(pred) else pred
+        sure = pred[:, 1] >= conf_threshold if len(pred) else np.zeros(0, dtype=bool)
+        confident = pred[sure] if len(pred) else pred
+        hard = bool(np.any(~tp[sure, 0])) if len(pred) else False
         if len(s.boxes) == 0:
             empty += 1
             false_alarm += int(len(confident) > 0)
@@ -186,9 +192,11 @@ def evaluate(
         if len(big):
             fires_seen += len(big)
             cf = confident[confident[:, 0] == fire_class] if len(confident) else confident
-            if len(cf):
-                iou = box_iou(big[:, 1:5], cf[:, 2:6])
-                fires_found += int(np.sum(iou.max(axis=1) >= 0.5))
+            found = int(np.sum(box_iou(big[:, 1:5], cf[:, 2:6]).max(axis=1) >= 0.5)) if len(cf) else 0
+            fires_found += found
+            hard = hard or found < len(big)
+        if hard:
+            hard_examples.append(s.image)
         if progress is not None:
             progress(k + 1, len(samples))
     all_pred = np.concatenate([p for p, _ in stats]) if stats else np.zeros((0, 6))
@@ -225,4 +233,5 @@ def evaluate(
         false_alarm / empty if empty else None,
         empty,
         1000.0 * t_total / max(len(samples), 1),
+        hard_examples,
     )
