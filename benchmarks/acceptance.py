@@ -34,16 +34,19 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--scenario", default="warehouse")
     ap.add_argument("--seeds", type=int, default=10)
+    ap.add_argument("--first-seed", type=int, default=1)
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--max-time", type=float, default=900.0)
     ap.add_argument("--config", type=Path, default=None, help="a sarbot run --config file for every mission")
+    ap.add_argument("--keep", type=Path, default=None, help="keep each mission's output folder here (DIR/sN)")
     args = ap.parse_args()
     min_cov = 0.995 if args.scenario == "warehouse" else 0.99
     extra = ["--config", str(args.config.resolve())] if args.config is not None else []
     with tempfile.TemporaryDirectory() as tmp, ThreadPoolExecutor(args.jobs) as pool:
+        root = args.keep if args.keep is not None else Path(tmp)
         futures = [
-            pool.submit(mission, args.scenario, s, Path(tmp) / f"s{s}", args.max_time, extra)
-            for s in range(1, args.seeds + 1)
+            pool.submit(mission, args.scenario, s, root / f"s{s}", args.max_time, extra)
+            for s in range(args.first_seed, args.first_seed + args.seeds)
         ]
         reports = [f.result() for f in futures]
     print(
@@ -52,7 +55,7 @@ def main() -> None:
     )
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     passed = 0
-    for s, r in enumerate(reports, 1):
+    for s, r in enumerate(reports, args.first_seed):
         hs = r["hazard_summary"]
         kinds = [k for k in ("fire", "smoke", "victim") if k in hs and hs[k]["truth"]]
         found = sum(hs[k]["found"] for k in kinds)

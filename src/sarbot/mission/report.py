@@ -3,6 +3,7 @@ hazards, TUM trajectories, coverage.csv, the resolved config and scenario. Every
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -95,6 +96,7 @@ def write_outputs(
         "keyframes": len(slam.keyframes),
         "scans_processed": slam.scans_processed,
         "mean_match_score": round(slam.mean_match_score, 4),
+        "heading_bias_dps": round(math.degrees(slam.heading_bias.bias_radps), 5),
     }
     report["navigation"] |= navigation
     report["hazard_summary"]["fire"]["truth"] = len(scenario.fires)

@@ -20,6 +20,11 @@ class SlamConfig(BaseModel):
     # mapping
     max_range_m: Pos = 3.5  # returns beyond are treated as misses
     free_range_m: Pos = 3.5  # how far a beam with no return clears space
+    # heading-rate bias of the odometry (a gyro's residual bias): estimated from the matched keyframes' headings
+    # (slam/heading_bias.py) and taken off each odometry increment; prior SD of the bias, SD of one residual
+    heading_bias_estimation: bool = True
+    heading_bias_prior_sd_dps: Pos = 0.01
+    heading_bias_noise_rad: Pos = 0.005
     # scan-to-local-map matching
     local_map_keyframes: Annotated[int, Field(ge=1)] = 15
     nearby_keyframes: Annotated[int, Field(ge=0)] = 20  # older keyframes within match range added to the local map

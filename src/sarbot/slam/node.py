@@ -22,6 +22,7 @@ from sarbot.core.transforms import Pose2D
 from sarbot.slam.config import SlamConfig
 from sarbot.slam.graph import PoseGraph
 from sarbot.slam.grid_map import LogOddsMap
+from sarbot.slam.heading_bias import HeadingBiasEstimator
 from sarbot.slam.matcher import MatchResult, likelihood_field, match
 
 FloatArray = npt.NDArray[np.float64]
@@ -64,6 +65,11 @@ class SlamNode:
         self._pose = self._start
         self._last_kf_odom: Pose2D | None = None
         self._last_odom: Pose2D | None = None
+        self._last_kf_stamp = 0.0
+        self._odom_heading = 0.0  # unwrapped odometry heading at the last keyframe (sum of raw increments)
+        self.heading_bias = HeadingBiasEstimator(
+            self.config.heading_bias_noise_rad, math.radians(self.config.heading_bias_prior_sd_dps)
+        )
         self._travelled_m = 0.0
         self._since_loop_try = 0
         self._delta = Pose2D.identity()
@@ -136,11 +142,16 @@ class SlamNode:
         self._last_odom = odom.pose
         if not self.keyframes:
             self._add_keyframe(scan, self._start, None, None)
-            self._last_kf_odom = odom.pose
+            self._last_kf_odom, self._last_kf_stamp = odom.pose, scan.stamp_s
+            self.heading_bias.add(0, scan.stamp_s, 0.0, anchored=True)  # the start pose is given
             self._pose = self._start
             return self._pose
         assert self._last_kf_odom is not None
-        delta = self._last_kf_odom.between(odom.pose)
+        raw = self._last_kf_odom.between(odom.pose)
+        delta = raw
+        if cfg.heading_bias_estimation:
+            bias_turn = self.heading_bias.bias_radps * (scan.stamp_s - self._last_kf_stamp)
+            delta = Pose2D(raw.x, raw.y, raw.theta - bias_turn)
         last = self.graph.pose(len(self.graph) - 1)
         predicted = last.compose(delta)
         if math.hypot(delta.x, delta.y) < cfg.keyframe_distance_m and abs(delta.theta) < cfg.keyframe_angle_rad:
@@ -152,7 +163,11 @@ class SlamNode:
         result = self._match_local(points, predicted)
         pose = result.pose if result is not None else predicted
         self._add_keyframe(scan, pose, delta, result)
-        self._last_kf_odom = odom.pose
+        self._last_kf_odom, self._last_kf_stamp = odom.pose, scan.stamp_s
+        self._odom_heading += raw.theta
+        self.heading_bias.add(len(self.keyframes) - 1, scan.stamp_s, self._odom_heading, anchored=result is not None)
+        if cfg.heading_bias_estimation:
+            self.heading_bias.update(np.array([p.theta for p in self.graph.poses]))
         self._pose = self.graph.pose(len(self.graph) - 1)
         return self._pose
 

@@ -43,6 +43,8 @@ CARMEN_CONFIG = SlamConfig(
     loop_window_xy_m=1.5,
     loop_window_theta_rad=0.4,
     loop_every_keyframes=5,
+    # wheel odometry: its heading errs with turning and distance, not at the constant rate of a gyro's bias
+    heading_bias_estimation=False,
 )
 
 

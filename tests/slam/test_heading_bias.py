@@ -1,0 +1,69 @@
+"""The heading-rate bias estimate: the ridge slope on synthetic residuals, and the SLAM node learning a gyro's
+bias in a room and coasting on the corrected odometry where the scans have no returns."""
+
+import math
+
+import numpy as np
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from sarbot.core.messages import Odometry
+from sarbot.core.transforms import Pose2D, wrap_angle
+from sarbot.slam.config import SlamConfig
+from sarbot.slam.heading_bias import heading_bias_radps
+from sarbot.slam.node import SlamNode
+
+from .conftest import room, scan_at
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.floats(-1e-3, 1e-3), st.floats(-3.0, 3.0), st.integers(0, 2**31 - 1))
+def test_slope_of_noisy_residuals(bias: float, offset: float, seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    t = np.sort(rng.uniform(0.0, 300.0, 200))
+    r = -bias * t - offset + rng.normal(0.0, 0.002, t.size)
+    # a weak prior (1 rad/s): the least-squares slope, whose SD here is 0.002 / (87 s * sqrt(200)) = 1.6e-6
+    assert abs(heading_bias_radps(t, r, 0.002, 1.0) - bias) < 1e-5
+
+
+def test_prior_keeps_a_short_span_near_zero() -> None:
+    t = np.array([0.0, 1.0, 2.0])
+    r = -1e-3 * t  # 1 mrad/s seen over 2 s: not told from the noise of 5 mrad residuals
+    assert abs(heading_bias_radps(t, r, 0.005, 1e-4)) < 1e-5
+    assert heading_bias_radps([1.0], [0.3], 0.005, 1e-4) == 0.0
+
+
+def ellipse(k: int, n: int) -> Pose2D:
+    """The k-th of n poses on a lap of an ellipse (2.6 m x 1.8 m half-axes) inside the test room, facing along it."""
+    a = 2 * math.pi * k / n
+    return Pose2D(2.6 * math.cos(a), 1.8 * math.sin(a), math.atan2(1.8 * math.cos(a), -2.6 * math.sin(a)))
+
+
+def run(estimate: bool, bias_radps: float) -> tuple[SlamNode, float]:
+    """Two laps in the room (5 Hz scans, 0.25 m/s), then 30 s straight with no returns: heading error at the end."""
+    shapes = room()
+    rng = np.random.default_rng(11)
+    lap = 280
+    path = [ellipse(k, lap) for k in range(2 * lap + 1)]
+    last = path[-1]
+    path += [last.compose(Pose2D(0.05 * k, 0.0, 0.0)) for k in range(1, 151)]
+    slam = SlamNode(SlamConfig(heading_bias_estimation=estimate), start=path[0])
+    odom = path[0]
+    for t, p in enumerate(path):
+        if t:
+            d = path[t - 1].between(p)
+            odom = odom.compose(Pose2D(d.x, d.y, d.theta + bias_radps * 0.2))  # the gyro turns b more per second
+        scan = scan_at(p, shapes if t <= 2 * lap else [], rng, stamp=0.2 * t)
+        slam.process(scan, Odometry(0.2 * t, odom, 0.0, 0.0))
+    return slam, abs(wrap_angle(slam.pose.theta - path[-1].theta))
+
+
+def test_node_learns_the_bias_and_coasts_on_corrected_odometry() -> None:
+    bias = math.radians(0.03)  # deg/s: 3.3 degrees over the 112 s of the two laps
+    learned, err_on = run(True, bias)
+    assert abs(learned.heading_bias.bias_radps - bias) < 0.25 * bias
+    plain, err_off = run(False, bias)
+    assert plain.heading_bias.bias_radps == 0.0
+    # 30 s of coasting: 0.9 degrees of drift without the estimate
+    assert err_off > math.radians(0.6)
+    assert err_on < 0.4 * err_off
