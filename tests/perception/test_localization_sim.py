@@ -98,3 +98,22 @@ def test_fire_behind_a_pillar_is_not_placed_on_the_pillar(pose: Pose2D) -> None:
                 assert math.hypot(e.estimate.x_m + 1.5, e.estimate.y_m - 5.6) > 0.5
     finally:
         hall.close()
+
+
+def test_lidar_range_from_behind_a_victim_places_nothing(robot: MujocoRobot) -> None:
+    """The beam at the victim's bearing passed it (here: every return is the wall 3.4 m away): its blob is too wide
+    for that range, so no estimate is made rather than one on the wall behind (a false report)."""
+    import dataclasses
+
+    node = PerceptionNode(
+        PerceptionParams(range_source="lidar", min_views=1), robot.base_T_camera, pose2d_from_se3(robot.base_T_scan)
+    )
+    pose = views((-5.0, 5.0), 135.0)[0]
+    robot.reset(pose)
+    image, depth = robot.capture()
+    scan = robot.observe().scan
+    assert scan is not None
+    seen = [d for d, *_ in node.analyse(image, depth, pose, scan).placed if d.kind == "victim"]
+    assert len(seen) == 1  # the true scan: placed (within 10 cm: test_single_and_fused_errors)
+    far = dataclasses.replace(scan, ranges_m=np.full_like(scan.ranges_m, 3.4))
+    assert not [d for d, *_ in node.analyse(image, depth, pose, far).placed if d.kind == "victim"]

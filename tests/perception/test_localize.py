@@ -124,3 +124,18 @@ def test_surface_columns_of_a_cylinder_lie_on_it() -> None:
     assert len(pts) == len(cols)
     # optical (x right, z ahead) -> plan (ahead, left): the rim is at distance r from (d, 0)
     assert np.allclose(np.hypot(pts[:, 1] - d, -pts[:, 0]), r, atol=2e-3)
+
+
+def test_a_range_from_behind_a_round_object_is_told_by_its_width() -> None:
+    from sarbot.perception.localize import beam_passed_round_object
+
+    w, hfov = 640, math.radians(62.0)
+    f = (w / 2) / math.tan(hfov / 2)
+    # a 0.3 m victim straight ahead, its front 1.5 m away: it spans 2 asin(0.3 / 1.8) = 19.2 degrees
+    half = f * math.tan(math.asin(0.3 / 1.8))
+    x0, x1 = w / 2 - half, w / 2 + half
+    assert not beam_passed_round_object(x0, x1, w, hfov, 1.5, 0.3)
+    assert not beam_passed_round_object(x0, x1, w, hfov, 2.0, 0.3)  # a range a little long still passes
+    assert beam_passed_round_object(x0, x1, w, hfov, 3.0, 0.3)  # the wall behind it
+    # cut by the image border (half of it seen): narrower, never taken for a missed beam
+    assert not beam_passed_round_object(w / 2, x1, w, hfov, 1.5, 0.3)

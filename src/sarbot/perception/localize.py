@@ -183,6 +183,26 @@ def fit_circle_centre(
     return c
 
 
+def beam_passed_round_object(
+    x0_px: float,
+    x1_px: float,
+    width_px: int,
+    hfov_rad: float,
+    front_range_m: float,
+    radius_m: float,
+    tolerance: float = 1.5,
+) -> bool:
+    """Is a LiDAR range too far for the round object whose image spans columns [x0, x1)? A cylinder of radius r
+    whose front is at range R subtends 2 asin(r / (R + r)); a blob ``tolerance`` times wider than that was seen
+    nearer, so the beam went past the object (beside it, or over a low one) to what stands behind. Only the
+    too-wide side is tested: a blob cut by the image border or partly hidden is narrower, not wider."""
+    f = (width_px / 2.0) / math.tan(hfov_rad / 2.0)
+    c = width_px / 2.0
+    seen = math.atan((x1_px - c) / f) - math.atan((x0_px - c) / f)
+    expected = 2.0 * math.asin(min(1.0, radius_m / (front_range_m + radius_m)))
+    return seen > tolerance * expected
+
+
 def lidar_range(scan: LaserScan, bearing_in_scan_rad: float, window_rad: float = math.radians(2.0)) -> float | None:
     """Nearest finite return among the beams within ``window_rad`` of a bearing (scan frame): the object's front."""
     d = np.abs((scan.angles_rad - bearing_in_scan_rad + math.pi) % (2 * math.pi) - math.pi)

@@ -18,6 +18,7 @@ from sarbot.perception.fusion import HazardTracker
 from sarbot.perception.localize import (
     Estimate,
     RangeSource,
+    beam_passed_round_object,
     depth_range,
     fit_circle_centre,
     lidar_range,
@@ -232,6 +233,8 @@ class PerceptionNode:
                 lid.x + lr * math.cos(lid.theta + b_scan) - cam.x, lid.y + lr * math.sin(lid.theta + b_scan) - cam.y
             )
         assert lr is not None
+        if det.kind == "victim" and beam_passed_round_object(det.box_px[0], det.box_px[2], w, hfov, lr, radius):
+            return None  # the range is of something behind the victim: placing it there is a false report
         e = localize_lidar(pose, self.base_T_scan, b_scan, lr, self._depth_offset(det, image, lr, radius))
         return Estimate(det.kind, e.x_m, e.y_m, e.range_m, e.bearing_rad, "lidar")
 
