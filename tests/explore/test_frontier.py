@@ -178,10 +178,11 @@ def test_strategy_options_come_from_the_config() -> None:
     from sarbot.mission.config import MissionConfig, explorer_params
 
     cfg = MissionConfig.model_validate(
-        {"explore": {"gain_hysteresis": 2.0, "gain_range_fraction": 1.0, "gain_min_m2": 1.5}}
+        {"explore": {"gain_hysteresis": 2.0, "gain_range_fraction": 1.0, "gain_min_m2": 1.5, "gain_ray_cast": True}}
     )
     ex = Explorer(explorer_params(cfg, "gain"), np.random.default_rng(0))
     assert ex.strategy.hysteresis == 2.0 and ex.strategy.range_fraction == 1.0  # type: ignore[attr-defined]
+    assert ex.strategy.ray_cast_gain is True  # type: ignore[attr-defined]
     assert ex.strategy.min_gain_m2 == 1.5  # type: ignore[attr-defined]
     assert ex.strategy.turn_cost_m_per_rad == 0.8  # type: ignore[attr-defined]
     nearest = make_strategy("nearest", {"hysteresis": 2.0})  # options of other strategies are ignored

@@ -24,7 +24,7 @@ class ExplorerParams:
     goal_known_fraction: float = 0.9  # drop a goal once this much of the area around it is known (gain only)
     return_to_start: bool = False
     plan_max_cost: int = 220  # as the navigator's planner, so that chosen goals are plannable
-    strategy_options: dict[str, float] = field(default_factory=dict)  # the strategy's own settings (by name)
+    strategy_options: dict[str, float | bool] = field(default_factory=dict)  # the strategy's own settings (by name)
 
 
 @dataclass

@@ -100,7 +100,7 @@ class StrategyBase:
     """One method: :meth:`choose` returns the next goal or None (nothing left to explore). Options (settings by
     name) override the class's attributes of the same name; others are ignored (each strategy has its own)."""
 
-    def __init__(self, options: Mapping[str, float] | None = None) -> None:
+    def __init__(self, options: Mapping[str, float | bool] | None = None) -> None:
         for name, v in (options or {}).items():
             if hasattr(type(self), name):
                 setattr(self, name, v)
@@ -114,7 +114,7 @@ register_strategy = _STRATEGIES.register
 strategy_names = _STRATEGIES.names
 
 
-def make_strategy(name: str, options: Mapping[str, float] | None = None) -> StrategyBase:
+def make_strategy(name: str, options: Mapping[str, float | bool] | None = None) -> StrategyBase:
     return _STRATEGIES.get(name)(options)
 
 

@@ -78,6 +78,7 @@ class ExploreConfig(_Model):
     gain_hysteresis: Annotated[float, Field(ge=1)] = 1.5
     gain_range_fraction: Annotated[float, Field(gt=0, le=2)] = 0.8
     gain_min_m2: Annotated[float, Field(ge=0)] = 1.0  # frontiers with less unknown area in range are left
+    gain_ray_cast: bool = False  # score the unknown area rays could see from a goal, not all of it within range
 
 
 class YoloConfig(_Model):
@@ -215,6 +216,7 @@ def explorer_params(cfg: MissionConfig, strategy: str) -> ExplorerParams:
             "hysteresis": e.gain_hysteresis,
             "range_fraction": e.gain_range_fraction,
             "min_gain_m2": e.gain_min_m2,
+            "ray_cast_gain": e.gain_ray_cast,
         },
     )
 
