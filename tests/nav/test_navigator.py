@@ -7,11 +7,13 @@ from sarbot.core.transforms import Pose2D
 from sarbot.nav.navigator import GoalStatus, Navigator, NavParams
 
 
-def stall(goal_xy: tuple[float, float], seconds: float, yaw: float | None = None) -> Navigator:
+def stall(
+    goal_xy: tuple[float, float], seconds: float, yaw: float | None = None, tolerance: float | None = None
+) -> Navigator:
     grid = OccupancyGrid(np.zeros((80, 80), dtype=np.int8), 0.05, 0.0, 0.0)  # 4 m x 4 m, free
     nav = Navigator(NavParams())
     pose = Pose2D(2.0, 2.0, 0.0)
-    nav.navigate_to(goal_xy, 0.0, pose, yaw)
+    nav.navigate_to(goal_xy, 0.0, pose, yaw, stalled_tolerance_m=tolerance)
     for k in range(int(seconds * 10)):
         nav.update(0.1 * k, pose, grid, None)  # the commands are ignored: the robot stays where it is
     return nav
@@ -36,3 +38,12 @@ def test_a_stall_far_from_the_goal_starts_a_recovery() -> None:
     nav = stall((3.0, 2.0), 12.0)  # 1 m off
     assert nav.goal is not None and nav.goal.status is GoalStatus.ACTIVE
     assert nav.stats.recovery_events >= 1
+
+
+def test_a_goal_can_carry_its_own_stalled_tolerance() -> None:
+    # a frontier goal 0.6 m off: reached with the explorer's 0.75 m, a recovery with the navigator's 0.3 m
+    loose = stall((2.6, 2.0), 12.0, tolerance=0.75)
+    assert loose.goal is not None and loose.goal.status is GoalStatus.SUCCEEDED
+    assert loose.stats.recovery_events == 0
+    strict = stall((2.6, 2.0), 12.0)
+    assert strict.goal is not None and strict.goal.status is GoalStatus.ACTIVE and strict.stats.recovery_events >= 1

@@ -55,7 +55,12 @@ class Explorer:
             self.blacklist[self.current.xy] = now_s + self.p.blacklist_s
         self.current = None
 
-    def goal_reached(self) -> None:
+    def goal_reached(self, now_s: float = 0.0, stalled: bool = False) -> None:
+        """The navigator reached the current goal; ``stalled``: it stopped short, within the stalled-goal tolerance,
+        as near as it could get, so the goal is blacklisted like a failed one (else the frontier it was for, still
+        there, brings the robot back to the same stall)."""
+        if stalled and self.current is not None:
+            self.blacklist[self.current.xy] = now_s + self.p.blacklist_s
         self.current = None
 
     def due(self, now_s: float, idle: bool) -> bool:

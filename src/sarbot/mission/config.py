@@ -72,6 +72,10 @@ class ExploreConfig(_Model):
     empty_searches_to_stop: Annotated[int, Field(ge=1)] = 3
     blacklist_s: Pos = 60.0
     return_to_start: bool = False
+    # a frontier goal the robot stalls this close to counts as reached (its unknown area is then in LiDAR range);
+    # the hall's tight spots beside shelves and a fire stalled the robot 0.3-0.7 m short, and each such goal cost
+    # a minute of recoveries before it failed
+    goal_stalled_tolerance_m: Pos = 0.75
     # the gain strategy (explore/strategies.py): a radian of turning counts as this much path; a new goal must be
     # this much better than the running one; the gain disc's radius as a share of the LiDAR range
     gain_turn_cost_m_per_rad: Annotated[float, Field(ge=0)] = 0.8

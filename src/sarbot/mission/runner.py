@@ -27,7 +27,7 @@ from sarbot.mission.config import MissionConfig, explorer_params, nav_params, pe
 from sarbot.mission.inspect import CameraCoverage, Inspector
 from sarbot.mission.metrics import CoverageMeter
 from sarbot.nav.costmap import Costmap, build_costmap
-from sarbot.nav.navigator import GoalStatus, Navigator
+from sarbot.nav.navigator import STALLED, GoalStatus, Navigator
 from sarbot.perception.node import DetectionEvent, FrameResult, PerceptionNode
 from sarbot.sim.backend import MujocoRobot
 from sarbot.slam.node import SlamNode
@@ -293,7 +293,7 @@ class Mission:
         if goal is not None and goal.done and getattr(self, "_seen_goal", None) is not goal:
             self._seen_goal = goal
             if goal.status is GoalStatus.SUCCEEDED:
-                self.explorer.goal_reached()
+                self.explorer.goal_reached(now, stalled=goal.reason == STALLED)
             elif goal.status is GoalStatus.FAILED:
                 self.explorer.goal_failed(now)
         new_goal = None
@@ -317,7 +317,7 @@ class Mission:
         elif self.explorer.returning and self.nav.goal is not None and self.nav.goal.done:
             self.explorer.state.done_reason = "returned_to_start"
         if new_goal is not None:
-            self.nav.navigate_to(new_goal.xy, now, pose)
+            self.nav.navigate_to(new_goal.xy, now, pose, stalled_tolerance_m=self.cfg.explore.goal_stalled_tolerance_m)
         self.log.cpu_s["explore"] += time.thread_time() - t0
         t0 = time.thread_time()
         cmd = self.nav.update(now, pose, self.grid, self._scan_xy)

@@ -28,6 +28,9 @@ from sarbot.nav.planner import Path, PlanningError, plan
 FloatArray = npt.NDArray[np.float64]
 
 
+STALLED = "stalled within the stalled-goal tolerance"  # the reason of a goal reached by stalling near it
+
+
 class GoalStatus(Enum):
     ACTIVE = "active"
     SUCCEEDED = "succeeded"
@@ -44,6 +47,7 @@ class GoalHandle:
     reason: str = ""
     recoveries: int = 0
     yaw_rad: float | None = None  # optional final heading
+    stalled_tolerance_m: float | None = None  # this goal's stalled-goal tolerance (None: the navigator's)
 
     @property
     def done(self) -> bool:
@@ -125,12 +129,21 @@ class Navigator:
 
     # --- goals ----------------------------------------------------------------------------------------------
     def navigate_to(
-        self, goal_xy: tuple[float, float], now_s: float, pose: Pose2D, yaw_rad: float | None = None
+        self,
+        goal_xy: tuple[float, float],
+        now_s: float,
+        pose: Pose2D,
+        yaw_rad: float | None = None,
+        stalled_tolerance_m: float | None = None,
     ) -> GoalHandle:
-        """Start a goal (cancelling a running one); with ``yaw_rad`` the robot also turns to that heading."""
+        """Start a goal (cancelling a running one); with ``yaw_rad`` the robot also turns to that heading; with
+        ``stalled_tolerance_m`` a stall that close to the goal reaches it (a frontier goal needs the robot near
+        it, in LiDAR range, not on it)."""
         if self.goal is not None and not self.goal.done:
             self._finish(GoalStatus.CANCELLED, "preempted by a new goal")
-        self.goal = GoalHandle(next(self._ids), goal_xy, now_s, yaw_rad=yaw_rad)
+        self.goal = GoalHandle(
+            next(self._ids), goal_xy, now_s, yaw_rad=yaw_rad, stalled_tolerance_m=stalled_tolerance_m
+        )
         self.stats.goals_sent += 1
         self.stats.goal_distance_sum_m += math.hypot(goal_xy[0] - pose.x, goal_xy[1] - pose.y)
         self.path = None
@@ -199,10 +212,11 @@ class Navigator:
         if pose.distance_to(p_ref) >= self.p.progress_m:
             self._progress_ref = (now_s, pose)
         elif now_s - t_ref > self.p.progress_window_s:
-            if self._within(pose, self.p.stalled_goal_tolerance_m):
+            tolerance = g.stalled_tolerance_m if g.stalled_tolerance_m is not None else self.p.stalled_goal_tolerance_m
+            if self._within(pose, tolerance):
                 self._aligning = g.yaw_rad is not None  # then turn to the goal's heading, if it has one
                 if not self._aligning:
-                    self._finish(GoalStatus.SUCCEEDED, "stalled within the stalled-goal tolerance")
+                    self._finish(GoalStatus.SUCCEEDED, STALLED)
                 return self._out(0.0, 0.0)
             return self._start_recovery(now_s, pose, "no progress")
         return self._out(result.linear_mps, result.angular_radps)
