@@ -1,3 +1,5 @@
+import math
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -201,3 +203,18 @@ def test_convolve_same_is_scipy_fftconvolve(h: int, w: int, r: int, seed: int) -
     yy, xx = np.mgrid[-r : r + 1, -r : r + 1]
     disc = (xx**2 + yy**2 <= r * r).astype(np.float32)
     np.testing.assert_array_equal(convolve_same(image, disc), signal.fftconvolve(image, disc, mode="same"))
+
+
+def test_a_blacklisted_goal_leaves_the_rest_of_its_frontier() -> None:
+    """A long frontier whose best cell is blacklisted still gives a goal: its best cell away from the blacklist."""
+    data = np.full((60, 100), F, np.int8)  # 5 m x 3 m known and free, an unknown strip along the east end
+    data[:, 80:] = U
+    grid = OccupancyGrid(data, 0.05, 0.0, 0.0)
+    cm = build_costmap(grid, 0.23, 0.8, 4.0)
+    first = make_strategy("gain").choose(Context(grid, cm, Pose2D(1.0, 1.5, 0.0), 0.0, np.random.default_rng(0), 3.5))
+    assert first is not None
+    bl = {first.xy: 60.0}
+    ctx = Context(grid, cm, Pose2D(1.0, 1.5, 0.0), 0.0, np.random.default_rng(0), 3.5, blacklist=bl)
+    second = make_strategy("gain").choose(ctx)
+    assert second is not None and math.hypot(second.xy[0] - first.xy[0], second.xy[1] - first.xy[1]) >= 0.6
+    assert second.xy[0] > 3.0  # still at the strip

@@ -41,9 +41,10 @@ def test_a_stall_far_from_the_goal_starts_a_recovery() -> None:
 
 
 def test_a_goal_can_carry_its_own_stalled_tolerance() -> None:
-    # a frontier goal 0.6 m off: reached with the explorer's 0.75 m, a recovery with the navigator's 0.3 m
-    loose = stall((2.6, 2.0), 12.0, tolerance=0.75)
+    # a frontier goal 0.6 m off: reached within the explorer's 0.75 m once one recovery has tried to get nearer
+    loose = stall((2.6, 2.0), 30.0, tolerance=0.75)
     assert loose.goal is not None and loose.goal.status is GoalStatus.SUCCEEDED
-    assert loose.stats.recovery_events == 0
-    strict = stall((2.6, 2.0), 12.0)
-    assert strict.goal is not None and strict.goal.status is GoalStatus.ACTIVE and strict.stats.recovery_events >= 1
+    assert loose.stats.recovery_events == 1
+    # with the navigator's 0.3 m alone the same stall goes on through the recoveries
+    strict = stall((2.6, 2.0), 30.0)
+    assert strict.goal is not None and strict.goal.status is GoalStatus.ACTIVE and strict.stats.recovery_events >= 2

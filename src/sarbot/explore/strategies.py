@@ -15,6 +15,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 import numpy.typing as npt
@@ -89,6 +90,16 @@ class Context:
         else:
             dist[dist >= bound_m] = np.inf
         return dist, bound_m
+
+    def blacklisted_many(
+        self, x_m: npt.NDArray[np.floating[Any]], y_m: npt.NDArray[np.floating[Any]], radius_m: float = 0.6
+    ) -> npt.NDArray[np.bool_]:
+        """Per point: within ``radius_m`` of a goal blacklisted now (vectorised :meth:`blacklisted`)."""
+        out = np.zeros(np.shape(x_m), dtype=bool)
+        for (bx, by), t in self.blacklist.items():
+            if t > self.now_s:
+                out |= np.hypot(x_m - bx, y_m - by) < radius_m
+        return out
 
     def blacklisted(self, xy: tuple[float, float], radius_m: float = 0.6) -> bool:
         return any(
@@ -292,12 +303,13 @@ class InformationGain(StrategyBase):
             y = grid.origin_y_m + (cells[:, 1] + 0.5) * res
             turn = np.abs(wrap_angles(np.arctan2(y - ctx.pose.y, x - ctx.pose.x) - ctx.pose.theta))
             score = g / (d + self.turn_cost_m_per_rad * turn + 0.5)
+            # cells near a blacklisted goal are left, not the whole cluster: a long frontier whose best cell the
+            # robot could not reach may still be seen from another of its cells
+            score = np.where(ctx.blacklisted_many(x, y), -np.inf, score)
             k = int(np.argmax(score))
-            if upper[k] < self.min_gain_m2:
+            if not np.isfinite(score[k]) or upper[k] < self.min_gain_m2:
                 continue
             xy = (float(x[k]), float(y[k]))
-            if ctx.blacklisted(xy):
-                continue
             if ctx.current is not None and math.hypot(xy[0] - ctx.current.xy[0], xy[1] - ctx.current.xy[1]) < 1.0:
                 current_score = max(current_score, float(score[k]))
             if best is None or score[k] > best.score:
