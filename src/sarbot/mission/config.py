@@ -104,7 +104,9 @@ class PerceptionConfig(_Model):
     max_range_m: Pos = 4.0
     min_views: Annotated[int, Field(ge=1)] = 2
     gate_m: Pos = 0.8
-    smoke_gate_m: Pos = 1.5  # smoke columns are wider than other hazards
+    # smoke columns are wider than other hazards: rays through a 2.4 m column's box centres meet up to its radius
+    # from the axis, on either side (1.5 m split the hall's columns into two tracks: false reports)
+    smoke_gate_m: Pos = 2.5
     fire_near_view_m: Pos = 3.0  # the inspector looks again at a fire seen whole only from farther than this
     inspect_partial: bool = True  # after exploration, look again at hazards seen only in part
     visual_sweep: bool = True  # then visit the object surfaces the camera never saw, nearest first

@@ -48,7 +48,7 @@ class PerceptionParams:
     edge_margin_px: int = 4  # blobs this close to the image border are cut by it (their centroid is biased)
     keep_cut_views: bool = True  # keep them as partial views: the track exists, and the mission looks again
     gate_m: float = 0.8
-    smoke_gate_m: float = 1.5
+    smoke_gate_m: float = 2.5
     min_views: int = 2
     min_width_fraction: float = 0.6  # of the object's expected width in pixels at the measured range
     fire_detector: str = "yolo"  # registry name: "yolo" (the shipped YOLOv8n model) or "hsv" (paper-mode fallback)
