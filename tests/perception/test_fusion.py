@@ -78,6 +78,17 @@ def test_smoke_has_a_wider_gate_than_solid_hazards() -> None:
     assert HazardTracker(gate_m=0.8).gate("smoke") == 0.8  # the same gate unless asked
 
 
+def test_the_default_smoke_gate_keeps_a_wide_column_one_track() -> None:
+    """The hall's 2.4 m columns: estimates from opposite sides 1.7 m apart are one smoke track with the
+    perception node's default gate (1.5 m made two, one of them a false report)."""
+    from sarbot.perception.node import PerceptionParams
+
+    t = HazardTracker(gate_m=0.8, min_views=1, smoke_gate_m=PerceptionParams().smoke_gate_m)
+    t.add(est("smoke", 0.0, 0.0))
+    t.add(est("smoke", 1.7, 0.0))
+    assert len(t.hazards()) == 1
+
+
 def test_bearing_sign_convention() -> None:
     # a pixel right of the centre lies at a smaller bearing than the heading (angles grow to the left)
     assert bearing(639.0, 640, 1.0, 0.0) < 0.0 < bearing(0.0, 640, 1.0, 0.0)
