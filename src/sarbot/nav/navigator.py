@@ -137,8 +137,8 @@ class Navigator:
         stalled_tolerance_m: float | None = None,
     ) -> GoalHandle:
         """Start a goal (cancelling a running one); with ``yaw_rad`` the robot also turns to that heading; with
-        ``stalled_tolerance_m`` a stall that close to the goal reaches it (a frontier goal needs the robot near
-        it, in LiDAR range, not on it)."""
+        ``stalled_tolerance_m`` a stall that close to the goal reaches it once a recovery has tried to get nearer
+        (a frontier goal needs the robot near it, in LiDAR range, not on it)."""
         if self.goal is not None and not self.goal.done:
             self._finish(GoalStatus.CANCELLED, "preempted by a new goal")
         self.goal = GoalHandle(
