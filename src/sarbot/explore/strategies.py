@@ -94,7 +94,7 @@ class Context:
     def blacklisted_many(
         self, x_m: npt.NDArray[np.floating[Any]], y_m: npt.NDArray[np.floating[Any]], radius_m: float = 0.6
     ) -> npt.NDArray[np.bool_]:
-        """Per point: within ``radius_m`` of a goal blacklisted now (vectorised :meth:`blacklisted`)."""
+        """Per point: within ``radius_m`` of a goal blacklisted now."""
         out = np.zeros(np.shape(x_m), dtype=bool)
         for (bx, by), t in self.blacklist.items():
             if t > self.now_s:
@@ -102,9 +102,7 @@ class Context:
         return out
 
     def blacklisted(self, xy: tuple[float, float], radius_m: float = 0.6) -> bool:
-        return any(
-            math.hypot(xy[0] - b[0], xy[1] - b[1]) < radius_m and t > self.now_s for b, t in self.blacklist.items()
-        )
+        return bool(self.blacklisted_many(np.array([xy[0]]), np.array([xy[1]]), radius_m)[0])
 
 
 class StrategyBase:

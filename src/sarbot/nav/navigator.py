@@ -214,9 +214,10 @@ class Navigator:
         elif now_s - t_ref > self.p.progress_window_s:
             # within the navigator's tolerance a stall reaches the goal; within a goal's own (looser) one only after
             # a recovery has tried to get nearer (it also turns the LiDAR and the camera: a new view)
-            loose = g.stalled_tolerance_m is not None and g.recoveries >= 1
-            tolerance = max(self.p.stalled_goal_tolerance_m, g.stalled_tolerance_m or 0.0) if loose else None
-            if self._within(pose, self.p.stalled_goal_tolerance_m) or (tolerance and self._within(pose, tolerance)):
+            tolerance = self.p.stalled_goal_tolerance_m
+            if g.stalled_tolerance_m is not None and g.recoveries >= 1:
+                tolerance = max(tolerance, g.stalled_tolerance_m)
+            if self._within(pose, tolerance):
                 self._aligning = g.yaw_rad is not None  # then turn to the goal's heading, if it has one
                 if not self._aligning:
                     self._finish(GoalStatus.SUCCEEDED, STALLED)
