@@ -50,3 +50,25 @@ def test_all_blocked_is_reported() -> None:
     path = np.stack([np.linspace(0, 2, 41), np.zeros(41)], axis=1)
     res = dwa_step(Pose2D(0, 0, 0), 0.0, 0.0, path, open_costmap(), ring * 0.9, p)
     assert not res.valid and res.linear_mps == 0.0 and res.angular_radps == 0.0
+
+
+def test_inside_the_inscribed_zone_it_backs_away_from_the_wall_never_towards_it() -> None:
+    # every cost in the zone is 253: the clearance field, not the costs, must say which way is out
+    p = DwaParams()
+    data = np.zeros((100, 100), dtype=np.int8)
+    data[56, :] = 100  # a wall along y = 0.3 m
+    cm = build_costmap(OccupancyGrid(data, 0.05, -2.5, -2.5), 0.23, 0.8, 4.0)
+    path = np.stack([np.linspace(0, 2, 41), np.full(41, 0.2)], axis=1)  # the path hugs the wall
+
+    def clearance(poses: np.ndarray) -> np.ndarray:  # of the footprint centre, (K, 3) poses
+        off = p.footprint_offset_m
+        return cm.clearance_at(poses[:, 0] + off * np.cos(poses[:, 2]), poses[:, 1] + off * np.sin(poses[:, 2]))
+
+    for theta in (0.0, 0.4, -0.4, 2.0):
+        pose = Pose2D(0.0, 0.2, theta)
+        here = float(clearance(np.array([[0.0, 0.2, theta]]))[0])
+        assert here < 0.23  # inside the zone
+        res = dwa_step(pose, 0.0, 0.0, path, cm, None, p)
+        assert res.valid
+        along = clearance(rollout(pose, np.array([res.linear_mps]), np.array([res.angular_radps]), 1.5, 0.1)[0])
+        assert along.min() >= here - 1e-6 and along[-1] > here

@@ -48,3 +48,47 @@ def test_a_goal_can_carry_its_own_stalled_tolerance() -> None:
     # with the navigator's 0.3 m alone the same stall goes on through the recoveries
     strict = stall((2.6, 2.0), 30.0)
     assert strict.goal is not None and strict.goal.status is GoalStatus.ACTIVE and strict.stats.recovery_events >= 2
+
+
+def two_routes() -> OccupancyGrid:
+    """A 6 m x 4 m room split by a wall at x = 3 m with two gaps: a short way at y = 1 m, a long one at y = 3.5 m."""
+    data = np.zeros((80, 120), dtype=np.int8)
+    data[:, 59:61] = 100
+    data[14:26, 59:61] = 0  # gap around y = 1 m
+    data[62:74, 59:61] = 0  # gap around y = 3.4 m
+    return OccupancyGrid(data, 0.05, 0.0, 0.0)
+
+
+def test_a_stall_closes_the_stretch_ahead_and_the_replan_takes_the_other_way() -> None:
+    grid = two_routes()
+    nav = Navigator(NavParams())
+    pose = Pose2D(2.6, 1.0, 0.0)  # just before the short way's gap, where the robot (say) cannot get through
+    nav.navigate_to((4.0, 1.0), 0.0, pose)
+    nav.update(0.0, pose, grid, None)
+    assert nav.path is not None and nav.path.points_xy[:, 1].max() < 1.5  # straight through the near gap
+    t = 0.0
+    while nav.stats.recovery_events == 0:
+        t += 0.1
+        nav.update(t, pose, grid, None)  # stalled
+    assert nav.stats.keep_outs == 1
+    while nav.recovering:
+        t += 0.1
+        nav.update(t, pose, grid, None)
+    nav.update(t + 0.1, pose, grid, None)  # the replan after the recovery
+    assert nav.path is not None and nav.path.points_xy[:, 1].max() > 3.0  # round by the far gap
+    # the stretch opens again after stall_keep_out_s
+    later = nav.p.stall_keep_out_s + t + 1.0
+    nav.navigate_to((4.0, 1.0), later, pose)
+    nav.update(later, pose, grid, None)
+    assert nav.path is not None and nav.path.points_xy[:, 1].max() < 1.5
+
+
+def test_keep_out_off() -> None:
+    grid = two_routes()
+    nav = Navigator(NavParams(stall_keep_out_m=0.0))
+    pose = Pose2D(2.6, 1.0, 0.0)
+    nav.navigate_to((4.0, 1.0), 0.0, pose)
+    for k in range(200):
+        nav.update(0.1 * k, pose, grid, None)
+    assert nav.stats.recovery_events >= 1 and nav.stats.keep_outs == 0
+    assert nav.path is None or nav.path.points_xy[:, 1].max() < 1.5

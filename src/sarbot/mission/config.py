@@ -53,6 +53,10 @@ class NavConfig(_Model):
     progress_window_s: Pos = 10.0
     max_recoveries: Annotated[int, Field(ge=0)] = 4
     goal_timeout_s: Pos = 180.0
+    # after a stall the next stretch of its path is closed to the planner for a while, so that the robot looks for
+    # another way instead of driving back into the spot it could not get through (length 0: off)
+    stall_keep_out_m: Annotated[float, Field(ge=0)] = 0.5
+    stall_keep_out_s: Pos = 300.0
     dwa: DwaConfig = Field(default_factory=DwaConfig)
 
     @field_validator("planner", "controller")
@@ -204,6 +208,8 @@ def nav_params(cfg: MissionConfig) -> NavParams:
         progress_window_s=n.progress_window_s,
         max_recoveries=n.max_recoveries,
         goal_timeout_s=n.goal_timeout_s,
+        stall_keep_out_m=n.stall_keep_out_m,
+        stall_keep_out_s=n.stall_keep_out_s,
         dwa=dwa,
     )
 

@@ -102,6 +102,7 @@ def run_mission(
         "goals_failed": st.goals_failed,
         "goals_cancelled": st.goals_cancelled,
         "recovery_events": st.recovery_events,
+        "keep_outs": st.keep_outs,  # stretches of path closed to the planner after a stall
         "collisions": gt.collisions,
         "mean_goal_distance_m": round(st.mean_goal_distance_m, 3),
         # of the goals that ran to an end (a goal the explorer replaces by a better one is cancelled, not failed)

@@ -32,7 +32,14 @@ def inflate(
     """Cost per cell from an obstacle mask (Nav2's inflation formula)."""
     if not obstacles.any():
         return np.zeros(obstacles.shape, dtype=np.uint8)
-    d = distance_to(obstacles) * resolution_m
+    return inflate_distance(distance_to(obstacles) * resolution_m, inscribed_radius_m, inflation_radius_m, cost_scaling)
+
+
+def inflate_distance(
+    d: npt.NDArray[np.float64], inscribed_radius_m: float, inflation_radius_m: float, cost_scaling: float
+) -> CostArray:
+    """Cost per cell from each cell's distance (m) to the nearest obstacle cell (0 on obstacles)."""
+    obstacles = d <= 0.0
     cost = np.zeros(obstacles.shape, dtype=np.float64)
     ring = (d > inscribed_radius_m) & (d <= inflation_radius_m)
     cost[ring] = MAX_NON_OBSTACLE * np.exp(-cost_scaling * (d[ring] - inscribed_radius_m))
@@ -50,6 +57,9 @@ class Costmap:
     resolution_m: float
     origin_x_m: float
     origin_y_m: float
+    # distance (m) from each cell to the nearest obstacle cell (inf without one): inside the inscribed zone every
+    # cost is 253, so this is the gradient that tells the robot the way out of it
+    clearance_m: npt.NDArray[np.float32]
 
     @property
     def shape(self) -> tuple[int, int]:
@@ -72,6 +82,15 @@ class Costmap:
         out[ok] = self.costs[j[ok], i[ok]]
         return out
 
+    def clearance_at(self, x: npt.ArrayLike, y: npt.ArrayLike) -> npt.NDArray[np.float64]:
+        """Distance (m) from the cells of world points to the nearest obstacle cell (0 beyond the grid)."""
+        i, j = self.world_to_cell(x, y)
+        h, w = self.shape
+        ok = (i >= 0) & (i < w) & (j >= 0) & (j < h)
+        out = np.zeros(np.shape(i), dtype=np.float64)
+        out[ok] = self.clearance_m[j[ok], i[ok]]
+        return out
+
 
 def build_costmap(
     grid: OccupancyGrid,
@@ -90,5 +109,6 @@ def build_costmap(
         obstacles[j[ok], i[ok]] = True
     if unknown_is_lethal:
         obstacles = obstacles | (grid.data == UNKNOWN)
-    costs = inflate(obstacles, grid.resolution_m, inscribed_radius_m, inflation_radius_m, cost_scaling)
-    return Costmap(costs, grid.resolution_m, grid.origin_x_m, grid.origin_y_m)
+    d = distance_to(obstacles) * grid.resolution_m
+    costs = inflate_distance(d, inscribed_radius_m, inflation_radius_m, cost_scaling)
+    return Costmap(costs, grid.resolution_m, grid.origin_x_m, grid.origin_y_m, d.astype(np.float32))

@@ -10,13 +10,14 @@ point, obstacle cost along it, and speed.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
 
 from sarbot.core.transforms import Pose2D, wrap_angles
-from sarbot.nav.costmap import INSCRIBED, MAX_NON_OBSTACLE, Costmap
+from sarbot.nav.costmap import INSCRIBED, LETHAL, MAX_NON_OBSTACLE, Costmap
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -103,6 +104,8 @@ def dwa_step(
     cost = costmap.cost_at(cx, cy).astype(np.float64)
     valid = np.all(cost < INSCRIBED, axis=1)
     scan_pen = np.zeros(len(V))
+    near: FloatArray | None = None  # scan points within reach
+    dmin: FloatArray | None = None  # (S, K) distance of each rollout's footprint centres to them
     if scan_xy is not None and len(scan_xy):
         near = scan_xy[np.hypot(scan_xy[:, 0] - pose.x, scan_xy[:, 1] - pose.y) < p.horizon_s * p.max_linear_mps + 0.6]
         if len(near):
@@ -128,19 +131,49 @@ def dwa_step(
         - p.w_speed * V
     )
     if not valid.any():
-        here = float(
-            costmap.cost_at(
-                pose.x + p.footprint_offset_m * np.cos(pose.theta), pose.y + p.footprint_offset_m * np.sin(pose.theta)
-            )
-        )
-        if here >= INSCRIBED:
-            # already inside the inscribed zone (pushed, or the map changed): take the rollout that gets out
-            # fastest, provided it never gets closer to an obstacle than the robot is now
-            escape = np.all(cost <= here, axis=1)
-            if escape.any():
-                k = int(np.argmin(np.where(escape, cost[:, -1] + 0.01 * goal_d, np.inf)))
-                return DwaResult(float(V[k]), float(W[k]), True, traj[k, :, :2])
+        escape = _escape(pose, cx, cy, cost, near, dmin, goal_d, costmap, p)
+        if escape is not None:
+            return DwaResult(float(V[escape]), float(W[escape]), True, traj[escape, :, :2])
         return DwaResult(0.0, 0.0, False, traj[0, :, :2])
     score[~valid] = np.inf
     k = int(np.argmin(score))
     return DwaResult(float(V[k]), float(W[k]), True, traj[k, :, :2])
+
+
+def _escape(
+    pose: Pose2D,
+    cx: FloatArray,
+    cy: FloatArray,
+    cost: FloatArray,
+    near_xy: FloatArray | None,
+    near_d: FloatArray | None,
+    goal_d: FloatArray,
+    costmap: Costmap,
+    p: DwaParams,
+) -> int | None:
+    """The rollout that gets a robot out of the inscribed zone (pushed there, or the map changed), or None.
+
+    Inside the zone every cost is 253, so the costs cannot say which way is out: the clearance (distance of the
+    footprint centre to the nearest obstacle cell or scan point) does. A rollout qualifies if its clearance never
+    drops below the robot's present one; of those that end outside the zone the one nearest the look-ahead point
+    wins, else the one that ends with the most clearance, if that is more than the present one. None where the
+    robot is not inside the zone (it is blocked: the navigator recovers) or no rollout gets it out.
+    """
+    fx = np.array([pose.x + p.footprint_offset_m * math.cos(pose.theta)])
+    fy = np.array([pose.y + p.footprint_offset_m * math.sin(pose.theta)])
+    clear, here = costmap.clearance_at(cx, cy), float(costmap.clearance_at(fx, fy)[0])
+    inside = float(costmap.cost_at(fx, fy)[0]) >= INSCRIBED
+    if near_xy is not None and near_d is not None:
+        clear = np.minimum(clear, near_d)
+        here_scan = float(np.sqrt(((near_xy - [fx[0], fy[0]]) ** 2).sum(axis=1).min()))
+        inside |= here_scan <= p.footprint_radius_m
+        here = min(here, here_scan)
+    if not inside:
+        return None
+    ok = np.all(clear >= here - 1e-6, axis=1) & np.all(cost < LETHAL, axis=1)
+    out = ok & (cost[:, -1] < INSCRIBED) & (clear[:, -1] > p.footprint_radius_m)
+    if out.any():
+        return int(np.argmin(np.where(out, goal_d, np.inf)))
+    end = np.where(ok, clear[:, -1], -np.inf)
+    k = int(np.argmax(end))
+    return k if end[k] > here + 1e-6 else None

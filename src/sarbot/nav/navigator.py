@@ -80,6 +80,10 @@ class NavParams:
     backup_speed_mps: float = 0.08
     wait_s: float = 1.0
     goal_timeout_s: float = 180.0
+    # a stall closes the next stretch of its path to the planner for a while, so that the replan (and later goals)
+    # look for another way instead of driving back into the spot the controller could not get through (0: off)
+    stall_keep_out_m: float = 0.5
+    stall_keep_out_s: float = 300.0
     dwa: DwaParams = field(default_factory=DwaParams)
 
 
@@ -92,6 +96,7 @@ class NavStats:
     recovery_events: int = 0
     goal_distance_sum_m: float = 0.0
     plans: int = 0
+    keep_outs: int = 0  # stretches of path closed to the planner after a stall
     failures: dict[str, int] = field(default_factory=dict)
 
     @property
@@ -126,6 +131,7 @@ class Navigator:
         self._scan_xy: FloatArray | None = None
         self._aligning = False
         self._controller = make_controller(self.p.controller)
+        self._keep_out: list[tuple[float, FloatArray]] = []  # (until_s, world points closed to the planner)
 
     # --- goals ----------------------------------------------------------------------------------------------
     def navigate_to(
@@ -222,6 +228,7 @@ class Navigator:
                 if not self._aligning:
                     self._finish(GoalStatus.SUCCEEDED, STALLED)
                 return self._out(0.0, 0.0)
+            self._close_stretch_ahead(now_s, pose)
             return self._start_recovery(now_s, pose, "no progress")
         return self._out(result.linear_mps, result.angular_radps)
 
@@ -248,12 +255,43 @@ class Navigator:
                 self.p.cost_weight,
                 self.p.goal_snap_m,
                 max_cost=self.p.plan_max_cost,
+                keep_out=self._keep_out_mask(now_s),
             )
         except PlanningError as exc:
             self.path = None
             self._plan_error = str(exc)
             return False
         return True
+
+    def _close_stretch_ahead(self, now_s: float, pose: Pose2D) -> None:
+        """Close the path's next ``stall_keep_out_m`` (from 0.15 m ahead of the robot, so that the robot's own
+        cell stays open) to the planner for ``stall_keep_out_s``."""
+        if self.path is None or self.p.stall_keep_out_m <= 0.0:
+            return
+        pts = self.path.points_xy
+        k = int(np.argmin(np.hypot(pts[:, 0] - pose.x, pts[:, 1] - pose.y)))
+        ahead = pts[k:]
+        along = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(ahead, axis=0).T))]) if len(ahead) else ahead
+        stretch = ahead[(along >= 0.15) & (along <= 0.15 + self.p.stall_keep_out_m)]
+        if len(stretch):
+            self._keep_out.append((now_s + self.p.stall_keep_out_s, stretch))
+            self.stats.keep_outs += 1
+
+    def _keep_out_mask(self, now_s: float) -> npt.NDArray[np.bool_] | None:
+        """The cells of the stretches still closed (dilated by one cell: the path may not slip past diagonally)."""
+        self._keep_out = [(t, pts) for t, pts in self._keep_out if t > now_s]
+        if not self._keep_out or self.costmap is None:
+            return None
+        pts = np.concatenate([p for _, p in self._keep_out])
+        i, j = self.costmap.world_to_cell(pts[:, 0], pts[:, 1])
+        h, w = self.costmap.shape
+        mask = np.zeros((h, w), dtype=bool)
+        for dj in (-1, 0, 1):
+            for di in (-1, 0, 1):
+                jj, ii = j + dj, i + di
+                ok = (jj >= 0) & (jj < h) & (ii >= 0) & (ii < w)
+                mask[jj[ok], ii[ok]] = True
+        return mask
 
     def _within(self, pose: Pose2D, tolerance_m: float) -> bool:
         """Whether the robot is within ``tolerance_m`` of the goal, or of the path's (snapped) goal."""

@@ -141,11 +141,15 @@ def plan(
     goal_tolerance_m: float = 0.5,
     start_tolerance_m: float = 0.3,
     max_cost: int = int(INSCRIBED),
+    keep_out: npt.NDArray[np.bool_] | None = None,
 ) -> Path:
-    """A path from start to goal (snapped), or :class:`PlanningError` saying why there is none."""
+    """A path from start to goal (snapped), or :class:`PlanningError` saying why there is none. Cells of
+    ``keep_out`` (the costmap's shape) are closed to the path, as obstacles are, but not to the controller."""
     if planner not in _PLANNERS:
         raise PlanningError(f"unknown planner {planner!r}; known: {', '.join(planner_names())}")
     cost = traversal_cost(costmap, cost_weight, max_cost)
+    if keep_out is not None:
+        cost[keep_out] = np.inf
     h, w = cost.shape
     si, sj = (int(v) for v in costmap.world_to_cell(*start_xy))
     gi, gj = (int(v) for v in costmap.world_to_cell(*goal_xy))
