@@ -119,6 +119,44 @@ def test_smoke_is_placed_where_its_bearing_rays_cross() -> None:
     assert len(tr.tracks) == 1
 
 
+def smoke_ray(target: tuple[float, float], ox: float, oy: float) -> Estimate:
+    d = (np.asarray(target) - [ox, oy]) / np.linalg.norm(np.asarray(target) - [ox, oy])
+    p = np.array([ox, oy]) + 2.0 * d  # provisional point at a nominal 2 m
+    return Estimate("smoke", float(p[0]), float(p[1]), 2.0, 0.0, "bearing", (ox, oy))
+
+
+def test_smoke_whose_rays_pass_by_a_fire_is_placed_at_the_fire_once() -> None:
+    # a wide column around a fire in a corner: box-centre rays pass 0.1-0.6 m from the fire's centre, and the
+    # column gave two tracks (a narrow gate here); with the rule: one smoke report, at the fire
+    def tracker(source_gate: float) -> HazardTracker:
+        tr = HazardTracker(gate_m=0.8, min_views=2, smoke_gate_m=0.3, smoke_source_gate_m=source_gate)
+        tr.add(Estimate("fire", 8.47, -5.52, 2.0, 0.0, "depth"))
+        tr.add(Estimate("fire", 8.52, -5.49, 2.0, 0.0, "depth"))
+        tr.add(smoke_ray((8.5, -5.1), 5.0, -5.0))
+        tr.add(smoke_ray((8.6, -5.0), 8.0, -3.0))  # crosses the first: one track, triangulated near (8.5, -5.1)
+        tr.add(smoke_ray((8.3, -5.95), 5.0, -5.8))  # passes 0.8 m from it: a second track
+        tr.add(smoke_ray((8.3, -6.0), 5.0, -5.85))  # nearly parallel to the last: unobservable
+        assert len([t for t in tr.tracks if t.kind == "smoke"]) == 2
+        return tr
+
+    smoke = [h for h in tracker(1.0).hazards() if h.kind == "smoke"]
+    (f,) = [h for h in tracker(1.0).hazards() if h.kind == "fire"]
+    assert len(smoke) == 1 and smoke[0].views == 4 and (smoke[0].x_m, smoke[0].y_m) == (f.x_m, f.y_m)
+    # without the rule the first track is placed where its rays cross, and the second has no position yet
+    (off,) = [h for h in tracker(0.0).hazards() if h.kind == "smoke"]
+    assert off.views == 2 and 0.05 < math.hypot(off.x_m - f.x_m, off.y_m - f.y_m) < 0.5
+
+
+def test_smoke_far_from_every_fire_is_placed_by_its_rays() -> None:
+    tr = HazardTracker(gate_m=0.8, min_views=2, smoke_source_gate_m=1.0)
+    tr.add(Estimate("fire", -3.0, 0.0, 2.0, 0.0, "depth"))
+    tr.add(Estimate("fire", -3.0, 0.0, 2.0, 0.0, "depth"))
+    tr.add(smoke_ray((4.0, 2.0), 0.0, 0.0))  # the rays pass 3 m (behind the first origin) and 7 m from the fire
+    tr.add(smoke_ray((4.0, 2.0), 4.0, -2.0))
+    (s,) = [h for h in tr.hazards() if h.kind == "smoke"]
+    assert math.hypot(s.x_m - 4.0, s.y_m - 2.0) < 1e-6
+
+
 def test_tracks_of_one_object_merge_once_they_meet() -> None:
     t = HazardTracker(gate_m=0.8, min_views=2, robust=False)
     t.add(est("fire", 0.0, 0.0))
@@ -182,3 +220,14 @@ def test_reanchor_moves_views_with_their_keyframe_and_merges_tracks() -> None:
     assert len(t2.tracks) == 2
     t2.reanchor(lambda a: Pose2D.identity().compose(a.offset))
     assert len(t2.tracks) == 1 and t2.tracks[0].xs == pytest.approx([1.0, 1.0])
+
+
+def test_rays_distance_matches_the_single_ray_function() -> None:
+    from sarbot.perception.fusion import rays_distance
+    from sarbot.perception.triangulate import ray_distance
+
+    rng = np.random.default_rng(3)
+    for _ in range(20):
+        o, a, p = rng.normal(size=2), rng.uniform(-math.pi, math.pi), rng.normal(size=2) * 3
+        d = np.array([math.cos(a), math.sin(a)])
+        assert rays_distance(p, np.array([[*o, *d]]))[0] == pytest.approx(ray_distance(p, o, d))

@@ -216,6 +216,7 @@ class InformationGain(StrategyBase):
     # Ray-cast gain (unknown space behind walls does not count) gave steadier paths (63 m, 75 % at 116 s over 3
     # seeds) but lower final coverage here (0.985-1.0 against 0.998-1.0 for the disc count, 5 seeds): off for now.
     ray_cast_gain = False
+    ray_cast_disc_weight = 0.05  # with the ray-cast gain: the share of the disc count added to what rays see
 
     # Path costs are searched in a window of these half-sizes around the robot first, and over the whole map only
     # when the window cannot prove its best goal (most searches end in the first window: a full-map search was
@@ -293,10 +294,10 @@ class InformationGain(StrategyBase):
             if self.ray_cast_gain:
                 # the disc count preselects; rays cast over the map then measure what a sensor there could see.
                 # Rays are sparse far out: a small pocket between two rays still counts a little (5 % of the
-                # disc count), so that the last bits of a room are visited rather than declared unseeable
+                # disc count by default), so that the last bits of a room are visited rather than declared unseeable
                 keep = np.argsort(-upper / (d + 0.5), kind="stable")[: self.candidates_per_cluster]
                 cells, d, upper = cells[keep], d[keep], upper[keep]
-                g = visible_unknown_m2(grid.data, cells, r, res) + 0.05 * upper
+                g = visible_unknown_m2(grid.data, cells, r, res) + self.ray_cast_disc_weight * upper
             x = grid.origin_x_m + (cells[:, 0] + 0.5) * res
             y = grid.origin_y_m + (cells[:, 1] + 0.5) * res
             turn = np.abs(wrap_angles(np.arctan2(y - ctx.pose.y, x - ctx.pose.x) - ctx.pose.theta))

@@ -87,6 +87,7 @@ class ExploreConfig(_Model):
     gain_range_fraction: Annotated[float, Field(gt=0, le=2)] = 0.8
     gain_min_m2: Annotated[float, Field(ge=0)] = 1.0  # frontiers with less unknown area in range are left
     gain_ray_cast: bool = False  # score the unknown area rays could see from a goal, not all of it within range
+    gain_ray_cast_disc_weight: Annotated[float, Field(ge=0)] = 0.05  # ray-cast gain + this share of the disc count
 
 
 class YoloConfig(_Model):
@@ -111,6 +112,9 @@ class PerceptionConfig(_Model):
     # smoke columns are wider than other hazards: rays through a 2.4 m column's box centres meet up to its radius
     # from the axis, on either side (1.5 m split the hall's columns into two tracks: false reports)
     smoke_gate_m: Pos = 2.5
+    # smoke rises from its source: a smoke track whose rays pass (median) this close to a reported fire is placed
+    # at that fire, one report per fire (0: off, smoke placed where its rays cross)
+    smoke_source_gate_m: Annotated[float, Field(ge=0)] = 1.0
     fire_near_view_m: Pos = 3.0  # the inspector looks again at a fire seen whole only from farther than this
     inspect_partial: bool = True  # after exploration, look again at hazards seen only in part
     visual_sweep: bool = True  # then visit the object surfaces the camera never saw, nearest first
@@ -229,6 +233,7 @@ def explorer_params(cfg: MissionConfig, strategy: str) -> ExplorerParams:
             "range_fraction": e.gain_range_fraction,
             "min_gain_m2": e.gain_min_m2,
             "ray_cast_gain": e.gain_ray_cast,
+            "ray_cast_disc_weight": e.gain_ray_cast_disc_weight,
         },
     )
 
@@ -246,6 +251,7 @@ def perception_params(cfg: MissionConfig) -> PerceptionParams:
         max_range_m=p.max_range_m,
         gate_m=p.gate_m,
         smoke_gate_m=p.smoke_gate_m,
+        smoke_source_gate_m=p.smoke_source_gate_m,
         min_views=p.min_views,
         fire_detector=p.fire_detector,
         yolo_model=p.yolo.model,

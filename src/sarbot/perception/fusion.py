@@ -133,6 +133,13 @@ class Track:
         return float(np.mean(xs)), float(np.mean(ys))
 
 
+def rays_distance(point: np.ndarray, rays: np.ndarray) -> np.ndarray:
+    """Distance from a point to each ray of ``rays`` (N x 4: origin, unit direction), as :func:`ray_distance`."""
+    v = point[None, :] - rays[:, :2]
+    t = np.maximum((v * rays[:, 2:]).sum(axis=1), 0.0)
+    return np.asarray(np.hypot(*(v - t[:, None] * rays[:, 2:]).T))
+
+
 def rays_cross(first: Ray, origin: np.ndarray, direction: np.ndarray, max_range_m: float = 12.0) -> bool:
     """Do two viewing rays meet in front of both cameras within ``max_range_m`` (or coincide: the same view)?"""
     o1, d1 = np.array(first[:2]), np.array(first[2:])
@@ -153,8 +160,12 @@ class HazardTracker:
         min_views: int = 2,
         robust: bool = True,
         smoke_gate_m: float | None = None,
+        smoke_source_gate_m: float = 0.0,
     ) -> None:
         self.gate_m, self.min_views, self.robust = gate_m, min_views, robust
+        # a smoke track whose rays pass (median) this close to a reported fire is that fire's smoke: it is placed at
+        # the fire, its source (0: off; smoke is then placed by its rays alone)
+        self.smoke_source_gate_m = smoke_source_gate_m
         # a smoke column is wider than the gate (office: 2 m across): rays through its box centres meet up to a
         # radius from its axis, and one column gave two tracks 1.6 m apart (a false report)
         self.smoke_gate_m = gate_m if smoke_gate_m is None else smoke_gate_m
@@ -231,12 +242,44 @@ class HazardTracker:
     def hazards(self) -> list[Hazard]:
         out = []
         for t in self.tracks:
-            if len(t.xs) >= self.min_views:
-                x, y = self.position(t)
+            if len(t.xs) >= self.min_views and t.kind != "smoke":
                 if t.cut and all(t.cut):
                     continue  # seen only cut by the image border (a biased centroid): the mission looks again
-                if t.rays and t.triangulated() is None:
-                    continue  # bearing-only and not yet observable: no position to report
-                cov = np.cov(np.stack([t.xs, t.ys])) if len(t.xs) > 1 else np.full((2, 2), np.nan)
-                out.append(Hazard(t.kind, x, y, len(t.xs), np.asarray(cov, dtype=np.float64)))  # type: ignore[arg-type]
+                out.append(self._hazard(t, *self.position(t)))
+        return out + self._smoke(out)
+
+    def _hazard(self, t: Track, x: float, y: float) -> Hazard:
+        cov = np.cov(np.stack([t.xs, t.ys])) if len(t.xs) > 1 else np.full((2, 2), np.nan)
+        return Hazard(t.kind, x, y, len(t.xs), np.asarray(cov, dtype=np.float64))  # type: ignore[arg-type]
+
+    def _smoke(self, reported: list[Hazard]) -> list[Hazard]:
+        """Smoke hazards: a track that is some fire's smoke (its rays pass close to the fire: smoke rises from its
+        source) at that fire, one per fire however many tracks the column gave; the others where their rays
+        cross, once that is observable."""
+        fires = [h for h in reported if h.kind == "fire"]
+        at_fire: dict[int, list[Track]] = {}
+        out = []
+        for t in self.tracks:
+            if t.kind != "smoke" or len(t.xs) < self.min_views:
+                continue
+            k = self._source(t, fires)
+            if k is not None:
+                at_fire.setdefault(k, []).append(t)
+            elif not (t.rays and t.triangulated() is None):  # bearing-only and not yet observable: no position
+                out.append(self._hazard(t, *self.position(t)))
+        for k, tracks in sorted(at_fire.items()):
+            merged = Track("smoke")
+            for t in tracks:
+                merged.xs += t.xs
+                merged.ys += t.ys
+            out.append(self._hazard(merged, fires[k].x_m, fires[k].y_m))
         return out
+
+    def _source(self, t: Track, fires: list[Hazard]) -> int | None:
+        """The index of the fire that smoke track ``t``'s rays pass closest to (median), if within the gate."""
+        if self.smoke_source_gate_m <= 0.0 or not fires or not t.rays:
+            return None
+        r = np.asarray(t.rays)
+        med = [float(np.median(rays_distance(np.array([f.x_m, f.y_m]), r))) for f in fires]
+        k = int(np.argmin(med))
+        return k if med[k] <= self.smoke_source_gate_m else None

@@ -49,6 +49,7 @@ class PerceptionParams:
     keep_cut_views: bool = True  # keep them as partial views: the track exists, and the mission looks again
     gate_m: float = 0.8
     smoke_gate_m: float = 2.5
+    smoke_source_gate_m: float = 1.0  # smoke whose rays pass this close to a reported fire is placed at that fire
     min_views: int = 2
     min_width_fraction: float = 0.6  # of the object's expected width in pixels at the measured range
     fire_detector: str = "yolo"  # registry name: "yolo" (the shipped YOLOv8n model) or "hsv" (paper-mode fallback)
@@ -95,7 +96,12 @@ class PerceptionNode:
         self.base_T_cam = base_T_cam
         self.base_T_scan = base_T_scan
         self._measured_fire_size = params.fire_size_from_width and params.fire_detector != "hsv"
-        self.tracker = HazardTracker(params.gate_m, params.min_views, smoke_gate_m=params.smoke_gate_m)
+        self.tracker = HazardTracker(
+            params.gate_m,
+            params.min_views,
+            smoke_gate_m=params.smoke_gate_m,
+            smoke_source_gate_m=params.smoke_source_gate_m,
+        )
         self.frames = 0
         self.detections: dict[str, int] = {"fire": 0, "victim": 0, "smoke": 0}
 
