@@ -32,6 +32,7 @@ class ExplorerState:
     goals: list[Goal] = field(default_factory=list)
     empty_searches: int = 0
     done_reason: str | None = None
+    done_s: float | None = None  # sim time when exploration finished
 
 
 class Explorer:
@@ -98,6 +99,7 @@ class Explorer:
             if self.state.empty_searches >= self.p.empty_searches_to_stop:
                 bl = any(t > now_s for t in self.blacklist.values())
                 self.state.done_reason = "all_blacklisted" if bl and self._frontiers_left(grid) else "no_frontiers"
+                self.state.done_s = now_s
             return None
         self.state.empty_searches = 0
         if self.current is not None and not idle and goal.xy == self.current.xy:

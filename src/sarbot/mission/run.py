@@ -137,7 +137,13 @@ def run_mission(
             "fire_detector": mission.cfg.perception.fire_detector,
         },
         "startup": startup_summary(log),
-        "exploration": {"goals": len(mission.explorer.state.goals), "blacklisted": len(mission.explorer.blacklist)},
+        "exploration": {
+            "goals": len(mission.explorer.state.goals),
+            "blacklisted": len(mission.explorer.blacklist),
+            # the exploration's end (sim s); the inspection of partly seen hazards and the visual sweep follow
+            "done_s": mission.explorer.state.done_s,
+            "inspections": mission.inspector.inspected,
+        },
     }
     grid = mission.grid if mission.grid is not None else mission.slam.map(fresh=True)
     report = write_outputs(
