@@ -139,3 +139,27 @@ def test_a_range_from_behind_a_round_object_is_told_by_its_width() -> None:
     assert beam_passed_round_object(x0, x1, w, hfov, 3.0, 0.3)  # the wall behind it
     # cut by the image border (half of it seen): narrower, never taken for a missed beam
     assert not beam_passed_round_object(w / 2, x1, w, hfov, 1.5, 0.3)
+
+
+def test_an_edge_bordered_by_a_nearer_surface_is_an_occluders() -> None:
+    from sarbot.perception.localize import occluded_edge
+
+    def scene(right_m: float, floor: bool = True) -> np.ndarray:
+        z = np.full((480, 640), 6.0, dtype=np.float32)  # the far wall
+        if floor:
+            z[260:, :] = np.linspace(3.0, 0.5, 220, dtype=np.float32)[:, None]  # the floor, nearer downwards
+        z[60:300, 250:400] = 3.0  # the object, its front at 3 m
+        z[40:300, 400:500] = right_m  # what stands to its right
+        return z
+
+    det = Detection("fire", (250, 60, 400, 300), (325.0, 180.0), 0.9, 36000.0)
+    assert occluded_edge(scene(2.0), None, det)  # a pillar 1 m in front hides its right part
+    assert not occluded_edge(scene(6.0), None, det)  # background behind: its own edge
+    assert not occluded_edge(scene(3.1), None, det)  # a neighbour beside it, not in front
+    assert not occluded_edge(scene(np.inf), None, det)  # nothing (no return)
+    # the floor in front of the object, below the image's middle, never counts
+    floor_only = Detection("fire", (250, 60, 400, 470), (325.0, 260.0), 0.9, 36000.0)
+    assert not occluded_edge(scene(6.0), None, floor_only)
+    # an object entirely below the middle rows: no rows to test, no verdict
+    low = Detection("victim", (250, 300, 400, 470), (325.0, 380.0), 0.9, 20000.0)
+    assert not occluded_edge(scene(2.0), None, low)

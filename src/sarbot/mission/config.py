@@ -115,6 +115,9 @@ class PerceptionConfig(_Model):
     # smoke rises from its source: a smoke track whose rays pass (median) this close to a reported fire is placed
     # at that fire, one report per fire (0: off, smoke placed where its rays cross)
     smoke_source_gate_m: Annotated[float, Field(ge=0)] = 1.0
+    # a fire or victim box bordered by a surface this much nearer than the object's front is partly hidden by it
+    # (a partial view, which gives way to whole ones; 0: no test)
+    occlusion_gap_m: Annotated[float, Field(ge=0)] = 0.2
     fire_near_view_m: Pos = 3.0  # the inspector looks again at a fire seen whole only from farther than this
     inspect_partial: bool = True  # after exploration, look again at hazards seen only in part
     visual_sweep: bool = True  # then visit the object surfaces the camera never saw, nearest first
@@ -252,6 +255,7 @@ def perception_params(cfg: MissionConfig) -> PerceptionParams:
         gate_m=p.gate_m,
         smoke_gate_m=p.smoke_gate_m,
         smoke_source_gate_m=p.smoke_source_gate_m,
+        occlusion_gap_m=p.occlusion_gap_m,
         min_views=p.min_views,
         fire_detector=p.fire_detector,
         yolo_model=p.yolo.model,

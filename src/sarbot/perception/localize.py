@@ -183,6 +183,35 @@ def fit_circle_centre(
     return c
 
 
+def occluded_edge(
+    depth_m: npt.NDArray[np.float32],
+    mask: npt.NDArray[np.bool_] | None,
+    det: Detection,
+    gap_m: float = 0.2,
+    strip_px: int = 10,
+    min_fraction: float = 0.25,
+) -> bool:
+    """Does a nearer surface border the detection's box on its left or right? Then that edge is where something
+    in front hides the object, not the object's own edge: the box, its centre and its width are of a part only
+    (the hall's fire behind a pillar looked whole at 3-4 m and came out 25-30 cm off). Tested in strips
+    ``strip_px`` wide just outside each edge, in the rows above the image's middle (a level camera sees no floor
+    there, and the floor in front of an object is nearer than it): occluded when at least ``min_fraction`` of a
+    strip lies ``gap_m`` nearer than the object's front (its depth's 10th percentile)."""
+    front = depth_range(depth_m, mask, det)
+    if front is None:
+        return False
+    h, w = depth_m.shape
+    x0, y0, x1, y1 = det.box_px
+    rows = slice(max(0, y0), min(y1, h // 2))
+    if rows.start >= rows.stop:
+        return False
+    for a, b in ((x0 - 2 - strip_px, x0 - 2), (x1 + 2, x1 + 2 + strip_px)):
+        strip = depth_m[rows, max(0, a) : min(w, b)]
+        if strip.size and float(np.mean(strip < front - gap_m)) >= min_fraction:
+            return True
+    return False
+
+
 def beam_passed_round_object(
     x0_px: float,
     x1_px: float,

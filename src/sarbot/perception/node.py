@@ -25,6 +25,7 @@ from sarbot.perception.localize import (
     localize,
     localize_lidar,
     localize_reference,
+    occluded_edge,
     plan_range,
     surface_columns,
     visible_width,
@@ -49,7 +50,10 @@ class PerceptionParams:
     keep_cut_views: bool = True  # keep them as partial views: the track exists, and the mission looks again
     gate_m: float = 0.8
     smoke_gate_m: float = 2.5
-    smoke_source_gate_m: float = 1.0  # smoke whose rays pass this close to a reported fire is placed at that fire
+    smoke_source_gate_m: float = 1.0
+    # a box edge bordered by a surface this much nearer than the object is an occluder's edge: a partial view
+    # (0: no test)
+    occlusion_gap_m: float = 0.2  # smoke whose rays pass this close to a reported fire is placed at that fire
     min_views: int = 2
     min_width_fraction: float = 0.6  # of the object's expected width in pixels at the measured range
     fire_detector: str = "yolo"  # registry name: "yolo" (the shipped YOLOv8n model) or "hsv" (paper-mode fallback)
@@ -155,7 +159,10 @@ class PerceptionNode:
                     est = self._place(det, image, depth, obj, pose, scan, radius)
                 if est is None or (kind != "smoke" and est.range_m > self.p.max_range_m):
                     continue
-                out.append((det, est, not cut and self._whole(det, image, est, radius), cut))
+                whole = not cut and self._whole(det, image, est, radius)
+                if whole and kind != "smoke" and depth is not None and est.source == "depth" and self.p.occlusion_gap_m:
+                    whole = not occluded_edge(depth.depth_m, obj, det, self.p.occlusion_gap_m)
+                out.append((det, est, whole, cut))
         return FrameResult(image.stamp_s, pose, out, anchor)
 
     def integrate(self, result: FrameResult) -> list[DetectionEvent]:
