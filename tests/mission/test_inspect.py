@@ -22,6 +22,20 @@ def test_viewpoint_is_free_reachable_and_at_distance() -> None:
     assert grid.data[int(j), int(i)] == 0 and cm.costs[int(j), int(i)] < 200
 
 
+def test_viewpoint_from_a_robot_stalled_in_the_inscribed_zone() -> None:
+    # exploration can end with the robot squeezed beside an object (its cell at cost 253): the sweep must still
+    # find the spots reachable from the open cells around it
+    data = np.zeros((120, 120), dtype=np.int8)
+    data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
+    data[50:70, 50:70] = 100
+    grid = OccupancyGrid(data, 0.05, 0.0, 0.0)
+    cm = build_costmap(grid, 0.23, 0.8, 4.0)
+    pose = Pose2D(0.2, 3.0, 0.0)  # 0.15 m from the west wall
+    i, j = grid.world_to_cell(pose.x, pose.y)
+    assert cm.costs[int(j), int(i)] >= 253
+    assert Inspector().viewpoint((3.0, 3.0), grid, cm, pose) is not None
+
+
 def test_only_partially_seen_tracks_are_pending_once() -> None:
     insp = Inspector()
     seen_whole = Track("victim", [1.0], [1.0], [True])
@@ -84,3 +98,19 @@ def test_viewpoint_looks_at_the_unseen_side() -> None:
     assert plain[0] < 3.0 < aimed[0]
     facing = Pose2D(aimed[0], aimed[1], math.atan2(3.0 - aimed[1], 3.0 - aimed[0]))
     assert cov.visible(facing, grid) & east[2]
+
+
+def test_viewpoint_sees_the_target_past_what_stands_near_it() -> None:
+    # a pillar between the target and the nearest spots: the chosen spot has a clear line to the target
+    from sarbot.mission.inspect import line_of_sight
+
+    data = np.zeros((120, 120), dtype=np.int8)
+    data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
+    data[56:64, 56:64] = 100  # the target box at (3, 3)
+    data[56:64, 76:80] = 100  # a pillar 1 m east of it
+    grid = OccupancyGrid(data, 0.05, 0.0, 0.0)
+    cm = build_costmap(grid, 0.23, 0.8, 4.0)
+    pose = Pose2D(5.5, 3.0, 0.0)  # east of the pillar: the nearest spots at 1.8 m look through it
+    vp = Inspector().viewpoint((3.0, 3.0), grid, cm, pose)
+    assert vp is not None and line_of_sight(grid, vp, (3.0, 3.0), 0.6)
+    assert not line_of_sight(grid, (4.8, 3.0), (3.0, 3.0), 0.6)  # the spot straight east is behind the pillar

@@ -24,7 +24,7 @@ from sarbot.core.messages import Twist
 from sarbot.core.transforms import Pose2D, wrap_angle
 from sarbot.nav.costmap import Costmap
 from sarbot.nav.navigator import Navigator
-from sarbot.nav.planner import reachable, traversal_cost
+from sarbot.nav.planner import reachable, snap_goal, traversal_cost
 from sarbot.perception.fusion import Track
 
 
@@ -111,6 +111,20 @@ class CameraCoverage:
         return out
 
 
+def line_of_sight(grid: OccupancyGrid, a: tuple[float, float], b: tuple[float, float], near_b_m: float) -> bool:
+    """No occupied map cell on the segment from ``a`` to ``b`` but within ``near_b_m`` of ``b`` (the target
+    object's own surface). Sampled at half the map's resolution."""
+    length = math.hypot(b[0] - a[0], b[1] - a[1])
+    t = np.arange(0.0, max(length - near_b_m, 0.0), 0.5 * grid.resolution_m)
+    if not len(t):
+        return True
+    x = a[0] + (b[0] - a[0]) * t / length
+    y = a[1] + (b[1] - a[1]) * t / length
+    i, j = grid.world_to_cell(x, y)
+    ok = grid.in_bounds(i, j)
+    return not bool(np.any(grid.data[j[ok], i[ok]] == OCCUPIED))
+
+
 @dataclass
 class Inspector:
     view_distance_m: float = 1.8
@@ -124,6 +138,7 @@ class Inspector:
     max_visits: int = 12
     max_viewpoint_cost: int = 128
     spot_radius_m: float = 0.4  # an unseen surface this close to one already visited is not visited again
+    object_radius_m: float = 0.6  # occupied cells this close to a target are its own surface, not in the way
     coverage: CameraCoverage | None = None
     finished: bool = False
     _target: tuple[float, float] | None = None
@@ -166,7 +181,12 @@ class Inspector:
         h, w = cost.shape
         if not (0 <= i < w and 0 <= j < h):
             return None
-        reach = reachable(cost, (j, i))
+        # a robot that ended the exploration stalled in a tight spot stands in the inscribed zone: flood from the
+        # nearest open cell, as the planner starts (else nothing is reachable and the sweep is skipped)
+        start = snap_goal(cost, (j, i), max(1, round(0.3 / costmap.resolution_m)))
+        if start is None:
+            return None
+        reach = reachable(cost, start)
         dist = self.view_distance_m if distance_m is None else distance_m
         spots: list[tuple[float, float, float, int]] = []  # x, y, distance from the robot, unseen cells in view
         for a in np.linspace(0.0, 2 * math.pi, 16, endpoint=False):
@@ -177,6 +197,8 @@ class Inspector:
                 continue
             if costmap.costs[cj, ci] >= self.max_viewpoint_cost:
                 continue
+            if not line_of_sight(grid, (x, y), target, self.object_radius_m):
+                continue  # something stands between (the hall's fire seen past a pillar: partial views only)
             n = 0
             if cells and self.coverage is not None:
                 facing = Pose2D(x, y, math.atan2(target[1] - y, target[0] - x))
