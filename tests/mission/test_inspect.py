@@ -114,3 +114,20 @@ def test_viewpoint_sees_the_target_past_what_stands_near_it() -> None:
     vp = Inspector().viewpoint((3.0, 3.0), grid, cm, pose)
     assert vp is not None and line_of_sight(grid, vp, (3.0, 3.0), 0.6)
     assert not line_of_sight(grid, (4.8, 3.0), (3.0, 3.0), 0.6)  # the spot straight east is behind the pillar
+
+
+def test_a_failed_visit_counts_and_does_not_turn_in_place() -> None:
+    from sarbot.nav.navigator import GoalStatus, Navigator
+
+    data = np.zeros((120, 120), dtype=np.int8)
+    data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
+    data[50:70, 50:70] = 100
+    grid = OccupancyGrid(data, 0.05, 0.0, 0.0)
+    cm = build_costmap(grid, 0.23, 0.8, 4.0)
+    nav, insp = Navigator(), Inspector()
+    track = Track("victim", [3.0], [3.0], [False], cut=[False])
+    pose = Pose2D(1.0, 1.0, 0.0)
+    assert insp.step(0.0, pose, [track], grid, lambda: cm, nav) is None and insp.active  # off to a viewpoint
+    nav._finish(GoalStatus.FAILED, "no progress: recoveries exhausted")
+    cmd = insp.step(1.0, pose, [track], grid, lambda: cm, nav)
+    assert insp.inspected == 1 and (cmd is None or cmd.angular_radps == 0.0)

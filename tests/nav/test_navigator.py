@@ -92,3 +92,20 @@ def test_keep_out_off() -> None:
         nav.update(0.1 * k, pose, grid, None)
     assert nav.stats.recovery_events >= 1 and nav.stats.keep_outs == 0
     assert nav.path is None or nav.path.points_xy[:, 1].max() < 1.5
+
+
+def test_a_closed_stretch_gives_way_when_it_is_the_only_way() -> None:
+    grid = two_routes()
+    nav = Navigator(NavParams())
+    pose = Pose2D(2.6, 1.0, 0.0)
+    nav.navigate_to((4.0, 1.0), 0.0, pose)
+    t = 0.0
+    while nav.stats.keep_outs == 0:
+        t += 0.1
+        nav.update(t, pose, grid, None)
+    only_near = grid.data.copy()
+    only_near[62:74, 59:61] = 100  # the far gap closes: the stretch before the near one is the only way
+    grid = OccupancyGrid(only_near, 0.05, 0.0, 0.0)
+    nav.navigate_to((4.0, 1.0), t, pose)
+    nav.update(t, pose, grid, None)
+    assert nav.path is not None and nav.path.points_xy[:, 1].max() < 1.5  # through the closed stretch after all

@@ -23,7 +23,7 @@ from sarbot.core.grid import FREE, OCCUPIED, OccupancyGrid
 from sarbot.core.messages import Twist
 from sarbot.core.transforms import Pose2D, wrap_angle
 from sarbot.nav.costmap import Costmap
-from sarbot.nav.navigator import Navigator
+from sarbot.nav.navigator import GoalStatus, Navigator
 from sarbot.nav.planner import reachable, snap_goal, traversal_cost
 from sarbot.perception.fusion import Track
 
@@ -225,7 +225,13 @@ class Inspector:
         if self._phase == "go":
             if nav.goal is None or not nav.goal.done:
                 return None
-            self._phase, self._until = "face", now + self.face_timeout_s
+            if nav.goal.status is GoalStatus.SUCCEEDED:
+                self._phase, self._until = "face", now + self.face_timeout_s
+            else:
+                # not there: no turning in place where the robot stopped (it may stand in a tight spot), and
+                # the visit counts, so that a target that cannot be reached does not hold the sweep up
+                self._phase = "idle"
+                self.inspected += 1
         if self._phase == "face":
             assert self._target is not None
             err = wrap_angle(math.atan2(self._target[1] - pose.y, self._target[0] - pose.x) - pose.theta)

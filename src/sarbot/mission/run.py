@@ -141,7 +141,7 @@ def run_mission(
             "goals": len(mission.explorer.state.goals),
             "blacklisted": len(mission.explorer.blacklist),
             # the exploration's end (sim s); the inspection of partly seen hazards and the visual sweep follow
-            "done_s": mission.explorer.state.done_s,
+            "done_s": None if mission.explorer.state.done_s is None else round(mission.explorer.state.done_s, 3),
             "inspections": mission.inspector.inspected,
         },
     }

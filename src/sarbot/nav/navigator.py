@@ -246,22 +246,26 @@ class Navigator:
         )
         self._last_plan_s = now_s
         self.stats.plans += 1
-        try:
-            self.path = plan(
-                self.costmap,
-                (pose.x, pose.y),
-                self.goal.goal_xy,
-                self.p.planner,
-                self.p.cost_weight,
-                self.p.goal_snap_m,
-                max_cost=self.p.plan_max_cost,
-                keep_out=self._keep_out_mask(now_s),
-            )
-        except PlanningError as exc:
-            self.path = None
-            self._plan_error = str(exc)
-            return False
-        return True
+        keep_out = self._keep_out_mask(now_s)
+        # the closed stretches are advice: where they leave no way (the robot stalled in a passage both ways, or
+        # the goal lies past the only one), the plan goes through them after all
+        for mask in (keep_out, None) if keep_out is not None else (None,):
+            try:
+                self.path = plan(
+                    self.costmap,
+                    (pose.x, pose.y),
+                    self.goal.goal_xy,
+                    self.p.planner,
+                    self.p.cost_weight,
+                    self.p.goal_snap_m,
+                    max_cost=self.p.plan_max_cost,
+                    keep_out=mask,
+                )
+                return True
+            except PlanningError as exc:
+                self.path = None
+                self._plan_error = str(exc)
+        return False
 
     def _close_stretch_ahead(self, now_s: float, pose: Pose2D) -> None:
         """Close the path's next ``stall_keep_out_m`` (from 0.15 m ahead of the robot, so that the robot's own
