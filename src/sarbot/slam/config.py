@@ -67,7 +67,9 @@ class SlamConfig(BaseModel):
     loop_chi2_gate: Pos = 7.81  # chi-square, 3 degrees of freedom, 95 %
     loop_drift_frac: Pos = 0.005  # expected drift between the ends of a loop, per metre of path
     loop_drift_rad_per_m: Pos = 0.003
-    loop_max_ambiguity: Annotated[float, Field(ge=0, le=1)] = 1.0  # second-best distinct pose / best (1: off)
+    # a closure whose match has a clearly different rival pose scoring this close to it is ambiguous (a look-alike
+    # place): rejected (1: off)
+    loop_max_ambiguity: Annotated[float, Field(ge=0, le=1)] = 0.95
     # a closure that would move the robot more than the direct limits is added only when the next closure attempt
     # (within a few keyframes) implies the same correction: a look-alike match along a bare wall slides from one
     # attempt to the next (1: off)
