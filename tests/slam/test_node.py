@@ -42,15 +42,19 @@ def test_a_closure_that_cannot_fix_position_is_not_added() -> None:
     gated = drive(SlamConfig())
     assert gated.rejected_closures >= 1
     assert gated.loop_closures == 0
-    # without the gate the same look-alike matches pass the score, chi-square and confirmation tests
-    ungated = drive(SlamConfig(loop_max_sigma_xy_m=100.0))
+    # without the gates the same look-alike matches pass the score, chi-square and confirmation tests
+    ungated = drive(SlamConfig(loop_max_sigma_xy_m=100.0, loop_max_ambiguity=1.0))
     assert ungated.loop_closures >= 1
+    # the ambiguity gate alone stops them too: each has a rival pose along the corridor that scores as well
+    assert drive(SlamConfig(loop_max_sigma_xy_m=100.0)).loop_closures == 0
 
 
 def test_rate_limited_rebuilds_end_in_the_same_fresh_map() -> None:
     """With map rebuilds deferred after loop closures, the map read with ``fresh=True`` is the full rebuild from
     the optimised keyframes: the same grid as with immediate rebuilds."""
-    base = SlamConfig(loop_max_sigma_xy_m=100.0)  # the corridor's look-alike closures: closures to rebuild for
+    base = SlamConfig(
+        loop_max_sigma_xy_m=100.0, loop_max_ambiguity=1.0
+    )  # the corridor's look-alike closures: closures to rebuild for
     eager = drive(base.model_copy(update={"map_rebuild_min_keyframes": 0}))
     lazy = drive(base.model_copy(update={"map_rebuild_min_keyframes": 1000}))
     assert eager.loop_closures >= 1 and lazy.loop_closures == eager.loop_closures
@@ -67,7 +71,7 @@ def test_rate_limited_rebuilds_end_in_the_same_fresh_map() -> None:
 def test_rebuilds_on_a_second_thread_end_in_the_same_fresh_map() -> None:
     """Rebuilt on a second thread, the map swaps in at the next read; the SLAM itself (its poses) does not
     depend on it, and the final map is the same grid as with rebuilds on the main thread."""
-    base = SlamConfig(loop_max_sigma_xy_m=100.0, map_rebuild_min_keyframes=2)
+    base = SlamConfig(loop_max_sigma_xy_m=100.0, loop_max_ambiguity=1.0, map_rebuild_min_keyframes=2)
     sync = drive(base.model_copy(update={"map_rebuild_async": False}), map_every=3)
     threaded = drive(base.model_copy(update={"map_rebuild_async": True}), map_every=3)
     assert threaded.rebuilds >= 2 and threaded.rebuilds == sync.rebuilds
