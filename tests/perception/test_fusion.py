@@ -223,8 +223,7 @@ def test_reanchor_moves_views_with_their_keyframe_and_merges_tracks() -> None:
 
 
 def test_rays_distance_matches_the_single_ray_function() -> None:
-    from sarbot.perception.fusion import rays_distance
-    from sarbot.perception.triangulate import ray_distance
+    from sarbot.perception.triangulate import ray_distance, rays_distance
 
     rng = np.random.default_rng(3)
     for _ in range(20):

@@ -5,7 +5,8 @@ Samples (v, omega) inside the admissible velocities and the window reachable wit
 acceleration limits, rolls each out for a horizon as a constant-twist arc, discards rollouts whose footprint
 circle meets the costmap's inscribed zone or a current scan point, and scores the rest on: distance of the
 rollout's end to a look-ahead point on the global path, its distance to the path, heading to the look-ahead
-point, obstacle cost along it, and speed.
+point, obstacle cost along it, and speed. A robot already inside the inscribed zone (where every cost is 253)
+follows the costmap's clearance field out of it, never towards the obstacle.
 """
 
 from __future__ import annotations

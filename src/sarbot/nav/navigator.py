@@ -4,7 +4,9 @@ and recovery behaviours (Nav2's behaviour tree "NavigateToPose with recovery", a
 States of a goal: active -> succeeded | failed(reason) | cancelled. While active, a failed plan or no progress
 (less than ``progress_m`` in ``progress_window_s``) starts the recovery sequence: clear the scan obstacles from
 the costmap and replan, spin in place, back up, wait; a goal whose recoveries are exhausted fails with a reason,
-so the robot never spins forever.
+so the robot never spins forever. A stall also closes the next stretch of its path to the planner for a while
+(advice: used only while another way exists), so that the robot does not drive back into a spot it could not
+get through.
 """
 
 from __future__ import annotations
@@ -275,7 +277,7 @@ class Navigator:
         pts = self.path.points_xy
         k = int(np.argmin(np.hypot(pts[:, 0] - pose.x, pts[:, 1] - pose.y)))
         ahead = pts[k:]
-        along = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(ahead, axis=0).T))]) if len(ahead) else ahead
+        along = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(ahead, axis=0).T))])
         stretch = ahead[(along >= 0.15) & (along <= 0.15 + self.p.stall_keep_out_m)]
         if len(stretch):
             self._keep_out.append((now_s + self.p.stall_keep_out_s, stretch))

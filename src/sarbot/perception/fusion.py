@@ -7,7 +7,8 @@ so a single spurious detection is not a report.
 
 Bearing-only estimates (smoke: the depth camera and the LiDAR see through it) carry their viewing ray; such a
 track is placed by the least-squares intersection of its rays (:mod:`sarbot.perception.triangulate`) once they
-are far enough apart, and a new ray joins the track it passes closest to.
+are far enough apart, and a new ray joins the track it passes closest to. Smoke rises from its source: a smoke
+track whose rays pass close to a reported fire is placed at that fire (one smoke report per fire).
 
 A view may carry the SLAM anchor of the pose it was placed from (:class:`sarbot.core.messages.PoseAnchor`).
 :meth:`HazardTracker.reanchor` re-places every such view on the pose graph's current keyframe poses: the pose a
@@ -26,7 +27,7 @@ import numpy as np
 from sarbot.core.messages import Hazard, PoseAnchor
 from sarbot.core.transforms import Pose2D
 from sarbot.perception.localize import Estimate
-from sarbot.perception.triangulate import intersect_rays, ray_distance
+from sarbot.perception.triangulate import intersect_rays, ray_distance, rays_distance
 
 Ray = tuple[float, float, float, float]  # origin x, y and unit direction x, y (m)
 
@@ -131,13 +132,6 @@ class Track:
         if robust and len(xs) >= 3:
             return float(np.median(xs)), float(np.median(ys))
         return float(np.mean(xs)), float(np.mean(ys))
-
-
-def rays_distance(point: np.ndarray, rays: np.ndarray) -> np.ndarray:
-    """Distance from a point to each ray of ``rays`` (N x 4: origin, unit direction), as :func:`ray_distance`."""
-    v = point[None, :] - rays[:, :2]
-    t = np.maximum((v * rays[:, 2:]).sum(axis=1), 0.0)
-    return np.asarray(np.hypot(*(v - t[:, None] * rays[:, 2:]).T))
 
 
 def rays_cross(first: Ray, origin: np.ndarray, direction: np.ndarray, max_range_m: float = 12.0) -> bool:
@@ -268,11 +262,8 @@ class HazardTracker:
             elif not (t.rays and t.triangulated() is None):  # bearing-only and not yet observable: no position
                 out.append(self._hazard(t, *self.position(t)))
         for k, tracks in sorted(at_fire.items()):
-            merged = Track("smoke")
-            for t in tracks:
-                merged.xs += t.xs
-                merged.ys += t.ys
-            out.append(self._hazard(merged, fires[k].x_m, fires[k].y_m))
+            f = fires[k]  # the smoke's place is the fire's, and so is its uncertainty
+            out.append(Hazard("smoke", f.x_m, f.y_m, sum(len(t.xs) for t in tracks), f.covariance))
         return out
 
     def _source(self, t: Track, fires: list[Hazard]) -> int | None:

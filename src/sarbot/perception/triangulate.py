@@ -4,7 +4,8 @@ For rays with origins o_i and unit directions d_i, the point p minimising the su
 distances sum_i |(I - d_i d_i^T)(p - o_i)|^2 solves A p = b with A = sum_i (I - d_i d_i^T) and
 b = sum_i (I - d_i d_i^T) o_i (Hartley & Zisserman's linear triangulation, in the plane). A's smaller eigenvalue
 measures how far apart the viewing directions are (0 for parallel rays): below ``min_spread`` the point is not
-observable and None is returned. Used for smoke, which a depth camera and the LiDAR see through.
+observable and None is returned. Used for smoke, which a depth camera and the LiDAR see through;
+:func:`rays_distance` tells how close rays pass to a point (a fire: the smoke's source).
 """
 
 from __future__ import annotations
@@ -44,3 +45,10 @@ def ray_distance(point: FloatArray, origin: FloatArray, direction: FloatArray) -
     v = np.asarray(point, dtype=np.float64) - np.asarray(origin, dtype=np.float64)
     t = float(v @ d)
     return float(np.linalg.norm(v - max(t, 0.0) * d))
+
+
+def rays_distance(point: np.ndarray, rays: np.ndarray) -> np.ndarray:
+    """Distances from a point to each ray of ``rays`` (N x 4: origin, unit direction), as :func:`ray_distance`."""
+    v = point[None, :] - rays[:, :2]
+    t = np.maximum((v * rays[:, 2:]).sum(axis=1), 0.0)
+    return np.asarray(np.hypot(*(v - t[:, None] * rays[:, 2:]).T))
