@@ -50,10 +50,10 @@ class PerceptionParams:
     keep_cut_views: bool = True  # keep them as partial views: the track exists, and the mission looks again
     gate_m: float = 0.8
     smoke_gate_m: float = 2.5
-    smoke_source_gate_m: float = 1.0
+    smoke_source_gate_m: float = 1.0  # smoke whose rays pass this close to a reported fire is placed at that fire
     # a box edge bordered by a surface this much nearer than the object is an occluder's edge: a partial view
     # (0: no test)
-    occlusion_gap_m: float = 0.2  # smoke whose rays pass this close to a reported fire is placed at that fire
+    occlusion_gap_m: float = 0.2
     min_views: int = 2
     min_width_fraction: float = 0.6  # of the object's expected width in pixels at the measured range
     fire_detector: str = "yolo"  # registry name: "yolo" (the shipped YOLOv8n model) or "hsv" (paper-mode fallback)
