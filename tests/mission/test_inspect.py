@@ -5,16 +5,21 @@ import numpy as np
 from sarbot.core.grid import OccupancyGrid
 from sarbot.core.transforms import Pose2D
 from sarbot.mission.inspect import Inspector
-from sarbot.nav.costmap import build_costmap
+from sarbot.nav.costmap import Costmap, build_costmap
 from sarbot.perception.fusion import Track
 
 
-def test_viewpoint_is_free_reachable_and_at_distance() -> None:
+def room_with_a_box() -> tuple[OccupancyGrid, Costmap]:
+    """A 6 m x 6 m walled room with a 1 m box in its middle, at (3, 3), and its costmap."""
     data = np.zeros((120, 120), dtype=np.int8)
     data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
-    data[50:70, 50:70] = 100  # the hazard's box
+    data[50:70, 50:70] = 100
     grid = OccupancyGrid(data, 0.05, 0.0, 0.0)
-    cm = build_costmap(grid, 0.23, 0.8, 4.0)
+    return grid, build_costmap(grid, 0.23, 0.8, 4.0)
+
+
+def test_viewpoint_is_free_reachable_and_at_distance() -> None:
+    grid, cm = room_with_a_box()  # the box is the hazard
     vp = Inspector().viewpoint((3.0, 3.0), grid, cm, Pose2D(1.0, 1.0, 0.0))
     assert vp is not None
     assert math.hypot(vp[0] - 3.0, vp[1] - 3.0) == 1.8 or abs(math.hypot(vp[0] - 3.0, vp[1] - 3.0) - 1.8) < 1e-9
@@ -25,11 +30,7 @@ def test_viewpoint_is_free_reachable_and_at_distance() -> None:
 def test_viewpoint_from_a_robot_stalled_in_the_inscribed_zone() -> None:
     # exploration can end with the robot squeezed beside an object (its cell at cost 253): the sweep must still
     # find the spots reachable from the open cells around it
-    data = np.zeros((120, 120), dtype=np.int8)
-    data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
-    data[50:70, 50:70] = 100
-    grid = OccupancyGrid(data, 0.05, 0.0, 0.0)
-    cm = build_costmap(grid, 0.23, 0.8, 4.0)
+    grid, cm = room_with_a_box()
     pose = Pose2D(0.2, 3.0, 0.0)  # 0.15 m from the west wall
     i, j = grid.world_to_cell(pose.x, pose.y)
     assert cm.costs[int(j), int(i)] >= 253
@@ -119,11 +120,7 @@ def test_viewpoint_sees_the_target_past_what_stands_near_it() -> None:
 def test_a_failed_visit_counts_and_does_not_turn_in_place() -> None:
     from sarbot.nav.navigator import GoalStatus, Navigator
 
-    data = np.zeros((120, 120), dtype=np.int8)
-    data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
-    data[50:70, 50:70] = 100
-    grid = OccupancyGrid(data, 0.05, 0.0, 0.0)
-    cm = build_costmap(grid, 0.23, 0.8, 4.0)
+    grid, cm = room_with_a_box()
     nav, insp = Navigator(), Inspector()
     track = Track("victim", [3.0], [3.0], [False], cut=[False])
     pose = Pose2D(1.0, 1.0, 0.0)
