@@ -27,7 +27,6 @@ from sarbot.core.registry import Registry
 from sarbot.core.transforms import Pose2D, wrap_angles
 from sarbot.explore.frontier import Cluster, find_frontiers, to_world, visible_unknown_m2
 from sarbot.nav.costmap import Costmap
-from sarbot.nav.planner import traversal_cost
 
 
 @dataclass(frozen=True, slots=True)
@@ -51,7 +50,9 @@ class Context:
     blacklist: dict[tuple[float, float], float] = field(default_factory=dict)
     current: Goal | None = None
     plan_max_cost: int = 220  # the navigator's planner keeps out of cells at or above this cost
+    path_stride: int = 2  # path lengths are searched on a lattice this many cells coarse
     _dist: npt.NDArray[np.float64] | None = None
+    _coarse: npt.NDArray[np.bool_] | None = None
 
     def path_cost(self) -> npt.NDArray[np.float64]:
         """Path length (m) from the robot to every cell over traversable space (inf where unreachable)."""
@@ -60,36 +61,59 @@ class Context:
         return self._dist
 
     def path_cost_within(self, radius_m: float) -> tuple[npt.NDArray[np.float64], float]:
-        """Exact path lengths (m) up to a bound, and that bound: the search runs in the square window of
-        half-size ``radius_m`` around the robot. Every path shorter than the distance R from the robot to the
-        window's nearest inner edge stays inside the window (each step costs at least its length), so lengths
-        below R are exact; cells at R or more, or outside, get inf, and their true length is known to be >= R.
-        R is inf when the window holds the whole map (then this is :meth:`path_cost`)."""
+        """Path lengths (m) up to a bound, and that bound: the search runs in the square window of half-size
+        ``radius_m`` around the robot. Every path shorter than the distance R from the robot to the window's
+        nearest inner edge stays inside the window (each step costs at least its length), so lengths below R are
+        what the whole-map search gives; cells at R or more, or outside, get inf, and their length is >= R.
+        R is inf when the window holds the whole map (then this is :meth:`path_cost`).
+
+        The search runs on a lattice ``path_stride`` cells coarse (0.1 m on the 0.05 m map: a quarter of the
+        cells, the largest single cost of a mission otherwise); a coarse cell is passable where any of its cells
+        is (a blocked stretch here is an inflated obstacle, several cells thick, so this opens no wall), and each
+        fine cell takes its coarse cell's length: goals are ranked, not driven to, so 0.1 m is plenty."""
         if self._dist is not None:
             return self._dist, math.inf
-        cost = traversal_cost(self.costmap, 0.0, max_cost=self.plan_max_cost)
+        s = max(1, int(self.path_stride))
+        passable = self._passable()
+        h, w = passable.shape
+        res = self.grid.resolution_m * s
         i, j = (int(v) for v in self.costmap.world_to_cell(self.pose.x, self.pose.y))
-        h, w = cost.shape
-        j, i = min(max(j, 0), h - 1), min(max(i, 0), w - 1)
-        n = h + w if math.isinf(radius_m) else max(1, int(radius_m / self.grid.resolution_m))
+        j, i = min(max(j // s, 0), h - 1), min(max(i // s, 0), w - 1)
+        n = h + w if math.isinf(radius_m) else max(1, int(radius_m / res))
         j0, j1, i0, i1 = max(0, j - n), min(h, j + n + 1), max(0, i - n), min(w, i + n + 1)
         inner = [
             k for k, edge in ((j - j0, j0 > 0), (j1 - 1 - j, j1 < h), (i - i0, i0 > 0), (i1 - 1 - i, i1 < w)) if edge
         ]
-        bound_m = min(inner) * self.grid.resolution_m if inner else math.inf
-        window = cost[j0:j1, i0:i1]
+        bound_m = min(inner) * res if inner else math.inf
+        window = np.where(passable[j0:j1, i0:i1], 1.0, np.inf)
         start = (j - j0, i - i0)
-        if not np.isfinite(window[start]):
-            window = window.copy()
-            window[start] = 1.0
+        window[start] = 1.0  # a robot standing in the inscribed zone still starts its paths here
         d, _ = MCP_Geometric(window, fully_connected=True).find_costs([start])
-        dist = np.full((h, w), np.inf)
-        dist[j0:j1, i0:i1] = np.asarray(d, dtype=np.float64) * self.grid.resolution_m
+        coarse = np.full((h, w), np.inf)
+        coarse[j0:j1, i0:i1] = np.asarray(d, dtype=np.float64) * res
+        if not math.isinf(bound_m):
+            coarse[coarse >= bound_m] = np.inf
+        fh, fw = self.costmap.shape
+        dist = np.repeat(np.repeat(coarse, s, axis=0), s, axis=1)[:fh, :fw]
+        dist[~self._fine_passable()] = np.inf
         if math.isinf(bound_m):
             self._dist = dist
-        else:
-            dist[dist >= bound_m] = np.inf
         return dist, bound_m
+
+    def _fine_passable(self) -> npt.NDArray[np.bool_]:
+        return np.asarray(self.costmap.costs < self.plan_max_cost)
+
+    def _passable(self) -> npt.NDArray[np.bool_]:
+        """The coarse lattice: a cell passable where any of its ``path_stride`` x ``path_stride`` cells is."""
+        if self._coarse is None:
+            s = max(1, int(self.path_stride))
+            fine = self._fine_passable()
+            fh, fw = fine.shape
+            h, w = -(-fh // s), -(-fw // s)
+            padded = np.zeros((h * s, w * s), dtype=bool)
+            padded[:fh, :fw] = fine
+            self._coarse = padded.reshape(h, s, w, s).any(axis=(1, 3))
+        return self._coarse
 
     def blacklisted_many(
         self, x_m: npt.NDArray[np.floating[Any]], y_m: npt.NDArray[np.floating[Any]], radius_m: float = 0.6
