@@ -103,3 +103,46 @@ def test_registry_rejects_duplicates() -> None:
     assert {"dijkstra", "astar"} <= set(planner_names())
     with pytest.raises(ValueError, match="already registered"):
         register_planner("dijkstra")(lambda c, s, g: [])
+
+
+def _path_cost(cost: np.ndarray, cells: list[tuple[int, int]]) -> float:
+    """MCP_Geometric's cost of a cell path: each step's length times the mean of its two cells' costs."""
+    c = np.asarray(cells)
+    steps = np.hypot(*np.diff(c, axis=0).T)
+    return float(np.sum(steps * 0.5 * (cost[c[:-1, 0], c[:-1, 1]] + cost[c[1:, 0], c[1:, 1]])))
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(0, 2**31 - 1))
+def test_windowed_dijkstra_finds_the_whole_maps_least_cost(seed: int) -> None:
+    """Oracle: the windowed search's path costs exactly what a search over the whole map finds (walls with gaps
+    or costly bands with cheap gaps far off, which a search confined to the first window would miss)."""
+    from skimage.graph import MCP_Geometric
+
+    from sarbot.nav.planner import dijkstra
+
+    rng = np.random.default_rng(seed)
+    h, w = (int(v) for v in rng.integers(20, 160, 2))
+    cost = 1.0 + 0.5 * rng.random((h, w))
+    for _ in range(int(rng.integers(1, 6))):
+        # a wall (or a costly band, passable at a price) with a cheap gap somewhere along it
+        band = np.inf if rng.random() < 0.5 else float(rng.uniform(100.0, 1000.0))
+        if rng.random() < 0.5:
+            j = int(rng.integers(h))
+            cost[j, :] = band
+            gap = int(rng.integers(w))
+            cost[j, gap : gap + 3] = 1.0
+        else:
+            i = int(rng.integers(w))
+            cost[:, i] = band
+            gap = int(rng.integers(h))
+            cost[gap : gap + 3, i] = 1.0
+    free = np.argwhere(np.isfinite(cost))
+    start, goal = (tuple(int(v) for v in free[int(rng.integers(len(free)))]) for _ in range(2))
+    acc, _ = MCP_Geometric(cost, fully_connected=True).find_costs([start], [goal])
+    cells = dijkstra(cost, start, goal)
+    if not np.isfinite(acc[goal]):
+        assert cells == []
+        return
+    assert cells[0] == start and cells[-1] == goal
+    assert _path_cost(cost, cells) == pytest.approx(float(acc[goal]), rel=1e-9, abs=1e-9)

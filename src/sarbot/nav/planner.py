@@ -3,7 +3,8 @@
 Edge cost: step length x (1 + weight x cost / 252), so that paths keep to the middle of passages (Nav2
 NavFn/Smac's cost-aware search). Cells at or above the inscribed cost are not traversable.
 - ``dijkstra``: the reference's planner, by scikit-image's minimum-cost-path search (``MCP_Geometric``, a
-  Dijkstra in Cython), stopped at the goal.
+  Dijkstra in Cython), stopped at the goal, in a window around start and goal that widens until it proves the
+  path the least-cost one of the whole map.
 - ``astar``: A* (Hart, Nilsson, Raphael 1968) with the octile-distance heuristic, in Python (heapq); slower per
   expanded cell, expands fewer.
 A goal in an obstacle or unknown space snaps to the nearest traversable cell within a tolerance; a goal that
@@ -60,11 +61,51 @@ def traversal_cost(costmap: Costmap, cost_weight: float, max_cost: int = int(INS
 
 @register_planner("dijkstra")
 def dijkstra(cost: npt.NDArray[np.float64], start: Cell, goal: Cell) -> list[Cell]:
-    mcp = MCP_Geometric(cost, fully_connected=True)
-    acc, _ = mcp.find_costs([start], [goal])
-    if not np.isfinite(acc[goal]):
-        return []
-    return [(int(j), int(i)) for j, i in mcp.traceback(goal)]
+    """The least-cost path, searched in a window around start and goal first (widened until it proves itself).
+
+    A path that leaves the window passes a cell p just outside it and costs at least |s - p| + |p - g| (each step
+    costs at least its length: cost multipliers are >= 1), so a path found inside that costs no more than the
+    smallest such sum over the cells around the window is the whole map's least cost; else the window doubles.
+    Most paths are proven in the first window: the search (and its set-up, in proportion to the area) is spared
+    the rest of the map."""
+    h, w = cost.shape
+    (sj, si), (gj, gi) = start, goal
+    margin = max(10, max(abs(sj - gj), abs(si - gi)) // 4)
+    while True:
+        j0, j1 = max(0, min(sj, gj) - margin), min(h, max(sj, gj) + margin + 1)
+        i0, i1 = max(0, min(si, gi) - margin), min(w, max(si, gi) + margin + 1)
+        whole = j0 == 0 and i0 == 0 and j1 == h and i1 == w
+        mcp = MCP_Geometric(cost[j0:j1, i0:i1], fully_connected=True)
+        acc, _ = mcp.find_costs([(sj - j0, si - i0)], [(gj - j0, gi - i0)])
+        found = float(acc[gj - j0, gi - i0])
+        if whole or (math.isfinite(found) and found <= _detour_bound(start, goal, (j0, j1, i0, i1), (h, w))):
+            if not math.isfinite(found):
+                return []
+            return [(int(j) + j0, int(i) + i0) for j, i in mcp.traceback((gj - j0, gi - i0))]
+        margin *= 2
+
+
+def _detour_bound(start: Cell, goal: Cell, window: tuple[int, int, int, int], shape: tuple[int, int]) -> float:
+    """The least |s - p| + |p - g| (cells) over the cells p just outside the window (inf where none is)."""
+    j0, j1, i0, i1 = window
+    h, w = shape
+    rings = []
+    cols = np.arange(max(0, i0 - 1), min(w, i1 + 1))
+    rows = np.arange(max(0, j0 - 1), min(h, j1 + 1))
+    if j0 > 0:
+        rings.append(np.stack([np.full(len(cols), j0 - 1), cols], axis=1))
+    if j1 < h:
+        rings.append(np.stack([np.full(len(cols), j1), cols], axis=1))
+    if i0 > 0:
+        rings.append(np.stack([rows, np.full(len(rows), i0 - 1)], axis=1))
+    if i1 < w:
+        rings.append(np.stack([rows, np.full(len(rows), i1)], axis=1))
+    if not rings:
+        return math.inf
+    p = np.concatenate(rings).astype(np.float64)
+    return float(
+        np.min(np.hypot(p[:, 0] - start[0], p[:, 1] - start[1]) + np.hypot(p[:, 0] - goal[0], p[:, 1] - goal[1]))
+    )
 
 
 _NEIGHBOURS = [(-1, -1), (-1, 0), (-1, 1), (0, -1), (0, 1), (1, -1), (1, 0), (1, 1)]
