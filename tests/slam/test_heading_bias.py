@@ -4,13 +4,14 @@ bias in a room and coasting on the corrected odometry where the scans have no re
 import math
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from sarbot.core.messages import Odometry
 from sarbot.core.transforms import Pose2D, wrap_angle
 from sarbot.slam.config import SlamConfig
-from sarbot.slam.heading_bias import heading_bias_radps
+from sarbot.slam.heading_bias import heading_bias_radps, heading_bias_sd_radps
 from sarbot.slam.node import SlamNode
 
 from .conftest import room, scan_at
@@ -31,6 +32,19 @@ def test_prior_keeps_a_short_span_near_zero() -> None:
     r = -1e-3 * t  # 1 mrad/s seen over 2 s: not told from the noise of 5 mrad residuals
     assert abs(heading_bias_radps(t, r, 0.005, 1e-4)) < 1e-5
     assert heading_bias_radps([1.0], [0.3], 0.005, 1e-4) == 0.0
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(2, 300), st.floats(1.0, 600.0), st.floats(1e-4, 1e-1), st.floats(1e-6, 1e-2))
+def test_bias_sd_shrinks_from_the_prior_with_the_span(n: int, span: float, noise: float, prior: float) -> None:
+    t = np.linspace(0.0, span, n)
+    sd = heading_bias_sd_radps(t, noise, prior)
+    assert 0.0 < sd <= prior
+    # the least-squares SD (no prior) bounds it from above as well
+    assert sd <= noise / math.sqrt(float(np.sum((t - t.mean()) ** 2)))
+    # twice the span, twice the keyframes: a smaller SD
+    assert heading_bias_sd_radps(np.linspace(0.0, 2 * span, 2 * n), noise, prior) < sd
+    assert heading_bias_sd_radps([3.0], noise, prior) == prior
 
 
 def ellipse(k: int, n: int) -> Pose2D:
@@ -67,3 +81,24 @@ def test_node_learns_the_bias_and_coasts_on_corrected_odometry() -> None:
     # 30 s of coasting: 0.9 degrees of drift without the estimate
     assert err_off > math.radians(0.6)
     assert err_on < 0.4 * err_off
+
+
+def test_residuals_off_the_line_widen_the_estimates_sd() -> None:
+    """A heading step (a mismatch) in the residuals leaves the line, and the SD then follows their scatter rather
+    than the assumed noise: the gyro model trusts such an estimate less."""
+    from sarbot.slam.heading_bias import HeadingBiasEstimator
+
+    def estimator(step_rad: float) -> HeadingBiasEstimator:
+        est = HeadingBiasEstimator(0.002, math.radians(0.01))
+        t = np.linspace(0.0, 100.0, 120)
+        slam_heading = np.where(t > 50.0, step_rad, 0.0)  # odometry heading 0 throughout
+        for k, s in enumerate(t):
+            est.add(k, float(s), 0.0, anchored=True)
+        est.update(slam_heading)
+        return est
+
+    clean, stepped = estimator(0.0), estimator(0.02)
+    assert clean.bias_sd_radps == pytest.approx(
+        heading_bias_sd_radps(np.linspace(0.0, 100.0, 120), 0.002, math.radians(0.01))
+    )
+    assert stepped.bias_sd_radps > 2.0 * clean.bias_sd_radps

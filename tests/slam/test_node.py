@@ -3,6 +3,7 @@
 import math
 
 import numpy as np
+import pytest
 
 from sarbot.core.messages import Odometry
 from sarbot.core.transforms import Pose2D
@@ -71,7 +72,14 @@ def test_rate_limited_rebuilds_end_in_the_same_fresh_map() -> None:
 def test_rebuilds_on_a_second_thread_end_in_the_same_fresh_map() -> None:
     """Rebuilt on a second thread, the map swaps in at the next read; the SLAM itself (its poses) does not
     depend on it, and the final map is the same grid as with rebuilds on the main thread."""
-    base = SlamConfig(loop_max_sigma_xy_m=100.0, loop_max_ambiguity=1.0, map_rebuild_min_keyframes=2)
+    # loose wheel odometry (5 % of the distance): the look-alike closures come far enough apart for two rebuilds
+    base = SlamConfig(
+        loop_max_sigma_xy_m=100.0,
+        loop_max_ambiguity=1.0,
+        map_rebuild_min_keyframes=2,
+        odom_trans_frac=0.05,
+        odom_sigma_floor_xy_m=0.005,
+    )
     sync = drive(base.model_copy(update={"map_rebuild_async": False}), map_every=3)
     threaded = drive(base.model_copy(update={"map_rebuild_async": True}), map_every=3)
     assert threaded.rebuilds >= 2 and threaded.rebuilds == sync.rebuilds
@@ -81,3 +89,68 @@ def test_rebuilds_on_a_second_thread_end_in_the_same_fresh_map() -> None:
     assert during.data.shape[0] > 0
     final, reference = threaded.map(fresh=True), sync.map(fresh=True)
     assert np.array_equal(final.data, reference.data)
+
+
+def _along_a_bare_wall(config: SlamConfig, seed: int) -> tuple[float, float]:
+    """20 m beside one bare wall (1 m away; 2 cm range noise) on exact odometry: the final position error (m)
+    and the largest heading error (rad). The scans fix the distance to the wall and the heading only up to the
+    matcher's noise, which walks from keyframe to keyframe unless the odometry holds it."""
+    from sarbot.core.transforms import wrap_angle
+
+    shapes = [Shape2D("wall", "s", "box", 10.0, -1.0, 1.0, hx=12.0, hy=0.05)]
+    rng = np.random.default_rng(seed)
+    path = [Pose2D(0.05 * k, 0.0, 0.0) for k in range(401)]
+    slam = SlamNode(config, start=path[0])
+    worst = 0.0
+    for t, p in enumerate(path):
+        slam.process(scan_at(p, shapes, rng, stamp=0.2 * t, noise=0.02), Odometry(0.2 * t, p, 0.0, 0.0))
+        worst = max(worst, abs(wrap_angle(slam.pose.theta - p.theta)))
+    assert slam.matches > 50  # the wall is matched throughout
+    return slam.pose.distance_to(path[-1]), worst
+
+
+def test_a_gyro_heading_trusted_as_far_as_its_bias_is_known_holds_the_matcher_on_a_bare_wall() -> None:
+    """Measured (seeds 1-3): the gyro model with a calibrated gyro (bias prior 0.001 deg/s) ends 0.1-0.2 cm off with
+    at most 0.02 degrees of heading error; the former wheel model (5 % of the distance) let the matcher slide 6.5-8.2
+    cm and turn 0.5-0.6 degrees."""
+    gyro = SlamConfig(heading_bias_prior_sd_dps=0.001)
+    loose = SlamConfig(gyro_bias_memory_s=0.0, odom_trans_frac=0.05, odom_rot_frac=0.05, odom_sigma_floor_xy_m=0.005)
+    for seed in (1, 2, 3):
+        pos, heading = _along_a_bare_wall(gyro, seed)
+        assert pos < 0.01 and heading < math.radians(0.1)
+        pos_loose, heading_loose = _along_a_bare_wall(loose, seed)
+        assert pos_loose > 0.03 and heading_loose > math.radians(0.3)
+
+
+def test_the_gyro_models_heading_sd_follows_the_bias_estimate() -> None:
+    """Before any keyframe the heading SD of a step is the prior's (bias SD x memory); the wheel model's grows with
+    the distance instead."""
+    step = Pose2D(0.2, 0.0, 0.0)
+    gyro = SlamNode(SlamConfig())
+    sd = math.sqrt(gyro._odometry_covariance(step)[2, 2])
+    cfg = gyro.config
+    assert sd == pytest.approx(cfg.gyro_sigma_floor_rad + math.radians(cfg.heading_bias_prior_sd_dps) * 30.0)
+    gyro.heading_bias.bias_sd_radps /= 10.0  # a bias known ten times better: a tighter heading
+    assert math.sqrt(gyro._odometry_covariance(step)[2, 2]) < 0.3 * sd
+    wheel = SlamNode(SlamConfig(gyro_bias_memory_s=0.0))
+    w = wheel.config
+    expected = w.odom_rot_per_m * 0.2 + w.odom_sigma_floor_theta_rad
+    assert math.sqrt(wheel._odometry_covariance(step)[2, 2]) == pytest.approx(expected)
+
+
+def test_a_match_edge_knows_the_heading_at_least_as_well_as_the_odometry() -> None:
+    """The match is the posterior given the odometry: its edge's heading variance is capped at the odometry's
+    (the match floor would otherwise make matched steps softer than unmatched ones), correlations kept."""
+    slam = SlamNode(SlamConfig())
+    step = Pose2D(0.2, 0.0, 0.05)
+    odom = slam._odometry_covariance(step)[2, 2]
+    loose = np.array([[4e-4, 1e-5, 2e-5], [1e-5, 3e-4, -1e-5], [2e-5, -1e-5, 100 * odom]])
+    capped = slam._no_looser_than(loose, step)
+    assert capped[2, 2] == pytest.approx(odom)
+    assert np.array_equal(capped[:2, :2], loose[:2, :2])
+    corr = loose[0, 2] / math.sqrt(loose[0, 0] * loose[2, 2])
+    assert capped[0, 2] / math.sqrt(capped[0, 0] * capped[2, 2]) == pytest.approx(corr)
+    assert np.all(np.linalg.eigvalsh(capped) > 0)
+    tight = loose.copy()
+    tight[2, 2] = 0.5 * odom
+    assert np.array_equal(slam._no_looser_than(tight, step), tight)

@@ -112,7 +112,7 @@ class Context:
             h, w = -(-fh // s), -(-fw // s)
             padded = np.zeros((h * s, w * s), dtype=bool)
             padded[:fh, :fw] = fine
-            self._coarse = padded.reshape(h, s, w, s).any(axis=(1, 3))
+            self._coarse = np.asarray(padded.reshape(h, s, w, s).any(axis=(1, 3)))
         return self._coarse
 
     def blacklisted_many(

@@ -184,6 +184,15 @@ def defaults_yaml() -> str:
     return yaml.safe_dump(MissionConfig().model_dump(mode="json"), sort_keys=False)
 
 
+def slam_config(cfg: MissionConfig) -> SlamConfig:
+    """The SLAM settings, with the odometry heading model of the robot's odometry: a robot whose heading comes from
+    its wheels (``sim.odometry.heading_source: wheels``) gets the wheel model unless the config sets
+    ``slam.gyro_bias_memory_s`` itself."""
+    if cfg.sim.odometry.heading_source == "wheels" and "gyro_bias_memory_s" not in cfg.slam.model_fields_set:
+        return cfg.slam.model_copy(update={"gyro_bias_memory_s": 0.0})
+    return cfg.slam
+
+
 def nav_params(cfg: MissionConfig) -> NavParams:
     n, d, r = cfg.nav, cfg.nav.dwa, cfg.sim.robot
     dwa = DwaParams(

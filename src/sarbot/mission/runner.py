@@ -23,7 +23,7 @@ from sarbot.core.messages import Image, LaserScan, Odometry, PoseAnchor, Twist
 from sarbot.core.transforms import Pose2D, pose2d_from_se3
 from sarbot.explore.explorer import Explorer
 from sarbot.mission.camera_gate import CameraGate
-from sarbot.mission.config import MissionConfig, explorer_params, nav_params, perception_params
+from sarbot.mission.config import MissionConfig, explorer_params, nav_params, perception_params, slam_config
 from sarbot.mission.inspect import CameraCoverage, Inspector
 from sarbot.mission.metrics import CoverageMeter
 from sarbot.nav.costmap import Costmap, build_costmap
@@ -76,7 +76,7 @@ class Mission:
         self.base_T_scan = pose2d_from_se3(self.robot.base_T_scan)
         self._ready("robot_state")
         self.start = Pose2D(*scenario.robot.start)
-        self.slam = SlamNode(self.cfg.slam, self.base_T_scan, self.start)
+        self.slam = SlamNode(slam_config(self.cfg), self.base_T_scan, self.start)
         self.nav = Navigator(nav_params(self.cfg))
         self.explorer = Explorer(explorer_params(self.cfg, strategy), np.random.default_rng(self.rng.integers(2**63)))
         self.meter = CoverageMeter(rasterize(scenario), self.start)  # metrics only

@@ -25,6 +25,12 @@ class SlamConfig(BaseModel):
     heading_bias_estimation: bool = True
     heading_bias_prior_sd_dps: Pos = 0.01
     heading_bias_noise_rad: Pos = 0.005
+    # > 0: the odometry's heading is a gyro's, trusted as far as its bias is known: the SD of a keyframe step's
+    # heading is odom_rot_frac |dtheta| + gyro_sigma_floor_rad + (SD of the bias estimate) x this memory, in place
+    # of the wheel model below (per metre); the matcher's own heading error then no longer walks freely along
+    # bare walls once the bias is known (0: the wheel model)
+    gyro_bias_memory_s: Annotated[float, Field(ge=0)] = 30.0
+    gyro_sigma_floor_rad: Pos = 0.0005
     # scan-to-local-map matching
     local_map_keyframes: Annotated[int, Field(ge=1)] = 15
     nearby_keyframes: Annotated[int, Field(ge=0)] = 20  # older keyframes within match range added to the local map
@@ -39,11 +45,13 @@ class SlamConfig(BaseModel):
     point_correlation: Annotated[float, Field(ge=1)] = 4.0  # beams per independent observation
     match_sigma_floor_xy_m: Pos = 0.01
     match_sigma_floor_theta_rad: Pos = 0.005
-    # odometry edge noise: sigma_xy = a_t d + floor, sigma_theta = a_r |dtheta| + a_rt d + floor
-    odom_trans_frac: Pos = 0.05
-    odom_rot_frac: Pos = 0.05
+    # odometry edge noise: sigma_xy = a_t d + floor, sigma_theta = a_r |dtheta| + a_rt d + floor (the wheel model;
+    # the gyro model above replaces the heading's). 2 % of the distance: a TurtleBot's wheel odometry on a firm
+    # floor (5 % made the matcher's slide along bare walls the warehouse's largest SLAM error)
+    odom_trans_frac: Pos = 0.02
+    odom_rot_frac: Pos = 0.01  # with the gyro model: the gyro's scale error
     odom_rot_per_m: Pos = 0.01
-    odom_sigma_floor_xy_m: Pos = 0.005
+    odom_sigma_floor_xy_m: Pos = 0.002
     odom_sigma_floor_theta_rad: Pos = 0.002
     # after a loop closure the map is rebuilt from the optimised keyframes: at the next map() (0), or once this
     # many keyframes have come since the last rebuild (new scans go into the old map meanwhile; saves rebuilds

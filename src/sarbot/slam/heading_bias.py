@@ -22,6 +22,15 @@ import numpy.typing as npt
 FloatArray = npt.NDArray[np.float64]
 
 
+def heading_bias_sd_radps(stamps_s: npt.ArrayLike, noise_sd_rad: float, prior_sd_radps: float) -> float:
+    """Posterior SD of b for the same regression (PRML eq. 3.54): the prior's SD with < 2 points."""
+    t = np.asarray(stamps_s, dtype=np.float64)
+    if t.size < 2:
+        return float(prior_sd_radps)
+    dt = t - t.mean()
+    return float(noise_sd_rad / np.sqrt(dt @ dt + (noise_sd_rad / prior_sd_radps) ** 2))
+
+
 def heading_bias_radps(
     stamps_s: npt.ArrayLike, residuals_rad: npt.ArrayLike, noise_sd_rad: float, prior_sd_radps: float
 ) -> float:
@@ -42,6 +51,7 @@ class HeadingBiasEstimator:
         self.noise_sd_rad = noise_sd_rad
         self.prior_sd_radps = prior_sd_radps
         self.bias_radps = 0.0
+        self.bias_sd_radps = prior_sd_radps  # posterior SD of the estimate
         self._stamps: list[float] = []
         self._odom_heading: list[float] = []  # unwrapped: the sum of the raw odometry heading increments
         self._anchored: list[int] = []  # keyframe indices whose heading a match (or the start) fixed
@@ -62,7 +72,11 @@ class HeadingBiasEstimator:
         theta = np.asarray(slam_heading_rad, dtype=np.float64)[idx]
         # the residual changes slowly from keyframe to keyframe: unwrap it as a sequence
         resid = np.unwrap(theta - np.asarray(self._odom_heading)[idx])
-        self.bias_radps = heading_bias_radps(
-            np.asarray(self._stamps)[idx], resid, self.noise_sd_rad, self.prior_sd_radps
-        )
+        stamps = np.asarray(self._stamps)[idx]
+        self.bias_radps = heading_bias_radps(stamps, resid, self.noise_sd_rad, self.prior_sd_radps)
+        # the SD trusts the line only as far as the residuals keep to it: their scatter about the fitted line, when
+        # larger than the assumed noise (a mismatch, a drift that is not a constant rate), widens it
+        fit = resid - resid.mean() + self.bias_radps * (stamps - stamps.mean())
+        scatter = float(np.sqrt(fit @ fit / max(1, fit.size - 2)))
+        self.bias_sd_radps = heading_bias_sd_radps(stamps, max(self.noise_sd_rad, scatter), self.prior_sd_radps)
         return self.bias_radps

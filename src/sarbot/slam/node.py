@@ -239,8 +239,23 @@ class SlamNode:
         cfg = self.config
         d = math.hypot(delta.x, delta.y)
         sxy = cfg.odom_trans_frac * d + cfg.odom_sigma_floor_xy_m
-        sth = cfg.odom_rot_frac * abs(delta.theta) + cfg.odom_rot_per_m * d + cfg.odom_sigma_floor_theta_rad
+        if cfg.gyro_bias_memory_s > 0 and cfg.heading_bias_estimation:
+            known = self.heading_bias.bias_sd_radps * cfg.gyro_bias_memory_s
+            sth = cfg.odom_rot_frac * abs(delta.theta) + cfg.gyro_sigma_floor_rad + known
+        else:
+            sth = cfg.odom_rot_frac * abs(delta.theta) + cfg.odom_rot_per_m * d + cfg.odom_sigma_floor_theta_rad
         return np.diag([sxy**2, sxy**2, sth**2])
+
+    def _no_looser_than(self, cov: FloatArray, delta: Pose2D) -> FloatArray:
+        """The match's edge covariance with its heading variance capped at the odometry's: the match is the
+        posterior given the odometry, so its heading knows at least what the odometry's does (the floor added to a
+        match would otherwise make matched stretches softer in heading than unmatched ones with a gyro's heading,
+        and loop corrections bend the map there)."""
+        odom = self._odometry_covariance(delta)[2, 2]
+        if cov[2, 2] <= odom:
+            return cov
+        scale = np.array([1.0, 1.0, math.sqrt(odom / cov[2, 2])])
+        return np.asarray(cov * np.outer(scale, scale), dtype=np.float64)
 
     def _match_covariance(self, cov: FloatArray, frame_theta: float) -> FloatArray:
         cfg = self.config
@@ -258,9 +273,8 @@ class SlamNode:
             prev = self.graph.pose(k - 1)
             if result is not None:
                 # the match is the posterior given odometry (its prior): one edge carries both
-                self.graph.add_edge(
-                    "scan_match", k - 1, k, prev.between(pose), self._match_covariance(result.covariance, prev.theta)
-                )
+                cov = self._match_covariance(result.covariance, prev.theta)
+                self.graph.add_edge("scan_match", k - 1, k, prev.between(pose), self._no_looser_than(cov, delta))
             else:
                 self.graph.add_edge("odometry", k - 1, k, delta, self._odometry_covariance(delta))
         # refresh only the local map's poses: older ones barely move without a loop closure
