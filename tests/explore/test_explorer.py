@@ -23,3 +23,35 @@ def test_failed_and_stalled_goals_are_blacklisted_reached_ones_not() -> None:
     reached = explorer_with_goal((1.0, 2.0))
     reached.goal_reached(10.0)
     assert reached.blacklist == {} and reached.current is None
+
+
+def test_a_goal_dropped_as_seen_and_chosen_again_is_not_sent_again() -> None:
+    """The running goal's surroundings are known (dropped), but the strategy, which counts unknown space farther
+    out, picks the same cell again: the explorer keeps the running goal instead of resending it each period,
+    which restarted the navigator every second (hall seed 4 stood still for 650 s). A different choice is sent."""
+    from sarbot.core.grid import OccupancyGrid
+    from sarbot.core.transforms import Pose2D
+    from sarbot.explore.strategies import StrategyBase
+    from sarbot.nav.costmap import build_costmap
+
+    grid = OccupancyGrid(np.zeros((40, 40), np.int8), 0.05, 0.0, 0.0)  # all known: every goal is "seen"
+    costmap = build_costmap(grid, 0.2, 0.8, 4.0)
+
+    class Same(StrategyBase):
+        xy = (1.0, 1.0)
+
+        def choose(self, ctx: object) -> Goal:
+            return Goal(self.xy, 1.0, "same")
+
+    ex = Explorer(ExplorerParams(), np.random.default_rng(0))
+    ex.strategy = Same()
+    pose = Pose2D(0.2, 0.2, 0.0)
+    first = ex.step(0.0, pose, grid, costmap, idle=True)
+    assert first is not None and first.xy == (1.0, 1.0)
+    for t in (1.0, 2.0, 3.0):
+        assert ex.step(t, pose, grid, costmap, idle=False) is None
+        assert ex.current is not None and ex.current.xy == (1.0, 1.0)
+    assert len(ex.state.goals) == 1
+    ex.strategy.xy = (1.5, 0.5)  # type: ignore[attr-defined]
+    other = ex.step(4.0, pose, grid, costmap, idle=False)
+    assert other is not None and other.xy == (1.5, 0.5)

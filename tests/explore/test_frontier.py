@@ -218,3 +218,21 @@ def test_a_blacklisted_goal_leaves_the_rest_of_its_frontier() -> None:
     second = make_strategy("gain").choose(ctx)
     assert second is not None and math.hypot(second.xy[0] - first.xy[0], second.xy[1] - first.xy[1]) >= 0.6
     assert second.xy[0] > 3.0  # still at the strip
+
+
+def test_path_cost_leaves_pockets_the_coarse_lattice_would_open() -> None:
+    """A free cell walled in by one ring of obstacle cells shares its 0.1 m lattice cell with the ring, and that
+    lattice cell touches open ones: the pocket still gets no path length (the planner could not enter it; a goal
+    there would be approached, reached, and chosen again forever)."""
+    from sarbot.nav.costmap import LETHAL, Costmap
+
+    grid = OccupancyGrid(np.zeros((40, 40), np.int8), 0.05, 0.0, 0.0)
+    costs = np.zeros((40, 40), np.uint8)
+    costs[10:13, 10:13] = LETHAL
+    costs[11, 11] = 0  # the pocket
+    cm = Costmap(costs, 0.05, 0.0, 0.0, np.ones((40, 40), np.float32))
+    ctx = Context(grid, cm, Pose2D(1.5, 1.5, 0.0), 0.0, np.random.default_rng(0), 3.5)
+    dist = ctx.path_cost()
+    assert np.isinf(dist[11, 11])
+    assert np.isfinite(dist[13, 13]) and np.isfinite(dist[5, 5])
+    assert dist[13, 13] == pytest.approx(math.hypot(30 - 13, 30 - 13) * 0.05, abs=0.15)  # lengths to 0.1 m

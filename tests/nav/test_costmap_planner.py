@@ -146,3 +146,22 @@ def test_windowed_dijkstra_finds_the_whole_maps_least_cost(seed: int) -> None:
         return
     assert cells[0] == start and cells[-1] == goal
     assert _path_cost(cost, cells) == pytest.approx(float(acc[goal]), rel=1e-9, abs=1e-9)
+
+
+@pytest.mark.parametrize("gap_at", [5, 60, 140])
+def test_windowed_dijkstra_takes_a_far_gap_over_a_costly_crossing(gap_at: int) -> None:
+    """Start and goal 6 cells apart across a costly band whose cheap gap may lie far outside the first window: the
+    detour through the gap (when it is cheaper) is found, as the whole-map search finds it."""
+    from skimage.graph import MCP_Geometric
+
+    from sarbot.nav.planner import dijkstra
+
+    cost = np.ones((160, 160))
+    cost[80, :] = 500.0
+    cost[80, gap_at : gap_at + 3] = 1.0
+    start, goal = (77, 20), (83, 20)
+    acc, _ = MCP_Geometric(cost, fully_connected=True).find_costs([start], [goal])
+    cells = dijkstra(cost, start, goal)
+    assert _path_cost(cost, cells) == pytest.approx(float(acc[goal]), rel=1e-9)
+    crossing = [c for c in cells if c[0] == 80]
+    assert crossing and (crossing[0][1] >= gap_at) == (float(acc[goal]) < 500.0)

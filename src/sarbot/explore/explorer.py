@@ -78,8 +78,9 @@ class Explorer:
         if not self.due(now_s, idle):
             return None
         self._last_s = now_s
+        dropped: Goal | None = None
         if not idle and self.current is not None and not self._still_useful(grid, self.current):
-            self.current = None  # its frontier has been seen: choose again now
+            dropped, self.current = self.current, None  # its frontier has been seen: choose again now
         ctx = Context(
             grid,
             costmap,
@@ -102,8 +103,13 @@ class Explorer:
                 self.state.done_s = now_s
             return None
         self.state.empty_searches = 0
-        if self.current is not None and not idle and goal.xy == self.current.xy:
-            return None  # keep the running goal
+        kept = self.current if self.current is not None else dropped
+        if kept is not None and not idle and goal.xy == kept.xy:
+            # keep the running goal; also when it was just dropped as seen and the search chose it again (the
+            # strategy's wider view still finds unknown space there): resending it would restart the navigator
+            # every period, and the robot would never get there (hall seed 4 stood 650 s this way)
+            self.current = kept
+            return None
         self.current = goal
         self.state.goals.append(goal)
         return goal

@@ -27,6 +27,7 @@ from sarbot.core.registry import Registry
 from sarbot.core.transforms import Pose2D, wrap_angles
 from sarbot.explore.frontier import Cluster, find_frontiers, to_world, visible_unknown_m2
 from sarbot.nav.costmap import Costmap
+from sarbot.nav.planner import reachable, snap_goal
 
 
 @dataclass(frozen=True, slots=True)
@@ -53,6 +54,7 @@ class Context:
     path_stride: int = 2  # path lengths are searched on a lattice this many cells coarse
     _dist: npt.NDArray[np.float64] | None = None
     _coarse: npt.NDArray[np.bool_] | None = None
+    _reach: npt.NDArray[np.bool_] | None = None
 
     def path_cost(self) -> npt.NDArray[np.float64]:
         """Path length (m) from the robot to every cell over traversable space (inf where unreachable)."""
@@ -95,13 +97,26 @@ class Context:
             coarse[coarse >= bound_m] = np.inf
         fh, fw = self.costmap.shape
         dist = np.repeat(np.repeat(coarse, s, axis=0), s, axis=1)[:fh, :fw]
-        dist[~self._fine_passable()] = np.inf
+        dist[~self._fine_reach()] = np.inf
         if math.isinf(bound_m):
             self._dist = dist
         return dist, bound_m
 
     def _fine_passable(self) -> npt.NDArray[np.bool_]:
         return np.asarray(self.costmap.costs < self.plan_max_cost)
+
+    def _fine_reach(self) -> npt.NDArray[np.bool_]:
+        """Passable cells 8-connected to the robot's at the map's own resolution: a cell that shares a coarse cell
+        with reachable ones may itself lie in a pocket the planner cannot enter (it would snap the goal to the
+        nearest reachable cell, reach that, and the frontier would stay: chosen again, forever)."""
+        if self._reach is None:
+            fine = self._fine_passable()
+            i, j = (int(v) for v in self.costmap.world_to_cell(self.pose.x, self.pose.y))
+            h, w = fine.shape
+            j, i = min(max(j, 0), h - 1), min(max(i, 0), w - 1)
+            start = snap_goal(np.where(fine, 1.0, np.inf), (j, i), max(1, round(0.3 / self.grid.resolution_m)))
+            self._reach = reachable(np.where(fine, 1.0, np.inf), start) if start is not None else fine
+        return self._reach
 
     def _passable(self) -> npt.NDArray[np.bool_]:
         """The coarse lattice: a cell passable where any of its ``path_stride`` x ``path_stride`` cells is."""

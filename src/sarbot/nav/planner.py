@@ -65,15 +65,17 @@ def dijkstra(cost: npt.NDArray[np.float64], start: Cell, goal: Cell) -> list[Cel
 
     A path that leaves the window passes a cell p just outside it and costs at least |s - p| + |p - g| (each step
     costs at least its length: cost multipliers are >= 1), so a path found inside that costs no more than the
-    smallest such sum over the cells around the window is the whole map's least cost; else the window doubles.
-    Most paths are proven in the first window: the search (and its set-up, in proportion to the area) is spared
-    the rest of the map."""
+    smallest such sum over the cells around the window is the whole map's least cost; else the window grows to
+    hold the ellipse of cheaper paths (|s - p| + |p - g| <= the cost found), which proves the next search, or
+    triples where no path was found. A window of half the map or more is the whole map. Most paths are proven in
+    the first window: the search (and its set-up, in proportion to the area) is spared the rest of the map."""
     h, w = cost.shape
     (sj, si), (gj, gi) = start, goal
-    margin = max(10, max(abs(sj - gj), abs(si - gi)) // 4)
+    window = _box(start, goal, max(10, max(abs(sj - gj), abs(si - gi)) // 2), (h, w))
     while True:
-        j0, j1 = max(0, min(sj, gj) - margin), min(h, max(sj, gj) + margin + 1)
-        i0, i1 = max(0, min(si, gi) - margin), min(w, max(si, gi) + margin + 1)
+        j0, j1, i0, i1 = window
+        if (j1 - j0) * (i1 - i0) >= 0.5 * h * w:
+            j0, j1, i0, i1 = 0, h, 0, w  # most of the map: search it all at once
         whole = j0 == 0 and i0 == 0 and j1 == h and i1 == w
         mcp = MCP_Geometric(cost[j0:j1, i0:i1], fully_connected=True)
         acc, _ = mcp.find_costs([(sj - j0, si - i0)], [(gj - j0, gi - i0)])
@@ -82,7 +84,43 @@ def dijkstra(cost: npt.NDArray[np.float64], start: Cell, goal: Cell) -> list[Cel
             if not math.isfinite(found):
                 return []
             return [(int(j) + j0, int(i) + i0) for j, i in mcp.traceback((gj - j0, gi - i0))]
-        margin *= 2
+        if math.isfinite(found):
+            # every cheaper path lies in the ellipse |s - p| + |p - g| <= found: a window holding it proves the
+            # next search (a larger window only finds a path as cheap or cheaper)
+            window = _ellipse_box(start, goal, found, (h, w))
+        else:
+            m = max(j1 - j0, i1 - i0)
+            window = (max(0, j0 - m), min(h, j1 + m), max(0, i0 - m), min(w, i1 + m))
+
+
+def _box(start: Cell, goal: Cell, margin: int, shape: tuple[int, int]) -> tuple[int, int, int, int]:
+    (sj, si), (gj, gi) = start, goal
+    h, w = shape
+    return (
+        max(0, min(sj, gj) - margin),
+        min(h, max(sj, gj) + margin + 1),
+        max(0, min(si, gi) - margin),
+        min(w, max(si, gi) + margin + 1),
+    )
+
+
+def _ellipse_box(start: Cell, goal: Cell, cost: float, shape: tuple[int, int]) -> tuple[int, int, int, int]:
+    """The cells' bounding box (one cell of margin) of the ellipse with foci start and goal and |s-p|+|p-g| <= cost."""
+    (sj, si), (gj, gi) = start, goal
+    h, w = shape
+    cj, ci = 0.5 * (sj + gj), 0.5 * (si + gi)
+    a = 0.5 * cost
+    half = 0.5 * math.hypot(gj - sj, gi - si)
+    b = math.sqrt(max(a * a - half * half, 0.0))
+    phi = math.atan2(gj - sj, gi - si)
+    ei = math.sqrt((a * math.cos(phi)) ** 2 + (b * math.sin(phi)) ** 2)
+    ej = math.sqrt((a * math.sin(phi)) ** 2 + (b * math.cos(phi)) ** 2)
+    return (
+        max(0, math.floor(cj - ej) - 1),
+        min(h, math.ceil(cj + ej) + 2),
+        max(0, math.floor(ci - ei) - 1),
+        min(w, math.ceil(ci + ei) + 2),
+    )
 
 
 def _detour_bound(start: Cell, goal: Cell, window: tuple[int, int, int, int], shape: tuple[int, int]) -> float:
