@@ -11,7 +11,9 @@ calibrated-bias spec) and a flat prior on the intercept (Bishop, *PRML*, eqs. 3.
 
 which stays near zero until the keyframes span enough time to tell a drift from the matches' noise. The SLAM
 node subtracts b dt from each odometry heading increment, so that where the scans cannot be matched (open space,
-too few returns) the pose coasts on an odometry whose heading no longer drifts.
+too few returns) the pose coasts on an odometry whose heading no longer drifts. The posterior SD of b (eq. 3.54,
+with the residuals' scatter about the line as sigma_r where that is larger) sets how far the node trusts the
+odometry heading (``slam.gyro_bias_memory_s``: docs/slam.md).
 """
 
 from __future__ import annotations

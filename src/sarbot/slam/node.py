@@ -3,6 +3,10 @@
 Per scan: predict from odometry -> (at keyframes) match against the local map of recent keyframes -> add the node
 with its odometry and scan-match edges -> look for a loop closure among older nodes near the pose -> optimise the
 graph -> update the map (integrate the scan, or rebuild from the optimised keyframes after a closure).
+
+Odometry noise: wheel odometry's model (SD growing with distance and turn), or, with a gyro's heading
+(``gyro_bias_memory_s`` > 0), a heading SD set by how well the gyro's bias is known (slam/heading_bias.py); a
+scan-match edge, the posterior given the odometry, is never looser in heading than the odometry alone.
 """
 
 from __future__ import annotations
