@@ -27,7 +27,7 @@ from sarbot.core.registry import Registry
 from sarbot.core.transforms import Pose2D, wrap_angles
 from sarbot.explore.frontier import Cluster, find_frontiers, to_world, visible_unknown_m2
 from sarbot.nav.costmap import Costmap
-from sarbot.nav.planner import reachable, snap_goal
+from sarbot.nav.planner import reachable_from
 
 
 @dataclass(frozen=True, slots=True)
@@ -114,8 +114,8 @@ class Context:
             i, j = (int(v) for v in self.costmap.world_to_cell(self.pose.x, self.pose.y))
             h, w = fine.shape
             j, i = min(max(j, 0), h - 1), min(max(i, 0), w - 1)
-            start = snap_goal(np.where(fine, 1.0, np.inf), (j, i), max(1, round(0.3 / self.grid.resolution_m)))
-            self._reach = reachable(np.where(fine, 1.0, np.inf), start) if start is not None else fine
+            reach = reachable_from(np.where(fine, 1.0, np.inf), (j, i), max(1, round(0.3 / self.grid.resolution_m)))
+            self._reach = fine if reach is None else reach
         return self._reach
 
     def _passable(self) -> npt.NDArray[np.bool_]:

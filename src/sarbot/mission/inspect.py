@@ -24,7 +24,7 @@ from sarbot.core.messages import Twist
 from sarbot.core.transforms import Pose2D, wrap_angle
 from sarbot.nav.costmap import Costmap
 from sarbot.nav.navigator import GoalStatus, Navigator
-from sarbot.nav.planner import reachable, snap_goal, traversal_cost
+from sarbot.nav.planner import reachable_from, traversal_cost
 from sarbot.perception.fusion import Track
 
 
@@ -183,10 +183,9 @@ class Inspector:
             return None
         # a robot that ended the exploration stalled in a tight spot stands in the inscribed zone: flood from the
         # nearest open cell, as the planner starts (else nothing is reachable and the sweep is skipped)
-        start = snap_goal(cost, (j, i), max(1, round(0.3 / costmap.resolution_m)))
-        if start is None:
+        reach = reachable_from(cost, (j, i), max(1, round(0.3 / costmap.resolution_m)))
+        if reach is None:
             return None
-        reach = reachable(cost, start)
         dist = self.view_distance_m if distance_m is None else distance_m
         spots: list[tuple[float, float, float, int]] = []  # x, y, distance from the robot, unseen cells in view
         for a in np.linspace(0.0, 2 * math.pi, 16, endpoint=False):

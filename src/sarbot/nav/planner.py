@@ -265,3 +265,10 @@ def reachable(cost: npt.NDArray[np.float64], start: Cell) -> npt.NDArray[np.bool
     labels, _ = ndimage.label(np.isfinite(cost), structure=np.ones((3, 3), dtype=bool))
     lab = labels[start]
     return np.asarray(labels == lab) if lab else np.zeros(cost.shape, dtype=bool)
+
+
+def reachable_from(cost: npt.NDArray[np.float64], cell: Cell, tolerance_cells: int) -> npt.NDArray[np.bool_] | None:
+    """Traversable cells 8-connected to the traversable cell nearest ``cell`` within the tolerance, as the planner
+    starts (a robot stalled in the inscribed zone still reaches what it can drive out to); None without one."""
+    start = snap_goal(cost, cell, tolerance_cells)
+    return None if start is None else reachable(cost, start)
