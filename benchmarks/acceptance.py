@@ -2,9 +2,9 @@
 the criteria: coverage >= 99.5 % (>= 99 % outside the warehouse), every hazard found within 5 cm, no false
 reports, zero collisions, goal success >= 98 %, SLAM mean error <= 2 cm.
 
-Run: ``.venv/bin/python benchmarks/acceptance.py [--scenario warehouse] [--seeds 10] [--jobs 2] [--config F.yaml]``
-(``--config``: a ``sarbot run --config`` override for every mission, to compare settings). Missions run
-as separate processes (``--jobs`` at a time); wall-clock figures are only comparable with ``--jobs 1``.
+Run: ``.venv/bin/python benchmarks/acceptance.py [--scenario warehouse] [--seeds 10] [--jobs 2] [--config F.yaml]
+[--strategy tour]`` (``--config``: a ``sarbot run --config`` override for every mission, to compare settings).
+Missions run as separate processes (``--jobs`` at a time); wall-clock figures are only comparable with ``--jobs 1``.
 """
 
 from __future__ import annotations
@@ -38,10 +38,12 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--max-time", type=float, default=900.0)
     ap.add_argument("--config", type=Path, default=None, help="a sarbot run --config file for every mission")
+    ap.add_argument("--strategy", default=None, help="exploration strategy (default: sarbot run's)")
     ap.add_argument("--keep", type=Path, default=None, help="keep each mission's output folder here (DIR/sN)")
     args = ap.parse_args()
     min_cov = 0.995 if args.scenario == "warehouse" else 0.99
     extra = ["--config", str(args.config.resolve())] if args.config is not None else []
+    extra += ["--strategy", args.strategy] if args.strategy is not None else []
     with tempfile.TemporaryDirectory() as tmp, ThreadPoolExecutor(args.jobs) as pool:
         root = args.keep if args.keep is not None else Path(tmp)
         futures = [

@@ -39,6 +39,7 @@ def test_a_goal_dropped_as_seen_and_chosen_again_is_not_sent_again() -> None:
 
     class Same(StrategyBase):
         xy = (1.0, 1.0)
+        reconsiders = True
 
         def choose(self, ctx: object) -> Goal:
             return Goal(self.xy, 1.0, "same")

@@ -69,7 +69,8 @@ def room_with_unknown_beyond_a_pillar() -> OccupancyGrid:
     return OccupancyGrid(data, 0.05, 0.0, 0.0)
 
 
-def test_gain_goal_is_reachable_even_when_the_centroid_is_not() -> None:
+@pytest.mark.parametrize("name", ["gain", "tour"])
+def test_goal_is_reachable_even_when_the_centroid_is_not(name: str) -> None:
     grid = room_with_unknown_beyond_a_pillar()
     cs = find_frontiers(grid, d_safe_cells=4)
     assert cs
@@ -77,7 +78,7 @@ def test_gain_goal_is_reachable_even_when_the_centroid_is_not() -> None:
     assert grid.data[round(cj), round(ci)] == OCC  # the reference's goal would be inside the pillar
     cm = build_costmap(grid, 0.23, 0.8, 4.0)
     ctx = Context(grid, cm, Pose2D(1.5, 1.5, 0.0), 0.0, np.random.default_rng(0), 3.5)
-    goal = make_strategy("gain").choose(ctx)
+    goal = make_strategy(name).choose(ctx)
     assert goal is not None
     i, j = (int(v) for v in grid.world_to_cell(*goal.xy))
     assert grid.data[j, i] == F
@@ -88,13 +89,13 @@ def test_gain_goal_is_reachable_even_when_the_centroid_is_not() -> None:
 def test_strategies_stop_when_nothing_is_left() -> None:
     grid = OccupancyGrid(np.zeros((40, 40), np.int8), 0.05, 0.0, 0.0)
     cm = build_costmap(grid, 0.23, 0.8, 4.0)
-    for name in ("largest", "nearest", "random", "gain"):
+    for name in ("largest", "nearest", "random", "gain", "tour"):
         ctx = Context(grid, cm, Pose2D(1.0, 1.0, 0.0), 0.0, np.random.default_rng(0), 3.5)
         assert make_strategy(name).choose(ctx) is None
 
 
 def test_registry() -> None:
-    assert {"largest", "nearest", "random", "gain"} <= set(strategy_names())
+    assert {"largest", "nearest", "random", "gain", "tour"} <= set(strategy_names())
     with pytest.raises(ValueError, match="already registered"):
         register_strategy("largest")(StrategyBase)
     with pytest.raises(ValueError, match="unknown strategy"):

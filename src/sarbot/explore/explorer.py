@@ -21,7 +21,9 @@ class ExplorerParams:
     empty_searches_to_stop: int = 3  # the reference stops after 3 consecutive searches without a cluster
     blacklist_s: float = 60.0
     sensor_range_m: float = 3.5
-    goal_known_fraction: float = 0.9  # drop a goal once this much of the area around it is known (gain only)
+    goal_known_fraction: float = (
+        0.9  # drop a goal once this much of the area around it is known (strategies that reconsider a running goal)
+    )
     return_to_start: bool = False
     plan_max_cost: int = 220  # as the navigator's planner, so that chosen goals are plannable
     strategy_options: dict[str, float | bool] = field(default_factory=dict)  # the strategy's own settings (by name)
@@ -71,7 +73,7 @@ class Explorer:
         if now_s - self._last_s < self.p.period_s - 1e-9 and (not idle or self.state.empty_searches > 0):
             return False  # one search per period (idle searches that found nothing wait for the next period)
         # the reference and the baselines finish each goal before choosing the next
-        return idle or self.p.strategy == "gain"
+        return idle or self.strategy.reconsiders
 
     def step(self, now_s: float, pose: Pose2D, grid: OccupancyGrid, costmap: Costmap, idle: bool) -> Goal | None:
         """A new goal to send, or None (keep going / finished: see :attr:`done`)."""

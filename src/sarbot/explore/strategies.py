@@ -26,6 +26,7 @@ from sarbot.core.grid import FREE, UNKNOWN, OccupancyGrid
 from sarbot.core.registry import Registry
 from sarbot.core.transforms import Pose2D, wrap_angles
 from sarbot.explore.frontier import Cluster, find_frontiers, to_world, visible_unknown_m2
+from sarbot.explore.tour import open_tour, tour_cost
 from sarbot.nav.costmap import Costmap
 from sarbot.nav.planner import reachable_from
 
@@ -148,6 +149,8 @@ class StrategyBase:
     """One method: :meth:`choose` returns the next goal or None (nothing left to explore). Options (settings by
     name) override the class's attributes of the same name; others are ignored (each strategy has its own)."""
 
+    reconsiders = False  # chooses again every period while a goal runs (else only when the robot is idle)
+
     def __init__(self, options: Mapping[str, float | bool] | None = None) -> None:
         for name, v in (options or {}).items():
             if hasattr(type(self), name):
@@ -246,6 +249,8 @@ class RandomWalk(StrategyBase):
 class InformationGain(StrategyBase):
     """sarbot's strategy: best unknown-area-in-range per metre, with hysteresis and blacklisting."""
 
+    reconsiders = True
+
     turn_cost_m_per_rad = 0.8  # a radian of turning towards a goal counts as 0.8 m of path (tuned: 3 seeds)
     hysteresis = 1.5  # a new goal must be this much better than the current one
     range_fraction = 0.8  # the gain disc's radius as a share of the sensor range
@@ -262,18 +267,24 @@ class InformationGain(StrategyBase):
     # the largest single cost of a mission)
     window_radii_m = (4.0, 8.0)
 
-    def choose(self, ctx: Context) -> Goal | None:
+    def gain_and_frontiers(self, ctx: Context) -> tuple[npt.NDArray[np.float64], list[Cluster], int]:
+        """The unknown area (m^2) within range of every cell (the unknown mask convolved with a disc, by FFT), the
+        frontier clusters, and the disc's radius in cells; no clusters when nothing is unknown."""
         grid = ctx.grid
         res = grid.resolution_m
         unknown = (grid.data == UNKNOWN).astype(np.float32)
         r = max(1, round(ctx.sensor_range_m * self.range_fraction / res))
+        if not unknown.any():
+            return np.zeros(grid.data.shape), [], r
         yy, xx = np.mgrid[-r : r + 1, -r : r + 1]
         disc = (xx**2 + yy**2 <= r * r).astype(np.float32)
-        if not unknown.any():
-            return None
-        # unknown area (m^2) within range of every cell: the unknown mask convolved with a disc (FFT)
         gain_map = convolve_same(unknown, disc) * res * res
-        frontiers = find_frontiers(grid, self.d_safe_cells, min_size=5)
+        return gain_map, find_frontiers(grid, self.d_safe_cells, min_size=5), r
+
+    def choose(self, ctx: Context) -> Goal | None:
+        grid = ctx.grid
+        res = grid.resolution_m
+        gain_map, frontiers, r = self.gain_and_frontiers(ctx)
         if not frontiers:
             return None
         # what bounds a cell's score without its path length: its gain, its turn, and the straight line to it
@@ -353,3 +364,78 @@ class InformationGain(StrategyBase):
             if best is None or score[k] > best.score:
                 best = Goal(xy, float(score[k]), f"gain {g[k]:.1f} m2 at {d[k]:.1f} m")
         return best, current_score
+
+
+@register_strategy("tour")
+class FrontierTour(InformationGain):
+    """sarbot's tour strategy (after FUEL, Zhou et al. 2021): the frontier split into pieces at most ``piece_m`` on a
+    side, each piece's viewpoint its reachable cell with the best gain per metre (as ``gain``), pieces with less than
+    ``min_gain_m2`` of unknown area in range left; the viewpoints ordered into the least-cost open tour from the
+    robot (path length + turn to the first, straight lines between the others), and the goal is the tour's first.
+    Greedy gain leaves a nearby corner for later when a larger area beckons; in a tour, leaving it costs the way
+    back to it. The running goal is kept while a tour starting there is at most ``hysteresis_m`` longer."""
+
+    piece_m = 2.0
+    hysteresis_m = 1.0
+    detour_factor = 1.0  # straight lines between viewpoints, times this, stand for their path lengths
+
+    def choose(self, ctx: Context) -> Goal | None:
+        views = self.viewpoints(ctx)
+        if not views:
+            return None
+        xy = np.array([v[0] for v in views])
+        start = np.array([v[1] for v in views])
+        between = self.detour_factor * np.hypot(xy[:, None, 0] - xy[None, :, 0], xy[:, None, 1] - xy[None, :, 1])
+        order = open_tour(start, between)
+        length = tour_cost(order, start, between)
+        first = order[0]
+        if ctx.current is not None:
+            near = np.hypot(xy[:, 0] - ctx.current.xy[0], xy[:, 1] - ctx.current.xy[1])
+            k = int(np.argmin(near))
+            if near[k] < 1.0 and k != first:
+                rest = [i for i in range(len(views)) if i != k]
+                sub = open_tour(between[k, rest], between[np.ix_(rest, rest)])
+                kept = [k, *(rest[i] for i in sub)]
+                if tour_cost(kept, start, between) <= length + self.hysteresis_m:
+                    return Goal(ctx.current.xy, -length, "keep current goal")
+        (x, y), d, g = views[first]
+        return Goal((x, y), -length, f"tour of {len(views)} ({length:.1f} m): gain {g:.1f} m2 at {d:.1f} m")
+
+    def viewpoints(self, ctx: Context) -> list[tuple[tuple[float, float], float, float]]:
+        """Per frontier piece: (viewpoint xy, cost from the robot in m with the turn, unknown area in range m^2)."""
+        gain_map, frontiers, r = self.gain_and_frontiers(ctx)
+        if not frontiers:
+            return []
+        grid = ctx.grid
+        res = grid.resolution_m
+        dist = ctx.path_cost()
+        out = []
+        for c in frontiers:
+            cells, d = _reachable_cells(ctx, c, dist)
+            ok = ctx.costmap.costs[cells[:, 1], cells[:, 0]] < min(200, ctx.plan_max_cost)
+            cells, d = cells[ok], d[ok]
+            if not len(cells):
+                continue
+            x = grid.origin_x_m + (cells[:, 0] + 0.5) * res
+            y = grid.origin_y_m + (cells[:, 1] + 0.5) * res
+            g = gain_map[cells[:, 1], cells[:, 0]]
+            turn = self.turn_cost_m_per_rad * np.abs(
+                wrap_angles(np.arctan2(y - ctx.pose.y, x - ctx.pose.x) - ctx.pose.theta)
+            )
+            score = np.where(ctx.blacklisted_many(x, y), -np.inf, g / (d + turn + 0.5))
+            # pieces on a fixed world lattice, so that a frontier's pieces stay put while it shrinks
+            piece = np.floor(x / self.piece_m).astype(np.int64) * 100003 + np.floor(y / self.piece_m).astype(np.int64)
+            for p in np.unique(piece):
+                idx = np.flatnonzero(piece == p)
+                gk = g[idx]
+                if self.ray_cast_gain:
+                    # as in ``gain``: the disc count preselects, rays then measure what a sensor there could see
+                    # (unknown space outside the building's walls, which the disc counts, is never seen)
+                    idx = idx[np.argsort(-score[idx], kind="stable")[: self.candidates_per_cluster]]
+                    gk = visible_unknown_m2(grid.data, cells[idx], r, res) + self.ray_cast_disc_weight * g[idx]
+                best = np.where(np.isfinite(score[idx]), gk / (d[idx] + turn[idx] + 0.5), -np.inf)
+                m = int(np.argmax(best))
+                k = int(idx[m])
+                if np.isfinite(best[m]) and g[k] >= self.min_gain_m2:
+                    out.append(((float(x[k]), float(y[k])), float(d[k] + turn[k]), float(gk[m])))
+        return out

@@ -88,6 +88,12 @@ class ExploreConfig(_Model):
     gain_min_m2: Annotated[float, Field(ge=0)] = 1.0  # frontiers with less unknown area in range are left
     gain_ray_cast: bool = False  # score the unknown area rays could see from a goal, not all of it within range
     gain_ray_cast_disc_weight: Annotated[float, Field(ge=0)] = 0.05  # ray-cast gain + this share of the disc count
+    # the tour strategy (explore/strategies.py): frontier pieces at most this many metres on a side; the running
+    # goal is kept while a tour starting there is at most this much longer; straight lines between viewpoints
+    # times this stand for their path lengths
+    tour_piece_m: Annotated[float, Field(gt=0)] = 2.0
+    tour_hysteresis_m: Annotated[float, Field(ge=0)] = 1.0
+    tour_detour_factor: Annotated[float, Field(ge=1)] = 1.0
 
 
 class YoloConfig(_Model):
@@ -246,6 +252,9 @@ def explorer_params(cfg: MissionConfig, strategy: str) -> ExplorerParams:
             "min_gain_m2": e.gain_min_m2,
             "ray_cast_gain": e.gain_ray_cast,
             "ray_cast_disc_weight": e.gain_ray_cast_disc_weight,
+            "piece_m": e.tour_piece_m,
+            "hysteresis_m": e.tour_hysteresis_m,
+            "detour_factor": e.tour_detour_factor,
         },
     )
 
