@@ -163,3 +163,28 @@ def test_an_edge_bordered_by_a_nearer_surface_is_an_occluders() -> None:
     # an object entirely below the middle rows: no rows to test, no verdict
     low = Detection("victim", (250, 300, 400, 470), (325.0, 380.0), 0.9, 20000.0)
     assert not occluded_edge(scene(2.0), None, low)
+
+
+def test_rim_pixels_with_an_occluders_depth_are_dropped() -> None:
+    """An 8-pixel sliver of a victim 5.4 m away beside a box corner 3.6 m away, whose first column the colour image
+    blends into the corner (as in warehouse seed 8): that column goes, and the front's percentile is the victim's.
+    An object's own rim behind its front (a cylinder's sides) stays."""
+    from sarbot.perception.localize import depth_range
+    from sarbot.perception.node import drop_occluder_rim
+
+    depth = np.full((40, 40), 8.5, dtype=np.float32)
+    depth[:, :10] = 3.6  # the corner
+    depth[5:35, 10:17] = 5.4  # the sliver
+    mask = np.zeros((40, 40), dtype=bool)
+    mask[5:35, 9:17] = True  # column 9: blended, the corner's depth
+    det = Detection("victim", (9, 5, 17, 35), (13.0, 20.0), 1.0, int(mask.sum()))
+    assert depth_range(depth, mask, det, 10.0) == pytest.approx(3.6)
+    kept = drop_occluder_rim(mask, depth, det.box_px)
+    assert not kept[:, 9].any() and kept[5:35, 10:17].all()
+    assert depth_range(depth, kept, det, 10.0) == pytest.approx(5.4)
+    # a cylinder's sides lie behind its front: nothing is dropped
+    cyl = np.full((40, 40), 8.5, dtype=np.float32)
+    cyl[5:35, 10:30] = 2.0 + 0.3 * (1 - np.cos(np.linspace(-1.2, 1.2, 20)))[None, :]
+    m2 = np.zeros((40, 40), dtype=bool)
+    m2[5:35, 10:30] = True
+    assert np.array_equal(drop_occluder_rim(m2, cyl, (10, 5, 30, 35)), m2)

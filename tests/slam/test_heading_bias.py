@@ -102,3 +102,27 @@ def test_residuals_off_the_line_widen_the_estimates_sd() -> None:
         heading_bias_sd_radps(np.linspace(0.0, 100.0, 120), 0.002, math.radians(0.01))
     )
     assert stepped.bias_sd_radps > 2.0 * clean.bias_sd_radps
+
+
+def test_a_restart_drops_the_anchors_of_the_old_reference() -> None:
+    """Headings measured against a new reference from 40 s on, offset from the old one by 0.5 degrees: one line
+    through both tilts by the step; after a restart at the step only the new ones count and the slope is right."""
+    from sarbot.slam.heading_bias import HeadingBiasEstimator
+
+    bias = math.radians(0.005)
+    t = np.linspace(0.0, 120.0, 300)
+    # residual theta_slam - theta_odom = -b t (+ the new reference's offset after 40 s)
+    slam_heading = bias * t - bias * t + np.where(t >= 40.0, math.radians(0.5), 0.0)
+    odom_heading = bias * t
+    est = {}
+    for restart in (False, True):
+        e = HeadingBiasEstimator(1e-4, math.radians(0.01))
+        for k, (s, h) in enumerate(zip(t, odom_heading, strict=True)):
+            if restart and s >= 40.0 and t[k - 1] < 40.0:
+                e.restart()
+                assert e.bias_sd_radps == math.radians(0.01)
+            e.add(k, float(s), float(h), anchored=True)
+        e.update(slam_heading)
+        est[restart] = e.bias_radps
+    assert abs(est[True] - bias) < 0.02 * bias
+    assert abs(est[False] - bias) > 0.5 * bias

@@ -73,7 +73,9 @@ def test_rebuilds_on_a_second_thread_end_in_the_same_fresh_map() -> None:
     """Rebuilt on a second thread, the map swaps in at the next read; the SLAM itself (its poses) does not
     depend on it, and the final map is the same grid as with rebuilds on the main thread."""
     # loose wheel odometry (5 % of the distance): the look-alike closures come far enough apart for two rebuilds
+    # (the corridor's walls would hold the heading and make them fewer: off)
     base = SlamConfig(
+        manhattan_heading=False,
         loop_max_sigma_xy_m=100.0,
         loop_max_ambiguity=1.0,
         map_rebuild_min_keyframes=2,
@@ -113,8 +115,15 @@ def test_a_gyro_heading_trusted_as_far_as_its_bias_is_known_holds_the_matcher_on
     """Measured (seeds 1-3): the gyro model with a calibrated gyro (bias prior 0.001 deg/s) ends 0.1-0.2 cm off with
     at most 0.02 degrees of heading error; the former wheel model (5 % of the distance) let the matcher slide 6.5-8.2
     cm and turn 0.5-0.6 degrees."""
-    gyro = SlamConfig(heading_bias_prior_sd_dps=0.001)
-    loose = SlamConfig(gyro_bias_memory_s=0.0, odom_trans_frac=0.05, odom_rot_frac=0.05, odom_sigma_floor_xy_m=0.005)
+    # the odometry models alone: a straight wall also gives the walls' heading (slam/manhattan.py), which holds both
+    gyro = SlamConfig(heading_bias_prior_sd_dps=0.001, manhattan_heading=False)
+    loose = SlamConfig(
+        gyro_bias_memory_s=0.0,
+        odom_trans_frac=0.05,
+        odom_rot_frac=0.05,
+        odom_sigma_floor_xy_m=0.005,
+        manhattan_heading=False,
+    )
     for seed in (1, 2, 3):
         pos, heading = _along_a_bare_wall(gyro, seed)
         assert pos < 0.01 and heading < math.radians(0.1)

@@ -156,6 +156,8 @@ class PerceptionNode:
                 else:
                     assert mask is not None
                     obj = _object_mask(mask, det, self.p.min_area_px, depth.depth_m if depth is not None else None)
+                    if depth is not None:
+                        obj = drop_occluder_rim(obj, depth.depth_m, det.box_px)
                     est = self._place(det, image, depth, obj, pose, scan, radius)
                 if est is None or (kind != "smoke" and est.range_m > self.p.max_range_m):
                     continue
@@ -350,6 +352,33 @@ def _object_mask(
         if z_colour.size >= 50 and z_centre.size and np.median(z_colour) > np.percentile(z_centre, 10) + occluder_gap_m:
             return colour
     return m
+
+
+def drop_occluder_rim(
+    mask: npt.NDArray[np.bool_],
+    depth_m: npt.NDArray[np.float32],
+    box_px: tuple[int, int, int, int],
+    gap_m: float = 0.3,
+) -> npt.NDArray[np.bool_]:
+    """The mask without its rim pixels that lie clearly nearer than its median depth: at a silhouette beside a
+    nearer occluder the colour image blends the object's colour into the occluder's edge pixels (anti-aliasing, a
+    real camera's mixed pixels) while their depth is the occluder's. A low depth percentile would pick them up:
+    warehouse seed 8 saw a victim's 9-pixel sliver beside a box corner, placed it on the corner 2 m in front of
+    it, twice, and reported it. An object's own rim lies behind its front, never in front of it."""
+    x0, y0, x1, y1 = box_px
+    m = mask[y0:y1, x0:x1]
+    z = depth_m[y0:y1, x0:x1]
+    ok = m & np.isfinite(z)
+    if int(ok.sum()) < 10:
+        return mask
+    inner = np.zeros_like(m)
+    inner[1:-1, 1:-1] = m[1:-1, 1:-1] & m[:-2, 1:-1] & m[2:, 1:-1] & m[1:-1, :-2] & m[1:-1, 2:]
+    bad = m & ~inner & (z < float(np.median(z[ok])) - gap_m)
+    if not bad.any():
+        return mask
+    out = mask.copy()
+    out[y0:y1, x0:x1] &= ~bad
+    return out
 
 
 def summary_lines(e: DetectionEvent) -> list[str]:

@@ -31,6 +31,19 @@ class SlamConfig(BaseModel):
     # bare walls once the bias is known (0: the wheel model)
     gyro_bias_memory_s: Annotated[float, Field(ge=0)] = 30.0
     gyro_sigma_floor_rad: Pos = 0.0005
+    # walls at right angles (slam/manhattan.py): once a scan shows the building's wall axes, each keyframe whose scan
+    # lines up with them within the window (a long straight wall: this many points on one line, a peak this
+    # much sharper than at the window's edges) adds a heading measurement of this SD (Cauchy kernel); buildings
+    # whose walls are not at right angles simply add none
+    manhattan_heading: bool = True
+    manhattan_window_deg: Pos = 3.0
+    manhattan_sigma_deg: Pos = 0.15
+    manhattan_min_wall_points: Annotated[int, Field(ge=3)] = 60
+    manhattan_min_contrast: Annotated[float, Field(ge=1)] = 1.5
+    manhattan_bin_m: Pos = 0.02
+    # the axes are set from a pose whose heading has drifted by the (not yet known) gyro bias since the start: once
+    # the bias estimate makes that drift known to this SD, the axes are corrected by it
+    manhattan_axis_sd_deg: Pos = 0.05
     # scan-to-local-map matching
     local_map_keyframes: Annotated[int, Field(ge=1)] = 15
     nearby_keyframes: Annotated[int, Field(ge=0)] = 20  # older keyframes within match range added to the local map

@@ -18,6 +18,7 @@ from sarbot.core.transforms import Pose2D
 
 FloatArray = npt.NDArray[np.float64]
 PRIOR_SIGMAS = np.array([1e-3, 1e-3, 1e-4])  # the first node anchors the map frame
+AXIS_KEY = int(gtsam.symbol("a", 0))  # the wall axes' variable (nodes are 0, 1, ...)
 
 
 @dataclass(frozen=True, slots=True)
@@ -46,6 +47,9 @@ class PoseGraph:
         self._pending_values = gtsam.Values()
         self._poses: list[Pose2D] = []
         self.edges: list[Edge] = []
+        self.headings: list[tuple[int, float, float]] = []  # (node, heading rad, SD rad)
+        self._has_axis = False
+        self._axis_rad = 0.0
         self._kernel = loop_kernel_scale
 
     def __len__(self) -> int:
@@ -79,6 +83,37 @@ class PoseGraph:
             self._pending.add(gtsam.BetweenFactorPose2(i, j, _gtsam_pose(measured), gaussian))
         self.edges.append(Edge(kind, i, j, measured, cov))
 
+    def add_axis(self, initial_rad: float) -> None:
+        """A variable for the building's wall axes (its angle; the position is unused): heading measurements
+        relate nodes to it, and it floats until :meth:`anchor_axis` fixes it."""
+        assert not self._has_axis
+        self._has_axis = True
+        self._axis_rad = initial_rad
+        self._pending_values.insert(AXIS_KEY, gtsam.Pose2(0.0, 0.0, initial_rad))
+        noise = gtsam.noiseModel.Diagonal.Sigmas(np.array([1.0, 1.0, 10.0]))
+        self._pending.add(gtsam.PriorFactorPose2(AXIS_KEY, gtsam.Pose2(0.0, 0.0, initial_rad), noise))
+
+    def axis_rad(self) -> float:
+        """The wall axes' angle, as last optimised."""
+        return self._axis_rad
+
+    def add_heading(self, k: int, heading_rad: float, sigma_rad: float, kernel_scale: float) -> None:
+        """Node ``k``'s heading measured against the wall axes (``heading_rad`` in the map frame at the axes'
+        current angle; positions left free), with a Cauchy kernel."""
+        assert self._has_axis
+        p = self._poses[k]
+        axis = Pose2D(0.0, 0.0, self._axis_rad)
+        rel = axis.between(Pose2D(p.x, p.y, heading_rad))
+        gaussian = gtsam.noiseModel.Diagonal.Sigmas(np.array([1e3, 1e3, sigma_rad]))
+        robust = gtsam.noiseModel.Robust.Create(gtsam.noiseModel.mEstimator.Cauchy.Create(kernel_scale), gaussian)
+        self._pending.add(gtsam.BetweenFactorPose2(AXIS_KEY, k, _gtsam_pose(rel), robust))
+        self.headings.append((k, heading_rad, sigma_rad))
+
+    def anchor_axis(self, axis_rad: float, sigma_rad: float) -> None:
+        """A measurement of the wall axes' angle in the map frame."""
+        noise = gtsam.noiseModel.Diagonal.Sigmas(np.array([1.0, 1.0, sigma_rad]))
+        self._pending.add(gtsam.PriorFactorPose2(AXIS_KEY, gtsam.Pose2(0.0, 0.0, axis_rad), noise))
+
     def optimize(self, extra_iterations: int = 0, refresh_last: int | None = None) -> None:
         """Fold the new nodes and edges into iSAM2 and update the pose estimates: all of them, or only the last
         ``refresh_last`` (cheap; older ones barely move without a loop closure)."""
@@ -94,6 +129,8 @@ class PoseGraph:
         else:
             for k in range(n - refresh_last, n):
                 self._poses[k] = _pose(self._isam.calculateEstimatePose2(k))
+        if self._has_axis:
+            self._axis_rad = float(self._isam.calculateEstimatePose2(AXIS_KEY).theta())
 
     def refresh(self) -> None:
         """Re-read every pose estimate from iSAM2."""

@@ -66,6 +66,13 @@ class HeadingBiasEstimator:
         if anchored:
             self._anchored.append(keyframe)
 
+    def restart(self) -> None:
+        """Forget the anchors so far (keeping the estimate, at the prior's SD): from now on headings are measured
+        against another reference (the walls' axes, slam/manhattan.py), whose offset from the old one is unknown;
+        one line through both would tilt by it."""
+        self._anchored = []
+        self.bias_sd_radps = self.prior_sd_radps
+
     def update(self, slam_heading_rad: FloatArray) -> float:
         """Re-estimate from every keyframe's current SLAM heading (wrapped; indexed like the keyframes)."""
         idx = np.asarray(self._anchored, dtype=np.int64)

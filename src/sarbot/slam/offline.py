@@ -48,6 +48,7 @@ CARMEN_CONFIG = SlamConfig(
     loop_every_keyframes=5,
     # wheel odometry: its heading errs with turning and distance, not at the constant rate of a gyro's bias
     heading_bias_estimation=False,
+    manhattan_heading=False,  # kept as measured before the walls' heading (docs/slam.md)
 )
 
 
