@@ -8,6 +8,9 @@
   the area a sensor there could see, by rays over the map that stop at occupied cells), cost = path length from
   the robot + a turn penalty; goals that failed are blacklisted for a while; the current goal is kept unless
   another is clearly better (hysteresis), and dropped as soon as the area around it has become known.
+- ``tour`` (sarbot): the frontier cut into pieces, one viewpoint each (as ``gain`` picks cells), ordered into the
+  least-cost open tour from the robot (FUEL's global tour, Zhou et al. 2021; explore/tour.py); the goal is the
+  tour's first viewpoint.
 """
 
 from __future__ import annotations

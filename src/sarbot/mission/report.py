@@ -97,6 +97,7 @@ def write_outputs(
         "scans_processed": slam.scans_processed,
         "mean_match_score": round(slam.mean_match_score, 4),
         "heading_bias_dps": round(math.degrees(slam.heading_bias.bias_radps), 5),
+        "wall_heading_measurements": slam.walls.measurements,
     }
     report["navigation"] |= navigation
     report["hazard_summary"]["fire"]["truth"] = len(scenario.fires)

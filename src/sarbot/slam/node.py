@@ -30,7 +30,7 @@ from sarbot.slam.config import SlamConfig
 from sarbot.slam.graph import PoseGraph
 from sarbot.slam.grid_map import LogOddsMap
 from sarbot.slam.heading_bias import HeadingBiasEstimator
-from sarbot.slam.manhattan import axis_heading_offset
+from sarbot.slam.manhattan import WallAxes
 from sarbot.slam.matcher import MatchResult, likelihood_field, match
 
 FloatArray = npt.NDArray[np.float64]
@@ -88,13 +88,10 @@ class SlamNode:
         self.rejected_closures = 0
         self.unconfirmed_closures = 0
         self._pending_loop: tuple[int, int, Pose2D, FloatArray, tuple[float, float, float]] | None = None
-        # the wall axes' first value (map frame, mod 90 degrees), the time, and the bias turn taken off until then
-        self._axis_set: tuple[float, float, float] | None = None
-        self._axis_anchored = False
+        self.walls = WallAxes(self.config, self.graph, self.heading_bias.restart)
         self._bias_turn_rad = 0.0  # the bias estimate's turn taken off the odometry so far
         self._start_stamp = 0.0
         self._heading_measured = False  # the last keyframe got a heading measurement from the walls
-        self.heading_measurements = 0
 
     # --- read side ----------------------------------------------------------------------------------------------
     @property
@@ -186,7 +183,7 @@ class SlamNode:
         self.heading_bias.add(len(self.keyframes) - 1, scan.stamp_s, self._odom_heading, anchored=anchored)
         if cfg.heading_bias_estimation:
             self.heading_bias.update(np.array([p.theta for p in self.graph.poses]))
-            self._anchor_axis()
+            self.walls.correct(self.heading_bias.bias_radps, self.heading_bias.bias_sd_radps, self._start_stamp)
         self._pose = self.graph.pose(len(self.graph) - 1)
         return self._pose
 
@@ -296,7 +293,7 @@ class SlamNode:
                 self.graph.add_edge("scan_match", k - 1, k, prev.between(pose), self._no_looser_than(cov, delta))
             else:
                 self.graph.add_edge("odometry", k - 1, k, delta, self._odometry_covariance(delta))
-        self._heading_measured = self._measure_heading(k, pose, kf.points_base)
+        self._heading_measured = self.walls.measure(k, pose, kf.points_base, kf.stamp_s, self._bias_turn_rad)
         # refresh only the local map's poses: older ones barely move without a loop closure
         self.graph.optimize(refresh_last=self.config.local_map_keyframes + 1)
         if k > 0:
@@ -307,52 +304,6 @@ class SlamNode:
             self._map_dirty = True
         if not self._map_dirty or self.config.map_rebuild_min_keyframes > 0:
             self._integrate(k)
-
-    def _measure_heading(self, k: int, pose: Pose2D, points: FloatArray) -> bool:
-        """Walls at right angles (slam/manhattan.py): the first scan with a long straight wall, at a strict
-        threshold, sets the map's wall axes (a graph variable); later ones that line up with them within the
-        window add a heading measurement against them. Whether one was added."""
-        cfg = self.config
-        if not cfg.manhattan_heading or len(points) < cfg.manhattan_min_wall_points:
-            return False
-        if self._axis_set is None:
-            fit = axis_heading_offset(points, pose.theta, 0.0, math.pi / 4, math.radians(0.1), cfg.manhattan_bin_m)
-            if fit is not None and fit.wall_points >= 1.5 * cfg.manhattan_min_wall_points and fit.contrast >= 2.0:
-                # the walls line up with the map's axes turned by -offset (mod 90 degrees) at this pose's heading
-                axis = math.remainder(-fit.offset_rad, math.pi / 2)
-                self.graph.add_axis(axis)
-                self._axis_set = (axis, self.keyframes[k].stamp_s, self._bias_turn_rad)
-                self.heading_bias.restart()
-            return False
-        window = math.radians(cfg.manhattan_window_deg)
-        step = math.radians(0.1)
-        fit = axis_heading_offset(points, pose.theta, self.graph.axis_rad(), window, step, cfg.manhattan_bin_m)
-        if (
-            fit is None
-            or fit.wall_points < cfg.manhattan_min_wall_points
-            or fit.contrast < cfg.manhattan_min_contrast
-            or abs(fit.offset_rad) >= window - step  # the peak at the window's edge: no right-angle wall in sight
-        ):
-            return False
-        sigma = math.radians(cfg.manhattan_sigma_deg)
-        self.graph.add_heading(k, pose.theta + fit.offset_rad, sigma, cfg.loop_kernel_scale)
-        self.heading_measurements += 1
-        return True
-
-    def _anchor_axis(self) -> None:
-        """The axes were set at a pose whose heading had drifted since the start by the gyro's bias less what the
-        estimate then took off (the axes turn the same); once the bias is known well enough that this drift is known
-        to ``manhattan_axis_sd_deg``, the axes get that measurement (once)."""
-        if self._axis_set is None or self._axis_anchored:
-            return
-        axis, stamp, used = self._axis_set
-        span = stamp - self._start_stamp
-        sd = self.heading_bias.bias_sd_radps * span
-        if sd > math.radians(self.config.manhattan_axis_sd_deg):
-            return
-        drift = self.heading_bias.bias_radps * span - used
-        self.graph.anchor_axis(axis - drift, max(sd, math.radians(0.01)))
-        self._axis_anchored = True
 
     def _try_loop_closure(self, k: int, pose: Pose2D) -> bool:
         cfg = self.config
