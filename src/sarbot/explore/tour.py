@@ -78,6 +78,8 @@ def two_opt(start_cost: Costs, cost: Costs, max_passes: int = 50) -> list[int]:
         order.append(b)
         left.remove(b)
 
+    symmetric = bool(np.array_equal(cost, cost.T))
+
     def into(i: int) -> float:
         return float(start_cost[order[i]] if i == 0 else cost[order[i - 1], order[i]])
 
@@ -89,7 +91,11 @@ def two_opt(start_cost: Costs, cost: Costs, max_passes: int = 50) -> list[int]:
                 head = start_cost[order[j]] if i == 0 else cost[order[i - 1], order[j]]
                 after = head + (cost[order[i], order[j + 1]] if j + 1 < n else 0.0)
                 # the reversed segment's own edges change direction: they count for asymmetric costs
-                inner = sum(cost[order[k + 1], order[k]] - cost[order[k], order[k + 1]] for k in range(i, j))
+                inner = (
+                    0.0
+                    if symmetric
+                    else sum(cost[order[k + 1], order[k]] - cost[order[k], order[k + 1]] for k in range(i, j))
+                )
                 if after + inner < before - 1e-9:
                     order[i : j + 1] = order[i : j + 1][::-1]
                     improved = True
