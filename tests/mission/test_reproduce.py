@@ -28,6 +28,7 @@ def test_reproduce_writes_table_and_figures(tmp_path: Path) -> None:
     table = (tmp_path / "table.md").read_text()
     assert "time to 75 % (s), largest" in table and "victim error, 6 views (m)" in table
     results = json.loads((tmp_path / "results.json").read_text())
-    assert set(results["missions"]) == {"gain", "largest", "nearest", "random"}
+    assert set(results["missions"]) == {"gain", "tour", "largest", "nearest", "random"}
+    assert "| sarbot (tour) |" in table
     for name in ("coverage_vs_time.png", "path_efficiency.png", "error_vs_views.png", "detection_vs_angle.png"):
         assert (tmp_path / name).stat().st_size > 5000

@@ -109,7 +109,7 @@ def reproduce(
     scn = load_scenario("warehouse")
     missions: dict[str, list[dict[str, Any]]] = {}
     curves: dict[str, list[list[tuple[float, float]]]] = {}
-    for strategy in ("gain", "largest", "nearest", "random"):
+    for strategy in ("gain", "tour", "largest", "nearest", "random"):
         for seed in range(1, seeds + 1):
             d = out_dir / "missions" / f"{strategy}-{seed}"
             r = run_mission(scn, strategy, seed, max_time_s, d, camera=False)
@@ -143,24 +143,27 @@ def reproduce(
             ref = REFERENCE[ref_key].get(strategy)
             if ref is None:
                 continue
-            rows.append((f"{label}, {strategy}", ref, mean(strategy, key), mean("gain", key)))
+            rows.append((f"{label}, {strategy}", ref, mean(strategy, key), mean("gain", key), mean("tour", key)))
     for kind in ("fire", "victim"):
         for n, label in ((0, "1 view"), (5, "6 views")):
             ref = REFERENCE[f"{kind}_error_m"][label]
-            rows.append((f"{kind} error, {label} (m)", ref, views["paper"][kind][n], views["sarbot"][kind][n]))
+            rows.append((f"{kind} error, {label} (m)", ref, views["paper"][kind][n], views["sarbot"][kind][n], None))
     zero = angles["angle_deg"].index(0.0)
     rows.append(
-        ("victim area head-on (px)", REFERENCE["victim_area_px"]["0 deg"], None, angles["victim_area_px"][zero])
+        ("victim area head-on (px)", REFERENCE["victim_area_px"]["0 deg"], None, angles["victim_area_px"][zero], None)
     )
     rows.append(
-        ("victim area at 30 deg (px)", REFERENCE["victim_area_px"]["30 deg"], None, angles["victim_area_px"][-1])
+        ("victim area at 30 deg (px)", REFERENCE["victim_area_px"]["30 deg"], None, angles["victim_area_px"][-1], None)
     )
 
     def f(v: float | None) -> str:
         return "n/a" if v is None else (f"{v:.3f}" if abs(v) < 10 else f"{v:.1f}")
 
-    table = ["| figure | reference (paper) | reference algorithm here | sarbot (gain, depth) |", "|---|---|---|---|"]
-    table += [f"| {a} | {f(b)} | {f(c)} | {f(d)} |" for a, b, c, d in rows]
+    table = [
+        "| figure | reference (paper) | reference algorithm here | sarbot (gain, depth) | sarbot (tour) |",
+        "|---|---|---|---|---|",
+    ]
+    table += [f"| {a} | {f(b)} | {f(c)} | {f(d)} | {f(e)} |" for a, b, c, d, e in rows]
     text = (
         f"Warehouse, {seeds} seed(s) per strategy; 'reference algorithm here' is the reference's strategy or "
         f"paper-mode localization run in sarbot.\n\n" + "\n".join(table) + "\n"
