@@ -21,9 +21,8 @@ class ExplorerParams:
     empty_searches_to_stop: int = 3  # the reference stops after 3 consecutive searches without a cluster
     blacklist_s: float = 60.0
     sensor_range_m: float = 3.5
-    goal_known_fraction: float = (
-        0.9  # drop a goal once this much of the area around it is known (strategies that reconsider a running goal)
-    )
+    # drop a running goal once this much of the area around it is known (strategies that reconsider a running goal)
+    goal_known_fraction: float = 0.9
     return_to_start: bool = False
     plan_max_cost: int = 220  # as the navigator's planner, so that chosen goals are plannable
     strategy_options: dict[str, float | bool] = field(default_factory=dict)  # the strategy's own settings (by name)
