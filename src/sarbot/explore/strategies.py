@@ -427,9 +427,10 @@ class FrontierTour(InformationGain):
             )
             score = np.where(ctx.blacklisted_many(x, y), -np.inf, g / (d + turn + 0.5))
             # pieces on a fixed world lattice, so that a frontier's pieces stay put while it shrinks
-            piece = np.floor(x / self.piece_m).astype(np.int64) * 100003 + np.floor(y / self.piece_m).astype(np.int64)
-            for p in np.unique(piece):
-                idx = np.flatnonzero(piece == p)
+            lattice = np.floor(np.stack([x, y], axis=1) / self.piece_m).astype(np.int64)
+            _, piece = np.unique(lattice, axis=0, return_inverse=True)
+            for p in range(int(piece.max()) + 1):
+                idx = np.flatnonzero(piece.ravel() == p)
                 gk = g[idx]
                 if self.ray_cast_gain:
                     # as in ``gain``: the disc count preselects, rays then measure what a sensor there could see

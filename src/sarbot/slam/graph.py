@@ -47,7 +47,6 @@ class PoseGraph:
         self._pending_values = gtsam.Values()
         self._poses: list[Pose2D] = []
         self.edges: list[Edge] = []
-        self.headings: list[tuple[int, float, float]] = []  # (node, heading rad, SD rad)
         self._has_axis = False
         self._axis_rad = 0.0
         self._kernel = loop_kernel_scale
@@ -107,7 +106,6 @@ class PoseGraph:
         gaussian = gtsam.noiseModel.Diagonal.Sigmas(np.array([1e3, 1e3, sigma_rad]))
         robust = gtsam.noiseModel.Robust.Create(gtsam.noiseModel.mEstimator.Cauchy.Create(kernel_scale), gaussian)
         self._pending.add(gtsam.BetweenFactorPose2(AXIS_KEY, k, _gtsam_pose(rel), robust))
-        self.headings.append((k, heading_rad, sigma_rad))
 
     def anchor_axis(self, axis_rad: float, sigma_rad: float) -> None:
         """A measurement of the wall axes' angle in the map frame."""
