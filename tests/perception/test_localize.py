@@ -8,7 +8,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from sarbot.core.messages import Detection
-from sarbot.perception.localize import fit_circle_centre, plan_range, surface_columns, visible_width
+from sarbot.perception.localize import (
+    box_faces,
+    fit_box_centre,
+    fit_circle_centre,
+    plan_range,
+    surface_columns,
+    visible_width,
+)
 from sarbot.world.geometry import Shape2D, cast_rays
 
 W, H, HFOV = 640, 480, math.radians(62.0)
@@ -188,3 +195,60 @@ def test_rim_pixels_with_an_occluders_depth_are_dropped() -> None:
     m2 = np.zeros((40, 40), dtype=bool)
     m2[5:35, 10:30] = True
     assert np.array_equal(drop_occluder_rim(m2, cyl, (10, 5, 30, 35)), m2)
+
+
+def plan_points(cols: np.ndarray) -> np.ndarray:
+    """Optical (x right, z forward) plan points as the plan view of box_depth (x forward, y left)."""
+    return np.stack([cols[:, 1], -cols[:, 0]], axis=1)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.floats(1.5, 4.0), st.floats(0.0, math.pi / 2), st.floats(0.4, 1.0))
+def test_square_fitted_to_the_visible_faces_is_centred_at_any_yaw(distance_m: float, yaw: float, side: float) -> None:
+    """The fit is exact where front plus half the visible width is not (up to 7 cm at 1.5 m, near face-on):
+    within 1 cm, at any yaw and size, its side within 2 cm."""
+    depth, det, _ = box_depth(distance_m, yaw, side)
+    cols = surface_columns(depth, np.isfinite(depth), det, HFOV)
+    fit = fit_box_centre(plan_points(cols), np.zeros(2))
+    assert fit is not None
+    centre, sides, _ = fit
+    assert math.hypot(centre[0] - distance_m, centre[1]) <= 0.01
+    assert sides == pytest.approx([side, side], abs=0.02)
+
+
+def test_box_fit_yaw_and_face_on_centre() -> None:
+    """Points on two faces of a 0.8 m square turned 30 degrees give its yaw; one face seen square on (the
+    viewer's projection inside the span) puts the centre on the face's middle, half a side behind it."""
+    c, s = math.cos(math.radians(30)), math.sin(math.radians(30))
+    t = np.linspace(-0.4, 0.4, 50)
+    south = np.stack([t * c + 0.4 * s, t * s - 0.4 * c], axis=1)  # the faces at -0.4 along each axis
+    west = np.stack([-0.4 * c - t * s, -0.4 * s + t * c], axis=1)
+    fit = fit_box_centre(np.concatenate([south, west]) + np.array([5.0, 3.0]), np.array([2.0, 0.0]))
+    assert fit is not None
+    assert fit[0] == pytest.approx([5.0, 3.0], abs=0.005)
+    assert math.degrees(fit[2]) % 90 == pytest.approx(30.0, abs=0.2)
+    face = np.stack([np.full(50, 4.6), np.linspace(2.6, 3.4, 50)], axis=1)
+    fit = fit_box_centre(face, np.array([1.0, 3.1]))
+    assert fit is not None
+    assert fit[0] == pytest.approx([5.0, 3.0], abs=0.005)
+    assert fit_box_centre(face[:4], np.array([1.0, 3.1])) is None
+
+
+def test_box_faces_reach_past_the_colour_mask_and_stop_at_the_background() -> None:
+    """The colour rule catches the face's middle third only, and a wall stands a metre behind: the faces from
+    depth span the whole face and no wall; with a mask that has no depth at all, the same."""
+    depth, det, _ = box_depth(2.5, 0.0)
+    wall = np.isinf(depth) & (np.arange(H)[:, None] >= H // 2 - 60) & (np.arange(H)[:, None] < H // 2 + 60)
+    x0, y0, x1, y1 = det.box_px
+    depth[wall] = 3.9  # a wall behind the fire, in the box's rows
+    det = type(det)(det.kind, (x0 - 20, y0, x1 + 20, y1), det.centroid_px, det.score, det.area_px)  # a loose box
+    mask = np.zeros(depth.shape, dtype=bool)
+    third = (x1 - x0) // 3
+    mask[y0:y1, x0 + third : x1 - third] = True
+    whole = surface_columns(depth, np.isfinite(depth) & (depth < 3.0), det, HFOV)
+    for colour in (surface_columns(depth, mask, det, HFOV), np.zeros((0, 2))):
+        faces = box_faces(depth, colour, det, HFOV)
+        assert len(faces) == len(whole)
+        assert faces[:, 1].max() < 3.0
+        fit = fit_box_centre(plan_points(faces), np.zeros(2))
+        assert fit is not None and math.hypot(fit[0][0] - 2.5, fit[0][1]) <= 0.01

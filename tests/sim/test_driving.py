@@ -105,3 +105,28 @@ def test_gyro_bias_drifts_the_heading_at_rest(warehouse: Scenario) -> None:
     robot.close()
     assert abs(at10) > 1e-5  # a constant bias, drawn from the seeded generator
     assert at20 == pytest.approx(2 * at10, rel=1e-6)
+
+
+def _drive(scenario: Scenario, physics_hz: float) -> np.ndarray:
+    """True poses (x, y, heading) every 0.1 s over a drive of straights, turns in place and arcs."""
+    r = MujocoRobot(scenario, config=SimConfig(physics_hz=physics_hz), rng=np.random.default_rng(0))
+    out = []
+    for v, w, seconds in [(0.26, 0.0, 6), (0.0, 1.8, 2), (0.26, 0.5, 5), (0.1, -1.0, 3), (0.0, -1.8, 1.5)]:
+        r.command(Twist(v, w))
+        for _ in range(round(seconds / 0.1)):
+            r.advance(0.1)
+            p = r.ground_truth().pose
+            out.append((p.x, p.y, p.theta))
+    r.close()
+    return np.array(out)
+
+
+def test_default_physics_rate_is_converged(warehouse: Scenario) -> None:
+    """The default physics rate drives as a rate four times finer does (to millimetres), and a rate too coarse
+    for the wheel contact does not: the comparison can fail."""
+    fine = _drive(warehouse, 2000.0)
+    for hz, ok in ((SimConfig().physics_hz, True), (250.0, False)):
+        got = _drive(warehouse, hz)
+        pos = float(np.max(np.hypot(got[:, 0] - fine[:, 0], got[:, 1] - fine[:, 1])))
+        head = max(abs(wrap_angle(a - b)) for a, b in zip(got[:, 2], fine[:, 2], strict=True))
+        assert (pos < 0.01 and head < math.radians(1.0)) == ok, (hz, pos, math.degrees(head))

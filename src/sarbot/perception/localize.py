@@ -127,9 +127,12 @@ def surface_columns(
     det: Detection,
     hfov_rad: float,
     min_pixels: int = 3,
+    depth_window_m: tuple[float, float] | None = None,
 ) -> FloatArray:
     """The object's visible surface in plan view: one point per image column of the detection (the median
-    z-depth over the column's object pixels), as (x, z) in the optical frame (x right, z forward), Nx2."""
+    z-depth over the column's object pixels), as (x, z) in the optical frame (x right, z forward), Nx2. The
+    object's pixels: the mask's inside the box (all the box's without one), with a z-depth inside
+    ``depth_window_m`` when given, at least ``min_pixels`` of them in a column."""
     x0, y0, x1, y1 = det.box_px
     w = depth_m.shape[1]
     f = (w / 2.0) / math.tan(hfov_rad / 2.0)
@@ -137,12 +140,50 @@ def surface_columns(
     ok = np.isfinite(z)
     if mask is not None:
         ok &= mask[y0:y1, x0:x1]
+    if depth_window_m is not None:
+        ok &= (z >= depth_window_m[0]) & (z <= depth_window_m[1])
     cols = np.flatnonzero(ok.sum(axis=0) >= min_pixels)
     if cols.size == 0:
         return np.zeros((0, 2))
     zc = np.array([np.median(z[ok[:, c], c]) for c in cols])
     u = (x0 + cols).astype(np.float64) - (w - 1) / 2.0
     return np.stack([u * zc / f, zc], axis=1)
+
+
+def box_faces(
+    depth_m: npt.NDArray[np.float32],
+    cols: FloatArray,
+    det: Detection,
+    hfov_rad: float,
+    depth_margin_m: float = 0.1,
+    min_rows_fraction: float = 0.3,
+) -> FloatArray:
+    """A box-shaped object's visible faces (plan view, as :func:`surface_columns`) from depth alone, given its
+    surface columns ``cols`` by colour: the colour rule catches only some of a fire's bands (face-on at 3 m its
+    columns span 0.61 of the 0.8 m face; in the hall's light mostly the flame on top, which has no depth). The
+    faces are the box's pixels within a square footprint's reach (three quarters of the box's width at its
+    range: a square's side corners lie half its visible width behind its front corner) of the front (the box's
+    10th depth percentile, or the colour columns' nearest, a 3-column running median, where nearer), either side
+    of it (a face seen off the optical axis runs through a range of z-depths), plus a margin; a column counts
+    where such pixels fill ``min_rows_fraction`` of the box's height (a face fills most of it; the
+    floor beside the object, a few rows)."""
+    x0, y0, x1, y1 = det.box_px
+    box = depth_m[y0:y1, x0:x1]
+    box = box[np.isfinite(box)]
+    if not box.size:
+        return np.zeros((0, 2))
+    # the box's near pixels (its faces fill most of it); the colour columns' front where nearer. Either may be
+    # the nearest face's far end: a face seen off the optical axis runs through a range of z-depths
+    front = float(np.percentile(box, 10))
+    if len(cols):
+        z = cols[:, 1]
+        if z.size >= 3:
+            z = np.median(np.stack([z[:-2], z[1:-1], z[2:]]), axis=0)
+        front = min(front, float(z.min()))
+    f = (depth_m.shape[1] / 2.0) / math.tan(hfov_rad / 2.0)
+    reach = 0.75 * (x1 - x0) * front / f
+    window = (front - reach - depth_margin_m, front + reach + depth_margin_m)
+    return surface_columns(depth_m, None, det, hfov_rad, max(3, int(min_rows_fraction * (y1 - y0))), window)
 
 
 def fit_circle_centre(
@@ -181,6 +222,79 @@ def fit_circle_centre(
         if rnd == 0:
             pts = pts[np.abs(np.hypot(*(pts - c).T) - radius_m) <= trim_m]
     return c
+
+
+def fit_box_centre(
+    points_xy: FloatArray,
+    viewer_xy: FloatArray,
+    step_deg: float = 0.5,
+    near_m: float = 0.01,
+    trim_m: float = 0.03,
+) -> tuple[FloatArray, FloatArray, float] | None:
+    """Centre, sides (m) and yaw (rad: the first side's direction, within a step of [0, pi/2)) of a rectangular
+    footprint from points on its visible faces (plan view) seen from ``viewer_xy``: the L-shape fit of Zhang et
+    al. 2017 ("Efficient L-shape fitting for vehicle detection using laser scanners"). For each yaw on a
+    ``step_deg`` grid the points are projected on the rectangle's two
+    axes, and the yaw scores by its closeness criterion: the sum over points of 1 / max(d, near_m), d the
+    point's distance to the nearest of the four edges that the extreme projections put through the points.
+
+    The footprint is taken as square, its side the longer of the points' two spans. The viewer sees at most one
+    face across each axis, the one on its side. Where it sees one (the viewer's projection lies outside the
+    points' span), the centre lies half a side behind that face; where it sees none, the centre is the middle of
+    the span. Corner-on, face-on and anything between come out exact on exact points, whatever the yaw, where
+    the front's range plus half the visible width is exact only face-on and corner-on. None under 5 points."""
+    pts = np.asarray(points_xy, dtype=np.float64)
+    if len(pts) < 5:
+        return None
+    coarse = np.radians(np.arange(0.0, 90.0, step_deg))
+    c1, c2 = _box_projections(pts, coarse)
+    d1, d2 = _edge_distances(c1), _edge_distances(c2)
+    k = int(np.argmax((1.0 / np.maximum(np.minimum(d1, d2), near_m)).sum(axis=1)))
+    # closeness is flat within near_m (a yaw a degree off moves a 1 m face's far end by less than 2 cm): the yaw
+    # is refined by least squares around it (the same paper's variance criterion), each point on the face it lies
+    # nearest to, points more than ``trim_m`` off their face left out after a first pass
+    across1 = d1[k] <= d2[k]  # the point lies on a face across the first axis (constant first coordinate)
+    fine = coarse[k] + np.radians(np.linspace(-2.0 * step_deg, 2.0 * step_deg, 201))
+    c1, c2 = _box_projections(pts, fine)
+    keep = np.ones(len(pts), dtype=bool)
+    for _ in range(2):
+        r1 = _face_residuals(c1, across1 & keep)
+        r2 = _face_residuals(c2, ~across1 & keep)
+        k = int(np.argmin((r1**2).sum(axis=1) + (r2**2).sum(axis=1)))
+        keep = np.abs(np.where(across1, _face_residuals(c1[k : k + 1], across1, keep)[0], 0.0)) <= trim_m
+        keep &= np.abs(np.where(~across1, _face_residuals(c2[k : k + 1], ~across1, keep)[0], 0.0)) <= trim_m
+    yaw = float(fine[k])
+    axes = np.array([[math.cos(yaw), math.sin(yaw)], [-math.sin(yaw), math.cos(yaw)]])
+    proj = np.stack([c1[k], c2[k]])
+    lo, hi = proj.min(axis=1), proj.max(axis=1)
+    # square: the longer span is the side. A face seen at a grazing angle spans few image columns and its far
+    # end is often missing from the detector's box (warehouse, 3 m at 30 degrees: 0.68 of 0.8 m), and face-on
+    # the one face's width is all there is to go by
+    sides = np.full(2, float((hi - lo).max()))
+    view = axes @ np.asarray(viewer_xy, dtype=np.float64)
+    facing = (view < lo) | (view > hi)  # a face across this axis is in view
+    centre = np.where(facing, np.where(view < lo, lo + sides / 2.0, hi - sides / 2.0), (lo + hi) / 2.0)
+    return axes.T @ centre, sides, yaw
+
+
+def _box_projections(pts: FloatArray, yaws: FloatArray) -> tuple[FloatArray, FloatArray]:
+    """The points' coordinates along the two axes of a rectangle at each yaw (yaws x points, twice)."""
+    c, s = np.cos(yaws)[:, None], np.sin(yaws)[:, None]
+    return c * pts[:, 0] + s * pts[:, 1], -s * pts[:, 0] + c * pts[:, 1]
+
+
+def _edge_distances(c: FloatArray) -> FloatArray:
+    """Each point's distance to the nearer of the two edges through the extreme coordinates (per row)."""
+    return np.asarray(np.minimum(c - c.min(axis=1, keepdims=True), c.max(axis=1, keepdims=True) - c))
+
+
+def _face_residuals(c: FloatArray, on: npt.NDArray[np.bool_], fit: npt.NDArray[np.bool_] | None = None) -> FloatArray:
+    """Coordinates of the points ``on`` a face less the face's (the median of those also in ``fit``; zeros for
+    other points and where no point is on the face), per row."""
+    sel = on if fit is None else on & fit
+    if not sel.any():
+        return np.zeros(c.shape)
+    return np.where(on, c - np.median(c[:, sel], axis=1, keepdims=True), 0.0)
 
 
 def occluded_edge(

@@ -19,7 +19,9 @@ from sarbot.perception.localize import (
     Estimate,
     RangeSource,
     beam_passed_round_object,
+    box_faces,
     depth_range,
+    fit_box_centre,
     fit_circle_centre,
     lidar_range,
     localize,
@@ -43,6 +45,8 @@ class PerceptionParams:
     fire_half_size_m: float = 0.4  # assumed half size with the colour rule (its blob is not the fire's extent)
     fire_size_from_width: bool = True  # with a learned detector, whose box is the fire's extent: measure it
     fire_max_half_size_m: float = 1.0
+    # with depth and a learned detector: the fire's centre from a rectangle fitted to its visible faces
+    fire_box_fit: bool = True
     min_area_px: int = 400
     max_range_m: float = 4.0  # farther detections are too uncertain to place
     fire_max_box_fraction: float = 0.6  # a fire box wider than this share of the image is treated as cut
@@ -100,6 +104,8 @@ class PerceptionNode:
         self.base_T_cam = base_T_cam
         self.base_T_scan = base_T_scan
         self._measured_fire_size = params.fire_size_from_width and params.fire_detector != "hsv"
+        # the fit needs the box to span the fire (a learned detector's does; the colour rule's blob does not)
+        self._fits_box = params.fire_box_fit and self._measured_fire_size and params.range_source == "depth"
         self.tracker = HazardTracker(
             params.gate_m,
             params.min_views,
@@ -159,6 +165,8 @@ class PerceptionNode:
                     if depth is not None:
                         obj = drop_occluder_rim(obj, depth.depth_m, det.box_px)
                     est = self._place(det, image, depth, obj, pose, scan, radius)
+                    if est is not None and kind == "fire" and depth is not None and self._fits_box:
+                        est = self._fit_box(est, depth, obj, det, image.hfov_rad, pose)
                 if est is None or (kind != "smoke" and est.range_m > self.p.max_range_m):
                     continue
                 whole = not cut and self._whole(det, image, est, radius)
@@ -274,6 +282,27 @@ class PerceptionNode:
         if c is None or math.hypot(c[0] - est.x_m, c[1] - est.y_m) > radius:
             return est
         return Estimate(est.kind, float(c[0]), float(c[1]), est.range_m, est.bearing_rad, est.source)
+
+    def _fit_box(
+        self,
+        est: Estimate,
+        depth: DepthImage,
+        mask: npt.NDArray[np.bool_],
+        det: Detection,
+        hfov: float,
+        pose: Pose2D,
+    ) -> Estimate:
+        """The centre of the square fitted to the fire's visible faces (plan view: localize.box_faces,
+        localize.fit_box_centre), from the estimate the range alone gives; that estimate stands when the fit
+        fails or lands farther than the fire's largest half size from it."""
+        cols = box_faces(depth.depth_m, surface_columns(depth.depth_m, mask, det, hfov), det, hfov)
+        map_T_cam = se3_from_pose2d(pose) @ self.base_T_cam
+        cam = np.stack([cols[:, 0], np.zeros(len(cols)), cols[:, 1]], axis=1)  # level rays through the faces
+        pts = transform_points3(map_T_cam, cam)[:, :2]
+        fit = fit_box_centre(pts, map_T_cam[:2, 3])
+        if fit is None or math.hypot(fit[0][0] - est.x_m, fit[0][1] - est.y_m) > self.p.fire_max_half_size_m:
+            return est
+        return Estimate(est.kind, float(fit[0][0]), float(fit[0][1]), est.range_m, est.bearing_rad, est.source)
 
     def _bearing_only(self, det: Detection, image: Image, pose: Pose2D) -> Estimate:
         """A ray through the box centre from the camera, with a provisional point at a nominal range."""

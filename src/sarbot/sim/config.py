@@ -73,7 +73,9 @@ class CameraConfig(_Model):
 
 
 class SimConfig(_Model):
-    physics_hz: Annotated[float, Field(ge=100, le=20000)] = 1000.0
+    # 500 Hz: a drive of turns and arcs lands within 3 mm of the same drive at 1 and 2 kHz (the step's own
+    # error; tests/sim/test_driving.py), at half the cost; at 250 Hz the wheel contact changes (24 cm off)
+    physics_hz: Annotated[float, Field(ge=100, le=20000)] = 500.0
     control_hz: Annotated[float, Field(ge=1, le=1000)] = 100.0
     robot: WaffleConfig = Field(default_factory=WaffleConfig)
     lidar: LidarConfig = Field(default_factory=LidarConfig)
