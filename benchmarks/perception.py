@@ -5,8 +5,13 @@
 2. Localization (warehouse, robot placed by the simulator): single-view error by range (1-3 m) and off-axis angle
    (-25..25 degrees, as far as the object stays whole in view), for a victim and the fire, with the depth and
    the LiDAR range; and the fused error over the first N = 1..6 views.
+3. ``--fire-sweep SCENARIO...``: single views of each fire from all round it (1.2-3.5 m, every 10 degrees,
+   -20 / 0 / +20 degrees off-axis), the fire's centre from the front plus half the visible width against the
+   square fitted to its faces (``perception.fire_box_fit``): mean / median / p90 / max error over whole views
+   and over cut ones (some 3 minutes per scenario).
 
-Run: ``.venv/bin/python benchmarks/perception.py [--detector yolo|hsv] [--repeat 30]``.
+Run: ``.venv/bin/python benchmarks/perception.py [--detector yolo|hsv] [--repeat 30] [--fire-sweep warehouse hall
+office]``.
 """
 
 from __future__ import annotations
@@ -93,11 +98,58 @@ def localization(robot: MujocoRobot, detector: str) -> None:
         print(f"| {kind} | {source} | {' / '.join(f'{100 * v:.1f}' for v in f[:6])} | {100 * f[-1]:.1f} |")
 
 
+def fire_sweep(name: str) -> None:
+    scn = load_scenario(name)
+    robot = MujocoRobot(scn, rng=np.random.default_rng(0))
+    nodes = {
+        fit: PerceptionNode(
+            PerceptionParams(min_views=1, fire_box_fit=fit), robot.base_T_camera, pose2d_from_se3(robot.base_T_scan)
+        )
+        for fit in (False, True)
+    }
+    rows: list[tuple[bool, float, float]] = []  # (whole, error without the fit, with it)
+    for f in scn.fires:
+        fx, fy = f.center
+        for dist in (1.2, 1.6, 2.0, 2.5, 3.0, 3.5):
+            for ang in range(0, 360, 10):
+                for off in (-20, 0, 20):
+                    a = math.radians(ang)
+                    pose = Pose2D(fx - dist * math.cos(a), fy - dist * math.sin(a), a + math.radians(off))
+                    robot.reset(pose)  # a pose inside a wall sees no fire and adds no row
+                    image, depth = robot.capture()
+                    scan = robot.observe().scan
+                    got: dict[bool, tuple[float, bool]] = {}
+                    for fit, node in nodes.items():
+                        for d, e, whole, _ in node.analyse(image, depth, pose, scan).placed:
+                            err = math.hypot(e.x_m - fx, e.y_m - fy)
+                            if d.kind == "fire" and err < 1.0:
+                                got[fit] = (err, whole)
+                    if len(got) == 2:
+                        rows.append((got[True][1], got[False][0], got[True][0]))
+    robot.close()
+    for whole in (True, False):
+        sel = [r for r in rows if r[0] == whole]
+        if not sel:
+            continue
+        cells = []
+        for k in (1, 2):
+            e = 100 * np.array([r[k] for r in sel])
+            cells.append(f"{e.mean():.2f} / {np.median(e):.2f} / {np.percentile(e, 90):.2f} / {e.max():.1f}")
+        print(f"| {name} | {'whole' if whole else 'cut'} | {len(sel)} | {cells[0]} | {cells[1]} |")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--detector", default="yolo", choices=["yolo", "hsv"])
     ap.add_argument("--repeat", type=int, default=30)
+    ap.add_argument("--fire-sweep", nargs="*", default=None, metavar="SCENARIO")
     args = ap.parse_args()
+    if args.fire_sweep is not None:
+        print("| scenario | views | n | front + half width: mean / median / p90 / max (cm) | square fit: same |")
+        print("| --- | --- | --- | --- | --- |")
+        for name in args.fire_sweep or ["warehouse", "hall", "office"]:
+            fire_sweep(name)
+        return
     robot = MujocoRobot(load_scenario("warehouse"), rng=np.random.default_rng(1))
     timing(robot, args.repeat)
     localization(robot, args.detector)

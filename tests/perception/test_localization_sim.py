@@ -117,3 +117,30 @@ def test_lidar_range_from_behind_a_victim_places_nothing(robot: MujocoRobot) -> 
     assert len(seen) == 1  # the true scan: placed (within 10 cm: test_single_and_fused_errors)
     far = dataclasses.replace(scan, ranges_m=np.full_like(scan.ranges_m, 3.4))
     assert not [d for d, *_ in node.analyse(image, depth, pose, far).placed if d.kind == "victim"]
+
+
+def test_fire_square_fit_from_all_round(robot: MujocoRobot) -> None:
+    """Whole single views of the fire from every side at 2 and 3 m: the square fitted to its faces puts the centre
+    within 2 cm every time, where the front plus half the visible width is 3 cm off or more in some."""
+    target = (5.0, 3.0)
+    nodes = {
+        fit: PerceptionNode(
+            PerceptionParams(min_views=1, fire_box_fit=fit), robot.base_T_camera, pose2d_from_se3(robot.base_T_scan)
+        )
+        for fit in (True, False)
+    }
+    errs: dict[bool, list[float]] = {True: [], False: []}
+    for approach in range(0, 360, 30):
+        for dist in (2.0, 3.0):
+            a = math.radians(approach)
+            pose = Pose2D(target[0] - dist * math.cos(a), target[1] - dist * math.sin(a), a)
+            robot.reset(pose)
+            image, depth = robot.capture()
+            scan = robot.observe().scan
+            for fit, node in nodes.items():
+                for det, e, whole, _ in node.analyse(image, depth, pose, scan).placed:
+                    if det.kind == "fire" and whole:
+                        errs[fit].append(math.hypot(e.x_m - target[0], e.y_m - target[1]))
+    assert len(errs[True]) >= 18, len(errs[True])
+    assert max(errs[True]) <= 0.02, errs[True]
+    assert max(errs[False]) >= 0.03, errs[False]
