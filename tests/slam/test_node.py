@@ -22,10 +22,10 @@ def corridor() -> list[Shape2D]:
     ]
 
 
-def drive(config: SlamConfig, map_every: int = 0) -> SlamNode:
+def drive(config: SlamConfig, map_every: int = 0, shapes: list[Shape2D] | None = None) -> SlamNode:
     """8 m along the corridor, a U-turn, 8 m back: the way back revisits every place (reading the map every
-    ``map_every`` scans, as a mission does)."""
-    shapes = corridor()
+    ``map_every`` scans, as a mission does). Odometry is exact: any keyframe error is the SLAM's own."""
+    shapes = corridor() if shapes is None else shapes
     rng = np.random.default_rng(5)
     path = [Pose2D(0.05 * k, 0.0, 0.0) for k in range(161)]
     turn = [Pose2D(8.0, 0.0, math.pi * k / 20) for k in range(1, 21)]
@@ -48,6 +48,30 @@ def test_a_closure_that_cannot_fix_position_is_not_added() -> None:
     assert ungated.loop_closures >= 1
     # the ambiguity gate alone stops them too: each has a rival pose along the corridor that scores as well
     assert drive(SlamConfig(loop_max_sigma_xy_m=100.0)).loop_closures == 0
+
+
+def _keyframe_errors(slam: SlamNode) -> list[float]:
+    """Distance of each keyframe to the true pose of its scan (drive's path, one scan per 0.2 s)."""
+    out = []
+    for pose, kf in zip(slam.keyframe_poses(), slam.keyframes, strict=True):
+        t = round(kf.stamp_s / 0.2)
+        true = (0.05 * t, 0.0) if t <= 160 else ((8.0, 0.0) if t <= 180 else (8.0 - 0.05 * (t - 180), 0.0))
+        out.append(math.hypot(pose.x - true[0], pose.y - true[1]))
+    return out
+
+
+def test_a_closure_that_pins_position_loosely_is_not_added() -> None:
+    """One small feature in a bare corridor (a 0.2 m jog in its wall): closures there fix the position along the
+    corridor only to 6-11 cm, and what they fix it to is the match's guess. The default gate (4 cm, office
+    missions: SLAM 2.7 / 3.4 -> 0.7 / 0.7 cm) leaves them out and the keyframes stay within 5 mm of the truth;
+    the old gate (0.3 m) adds them, and they move the way back by more than that."""
+    shapes = [*corridor(), Shape2D("obstacle", "jog", "box", 4.0, 0.9, 1.0, hx=0.1, hy=0.1)]
+    gated = drive(SlamConfig(), shapes=shapes)
+    assert gated.loop_closures == 0 and gated.rejected_closures >= 1
+    assert max(_keyframe_errors(gated)) < 0.005
+    loose = drive(SlamConfig(loop_max_sigma_xy_m=0.3), shapes=shapes)
+    assert loose.loop_closures >= 1
+    assert max(_keyframe_errors(loose)) > 0.005
 
 
 def test_rate_limited_rebuilds_end_in_the_same_fresh_map() -> None:

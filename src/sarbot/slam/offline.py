@@ -44,6 +44,7 @@ CARMEN_CONFIG = SlamConfig(
     loop_search_radius_m=3.0,
     loop_min_travel_m=10.0,
     loop_window_xy_m=1.5,
+    loop_max_sigma_xy_m=0.3,  # SICK scans of large rooms at up to 8 m: looser closures still fix drift there
     loop_window_theta_rad=0.4,
     loop_every_keyframes=5,
     # wheel odometry: its heading errs with turning and distance, not at the constant rate of a gyro's bias
