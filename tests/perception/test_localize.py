@@ -252,3 +252,18 @@ def test_box_faces_reach_past_the_colour_mask_and_stop_at_the_background() -> No
         assert faces[:, 1].max() < 3.0
         fit = fit_box_centre(plan_points(faces), np.zeros(2))
         assert fit is not None and math.hypot(fit[0][0] - 2.5, fit[0][1]) <= 0.01
+
+
+def test_surface_columns_match_a_per_column_median() -> None:
+    """Oracle: the vectorised column medians equal np.median over each column's object pixels, to the bit."""
+    rng = np.random.default_rng(0)
+    for _ in range(50):
+        depth = rng.uniform(1.0, 5.0, (120, 200)).astype(np.float32)
+        depth[rng.random(depth.shape) < 0.1] = np.inf
+        mask = rng.random(depth.shape) < rng.uniform(0.02, 0.9)
+        det = Detection("fire", (10, 5, 180, 100), (95.0, 50.0), 0.9, 1)
+        got = surface_columns(depth, mask, det, HFOV)
+        z = depth[5:100, 10:180].astype(np.float64)
+        ok = np.isfinite(z) & mask[5:100, 10:180]
+        cols = np.flatnonzero(ok.sum(axis=0) >= 3)
+        assert np.array_equal(got[:, 1], [np.median(z[ok[:, c], c]) for c in cols])

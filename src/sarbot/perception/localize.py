@@ -145,7 +145,12 @@ def surface_columns(
     cols = np.flatnonzero(ok.sum(axis=0) >= min_pixels)
     if cols.size == 0:
         return np.zeros((0, 2))
-    zc = np.array([np.median(z[ok[:, c], c]) for c in cols])
+    # each column's median over its object pixels: the others blanked (NaN sorts last), the middle one or two
+    # of each column's n (np.median's own arithmetic, vectorised)
+    zz = np.sort(np.where(ok[:, cols], z[:, cols], np.nan), axis=0)
+    n = ok[:, cols].sum(axis=0)
+    k = np.arange(cols.size)
+    zc = (zz[(n - 1) // 2, k] + zz[n // 2, k]) / 2.0
     u = (x0 + cols).astype(np.float64) - (w - 1) / 2.0
     return np.stack([u * zc / f, zc], axis=1)
 
