@@ -236,12 +236,12 @@ def fit_box_centre(
     near_m: float = 0.01,
     trim_m: float = 0.03,
 ) -> tuple[FloatArray, FloatArray, float] | None:
-    """Centre, sides (m) and yaw (rad: the first side's direction, within a step of [0, pi/2)) of a rectangular
-    footprint from points on its visible faces (plan view) seen from ``viewer_xy``: the L-shape fit of Zhang et
-    al. 2017 ("Efficient L-shape fitting for vehicle detection using laser scanners"). For each yaw on a
-    ``step_deg`` grid the points are projected on the rectangle's two
-    axes, and the yaw scores by its closeness criterion: the sum over points of 1 / max(d, near_m), d the
-    point's distance to the nearest of the four edges that the extreme projections put through the points.
+    """Centre, sides (m, both the square's side) and yaw (rad: the first side's direction, within a step of
+    [0, pi/2)) of a square footprint from points on its visible faces (plan view) seen from ``viewer_xy``: the
+    L-shape fit of Zhang et al. 2017 ("Efficient L-shape fitting for vehicle detection using laser scanners").
+    For each yaw on a ``step_deg`` grid the points are projected on the rectangle's two axes, and the yaw scores
+    by the paper's closeness criterion: the sum over points of 1 / max(d, near_m), d the point's distance to the
+    nearest of the four edges that the extreme projections put through the points.
 
     The footprint is taken as square, its side the longer of the points' two spans. The viewer sees at most one
     face across each axis, the one on its side. Where it sees one (the viewer's projection lies outside the

@@ -45,7 +45,7 @@ class PerceptionParams:
     fire_half_size_m: float = 0.4  # assumed half size with the colour rule (its blob is not the fire's extent)
     fire_size_from_width: bool = True  # with a learned detector, whose box is the fire's extent: measure it
     fire_max_half_size_m: float = 1.0
-    # with depth and a learned detector: the fire's centre from a rectangle fitted to its visible faces
+    # with depth and a learned detector: the fire's centre from a square fitted to its visible faces
     fire_box_fit: bool = True
     min_area_px: int = 400
     max_range_m: float = 4.0  # farther detections are too uncertain to place
@@ -276,8 +276,7 @@ class PerceptionNode:
         cols = surface_columns(depth.depth_m, mask, det, hfov)
         if len(cols) < 5:
             return est
-        cam = np.stack([cols[:, 0], np.zeros(len(cols)), cols[:, 1]], axis=1)  # level rays through the surface
-        pts = transform_points3(se3_from_pose2d(pose) @ self.base_T_cam, cam)[:, :2]
+        pts, _ = self._plan_points(cols, pose)
         c = fit_circle_centre(pts, radius, np.array([est.x_m, est.y_m]))
         if c is None or math.hypot(c[0] - est.x_m, c[1] - est.y_m) > radius:
             return est
@@ -296,13 +295,18 @@ class PerceptionNode:
         localize.fit_box_centre), from the estimate the range alone gives; that estimate stands when the fit
         fails or lands farther than the fire's largest half size from it."""
         cols = box_faces(depth.depth_m, surface_columns(depth.depth_m, mask, det, hfov), det, hfov)
-        map_T_cam = se3_from_pose2d(pose) @ self.base_T_cam
-        cam = np.stack([cols[:, 0], np.zeros(len(cols)), cols[:, 1]], axis=1)  # level rays through the faces
-        pts = transform_points3(map_T_cam, cam)[:, :2]
-        fit = fit_box_centre(pts, map_T_cam[:2, 3])
+        fit = fit_box_centre(*self._plan_points(cols, pose))
         if fit is None or math.hypot(fit[0][0] - est.x_m, fit[0][1] - est.y_m) > self.p.fire_max_half_size_m:
             return est
         return Estimate(est.kind, float(fit[0][0]), float(fit[0][1]), est.range_m, est.bearing_rad, est.source)
+
+    def _plan_points(
+        self, cols: npt.NDArray[np.float64], pose: Pose2D
+    ) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
+        """Surface columns (optical x, z) in the map frame's plan view along level rays, and the camera's xy."""
+        map_T_cam = se3_from_pose2d(pose) @ self.base_T_cam
+        cam = np.stack([cols[:, 0], np.zeros(len(cols)), cols[:, 1]], axis=1)
+        return transform_points3(map_T_cam, cam)[:, :2], map_T_cam[:2, 3]
 
     def _bearing_only(self, det: Detection, image: Image, pose: Pose2D) -> Estimate:
         """A ray through the box centre from the camera, with a provisional point at a nominal range."""
