@@ -111,6 +111,7 @@ class PerceptionConfig(_Model):
     victim_circle_fit: bool = True  # with depth: the centre of the circle of that radius through the visible arc
     fire_half_size_m: Annotated[float, Field(ge=0)] = 0.4  # assumed by the colour rule; YOLO boxes measure it
     fire_max_box_fraction: Annotated[float, Field(gt=0, le=1)] = 0.6  # wider fire boxes: close-ups, leads only
+    fire_box_fit: bool = True  # with depth and YOLO: the fire's centre from a square fitted to its visible faces
     min_area_px: Annotated[int, Field(ge=1)] = 400
     max_range_m: Pos = 4.0
     min_views: Annotated[int, Field(ge=1)] = 2
@@ -268,6 +269,7 @@ def perception_params(cfg: MissionConfig) -> PerceptionParams:
         victim_circle_fit=p.victim_circle_fit,
         fire_half_size_m=p.fire_half_size_m,
         fire_max_box_fraction=p.fire_max_box_fraction,
+        fire_box_fit=p.fire_box_fit,
         min_area_px=p.min_area_px,
         max_range_m=p.max_range_m,
         gate_m=p.gate_m,
