@@ -1,6 +1,18 @@
-"""The mission's config tree: the SLAM's odometry heading model follows the robot's odometry."""
+"""The mission's config tree: the SLAM's odometry heading model follows the robot's odometry; every setting
+reaches the component it is for."""
 
-from sarbot.mission.config import MissionConfig, slam_config
+import dataclasses
+from collections.abc import Callable
+
+from sarbot.mission.config import (
+    DwaConfig,
+    MissionConfig,
+    NavConfig,
+    PerceptionConfig,
+    nav_params,
+    perception_params,
+    slam_config,
+)
 
 
 def test_wheel_heading_gets_the_wheel_model_unless_set() -> None:
@@ -14,23 +26,34 @@ def test_wheel_heading_gets_the_wheel_model_unless_set() -> None:
     assert slam_config(chosen).gyro_bias_memory_s == 12.0
 
 
-def test_every_perception_setting_reaches_the_node() -> None:
-    """Each perception key of the config tree that the node has is handed to it (a key left out of the mapping
-    would be accepted by the config and then ignored)."""
-    import dataclasses
+def _changed(value: bool | int | float) -> bool | int | float:
+    return (not value) if isinstance(value, bool) else (value + 1 if isinstance(value, int) else value / 2)
 
-    from sarbot.mission.config import PerceptionConfig, perception_params
-    from sarbot.perception.node import PerceptionParams
 
-    node_fields = {f.name for f in dataclasses.fields(PerceptionParams)}
-    defaults = PerceptionConfig()
+def _check_reaches(section: str, config_model: type, params_of: Callable[[MissionConfig], object]) -> int:
+    """Each numeric or boolean key of a config section that its parameters object also has reaches it with a
+    changed value; the number of keys checked."""
+    target = params_of(MissionConfig())
+    names = {f.name for f in dataclasses.fields(target)}  # type: ignore[arg-type]
+    defaults = config_model()
     checked = 0
-    for name in PerceptionConfig.model_fields:
+    for name in config_model.model_fields:
         value = getattr(defaults, name)
-        if name not in node_fields or isinstance(value, str) or not isinstance(value, bool | int | float):
+        if name not in names or not isinstance(value, bool | int | float):
             continue
-        changed = (not value) if isinstance(value, bool) else (value + 1 if isinstance(value, int) else value / 2)
-        cfg = MissionConfig.model_validate({"perception": {name: changed}})
-        assert getattr(perception_params(cfg), name) == changed, name
+        path = section.split(".")
+        tree: dict[str, object] = {name: _changed(value)}
+        for key in reversed(path):
+            tree = {key: tree}
+        got = getattr(params_of(MissionConfig.model_validate(tree)), name)
+        assert got == _changed(value), f"{section}.{name}"
         checked += 1
-    assert checked >= 10
+    return checked
+
+
+def test_every_setting_reaches_its_component() -> None:
+    """Each perception, navigation and DWA key of the config tree that its component has is handed to it (a key
+    left out of the mapping would be accepted by the config and then ignored)."""
+    assert _check_reaches("perception", PerceptionConfig, perception_params) >= 10
+    assert _check_reaches("nav", NavConfig, nav_params) >= 10
+    assert _check_reaches("nav.dwa", DwaConfig, lambda c: nav_params(c).dwa) >= 5
