@@ -115,6 +115,40 @@ def test_visible_unknown_stops_at_walls() -> None:
     assert walled[0] == 0.0
 
 
+def test_behind_walls_is_the_unknown_space_past_a_seen_wall() -> None:
+    """The unknown cells nearer to a wall than to free space: the far side of a seen wall, not the unknown part
+    of the room ahead past the wall's end; and the gain map with the option counts none of them."""
+    from sarbot.explore.strategies import behind_walls
+
+    data = np.full((100, 100), U, dtype=np.int8)
+    data[:, :40] = F
+    data[:60, 40:42] = OCC  # a wall seen along the known half's edge for 60 rows, open above
+    out = behind_walls(data)
+    assert out[:50, 45:].all()  # well behind the wall
+    assert not out[data != U].any()  # known cells are never behind
+    assert not out[75:, 42:].any()  # past the wall's end, beside free space: still worth a look
+    assert not behind_walls(np.where(data == OCC, U, data).astype(np.int8)).any()  # no wall, nothing behind
+    # a room seen all round but for the LiDAR's shadow behind an object, which runs on to the unseen wall: a
+    # pocket with known cells on both sides, still to be looked into; outside the room is behind the walls
+    room = np.full((100, 130), U, dtype=np.int8)
+    room[1:99, 1:99] = F
+    room[0, :100] = room[99, :100] = room[:, 0] = room[:, 99] = OCC
+    room[45:55, 50:56] = OCC
+    room[44:56, 56:100] = U
+    out = behind_walls(room)
+    assert not out[44:56, 56:99].any()
+    assert out[10:90, 110:].all()
+
+    grid = OccupancyGrid(data, 0.05, 0.0, 0.0)
+    cm = build_costmap(grid, 0.23, 0.8, 4.0)
+    ctx = Context(grid, cm, Pose2D(1.0, 1.0, 0.0), 0.0, np.random.default_rng(0), 3.5)
+    plain, skipping = make_strategy("gain"), make_strategy("gain", {"behind_walls_weight": 0.0})
+    g_plain, _, _ = plain.gain_and_frontiers(ctx)  # type: ignore[attr-defined]
+    g_skip, _, _ = skipping.gain_and_frontiers(ctx)  # type: ignore[attr-defined]
+    assert g_skip[20, 38] < 0.3 * g_plain[20, 38]  # beside the wall: its far side no longer counts
+    assert g_skip[90, 38] > 0.5 * g_plain[90, 38]  # by the open part: most of it still does
+
+
 def _random_scene(seed: int) -> tuple[OccupancyGrid, Pose2D]:
     """A 12 m x 12 m map: a few known free rooms with walls and boxes in them, unknown elsewhere."""
     rng = np.random.default_rng(seed)
@@ -181,12 +215,21 @@ def test_strategy_options_come_from_the_config() -> None:
     from sarbot.mission.config import MissionConfig, explorer_params
 
     cfg = MissionConfig.model_validate(
-        {"explore": {"gain_hysteresis": 2.0, "gain_range_fraction": 1.0, "gain_min_m2": 1.5, "gain_ray_cast": True}}
+        {
+            "explore": {
+                "gain_hysteresis": 2.0,
+                "gain_range_fraction": 1.0,
+                "gain_min_m2": 1.5,
+                "gain_ray_cast": True,
+                "gain_behind_walls_weight": 0.25,
+            }
+        }
     )
     ex = Explorer(explorer_params(cfg, "gain"), np.random.default_rng(0))
     assert ex.strategy.hysteresis == 2.0 and ex.strategy.range_fraction == 1.0  # type: ignore[attr-defined]
     assert ex.strategy.ray_cast_gain is True  # type: ignore[attr-defined]
     assert ex.strategy.min_gain_m2 == 1.5  # type: ignore[attr-defined]
+    assert ex.strategy.behind_walls_weight == 0.25  # type: ignore[attr-defined]
     assert ex.strategy.turn_cost_m_per_rad == 0.8  # type: ignore[attr-defined]
     nearest = make_strategy("nearest", {"hysteresis": 2.0})  # options of other strategies are ignored
     assert not hasattr(nearest, "hysteresis")

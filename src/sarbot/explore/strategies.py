@@ -20,12 +20,13 @@ from collections.abc import Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
+import cv2
 import numpy as np
 import numpy.typing as npt
 from scipy import fft
 from skimage.graph import MCP_Geometric
 
-from sarbot.core.grid import FREE, UNKNOWN, OccupancyGrid
+from sarbot.core.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid, distance_to
 from sarbot.core.registry import Registry
 from sarbot.core.transforms import Pose2D, wrap_angles
 from sarbot.explore.frontier import Cluster, find_frontiers, to_world, visible_unknown_m2
@@ -203,6 +204,29 @@ def convolve_same(image: npt.NDArray[np.float32], kernel: npt.NDArray[np.float32
     return np.array(full[j0 : j0 + image.shape[0], i0 : i0 + image.shape[1]])
 
 
+def behind_walls(data: npt.NDArray[np.int8], pocket_cells: int = 15) -> npt.NDArray[np.bool_]:
+    """Unknown cells nearer to an occupied cell than to every free cell (the nearest-known-cell split of the
+    unknown region; two distance transforms), less the pockets: the unknown cells that a morphological closing
+    of the known cells with a disc of radius ``pocket_cells`` fills. What is left is the space behind the walls
+    seen so far. A pocket is unknown space with known cells on both sides, such as the shadow a LiDAR leaves
+    behind an object (up to twice the radius wide); behind a wall, known cells lie on one side only."""
+    occupied = data == OCCUPIED
+    if not occupied.any():
+        return np.zeros(data.shape, dtype=bool)
+    unknown = data == UNKNOWN
+    split = unknown & (distance_to(occupied) < distance_to(data == FREE))
+    if pocket_cells > 0 and split.any():
+        disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * pocket_cells + 1, 2 * pocket_cells + 1))
+        known = (~unknown).astype(np.uint8)
+        # pad so that the grid's edge counts as unknown (the closing's erosion would otherwise see it as known)
+        pad = pocket_cells + 1
+        closed = cv2.morphologyEx(
+            cv2.copyMakeBorder(known, pad, pad, pad, pad, cv2.BORDER_CONSTANT, value=0), cv2.MORPH_CLOSE, disc
+        )[pad:-pad, pad:-pad]
+        split &= closed == 0
+    return np.asarray(split)
+
+
 def _reachable_cells(
     ctx: Context, c: Cluster, dist: npt.NDArray[np.float64] | None = None
 ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.float64]]:
@@ -264,6 +288,11 @@ class InformationGain(StrategyBase):
     # seeds) but lower final coverage here (0.985-1.0 against 0.998-1.0 for the disc count, 5 seeds): off for now.
     ray_cast_gain = False
     ray_cast_disc_weight = 0.05  # with the ray-cast gain: the share of the disc count added to what rays see
+    # Unknown cells behind the walls seen so far (nearer to an occupied cell than to any free one, and no pocket)
+    # count this much (1: like any other unknown cell): the disc count pulls goals towards walls, whose far side
+    # stays unknown for good
+    behind_walls_weight = 1.0
+    pocket_m = 0.75  # unknown pockets up to twice this wide, known on both sides, are not behind a wall
 
     # Path costs are searched in a window of these half-sizes around the robot first, and over the whole map only
     # when the window cannot prove its best goal (most searches end in the first window: a full-map search was
@@ -275,10 +304,13 @@ class InformationGain(StrategyBase):
         frontier clusters, and the disc's radius in cells; no clusters when nothing is unknown."""
         grid = ctx.grid
         res = grid.resolution_m
-        unknown = (grid.data == UNKNOWN).astype(np.float32)
+        unknown_mask = grid.data == UNKNOWN
         r = max(1, round(ctx.sensor_range_m * self.range_fraction / res))
-        if not unknown.any():
+        if not unknown_mask.any():
             return np.zeros(grid.data.shape), [], r
+        unknown = unknown_mask.astype(np.float32)
+        if self.behind_walls_weight != 1.0:
+            unknown[behind_walls(grid.data, round(self.pocket_m / res))] = self.behind_walls_weight
         yy, xx = np.mgrid[-r : r + 1, -r : r + 1]
         disc = (xx**2 + yy**2 <= r * r).astype(np.float32)
         gain_map = convolve_same(unknown, disc) * res * res

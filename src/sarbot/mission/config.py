@@ -88,6 +88,9 @@ class ExploreConfig(_Model):
     gain_min_m2: Annotated[float, Field(ge=0)] = 1.0  # frontiers with less unknown area in range are left
     gain_ray_cast: bool = False  # score the unknown area rays could see from a goal, not all of it within range
     gain_ray_cast_disc_weight: Annotated[float, Field(ge=0)] = 0.05  # ray-cast gain + this share of the disc count
+    # unknown cells behind the walls seen so far (nearer to a wall than to free space, not in a pocket) count this
+    # much of the gain (1: as any other unknown cell; 0: not at all)
+    gain_behind_walls_weight: Annotated[float, Field(ge=0, le=1)] = 1.0
     # the tour strategy (explore/strategies.py): frontier pieces at most this many metres on a side; the running
     # goal is kept while a tour starting there is at most this much longer; straight lines between viewpoints
     # times this stand for their path lengths
@@ -253,6 +256,7 @@ def explorer_params(cfg: MissionConfig, strategy: str) -> ExplorerParams:
             "min_gain_m2": e.gain_min_m2,
             "ray_cast_gain": e.gain_ray_cast,
             "ray_cast_disc_weight": e.gain_ray_cast_disc_weight,
+            "behind_walls_weight": e.gain_behind_walls_weight,
             "piece_m": e.tour_piece_m,
             "hysteresis_m": e.tour_hysteresis_m,
             "detour_factor": e.tour_detour_factor,

@@ -1,0 +1,159 @@
+"""Limits of exploration (issue 6, DESIGN.md section 4), computed from the scenario's ground truth: how fast an
+explorer could cover a building at all, and how much of a mission's own time to X % is due to its route.
+
+- ``greedy``: the greedy explorer that already knows the map: from where it stands it drives the shortest path
+  (0.3 m clear of obstacles) to the viewpoint (a 0.3 m lattice) with the most not-yet-seen area per metre, seeing
+  along the way with a 3.5 m, 720-ray 2D LiDAR on the true geometry. DESIGN.md quotes 101 s to 75 % for it.
+- ``laps``: square laps around the room's centre at a fixed distance inside the outer walls, after a straight
+  leg from the start: the shape of route the greedy explorer and ours drive.
+- ``--runs DIR...``: a mission's true trajectory (``groundtruth.tum``) seen with the same ideal sensor: its time
+  to X % with nothing lost to mapping (keyframes, ray gaps, the map's thresholds), only to the route.
+
+Coverage here is the fraction of the true free cells (0.1 m grid, connected to the start) within sight; times
+are path length / 0.26 m/s (the Waffle's top speed; missions average about 0.25 m/s, as the wheel speed limit
+slows turns). Run: ``.venv/bin/python benchmarks/explore_limits.py [--scenario warehouse] [--runs DIR ...]``
+(about 15 s).
+"""
+
+from __future__ import annotations
+
+import argparse
+import itertools
+import math
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+import numpy.typing as npt
+from scipy import ndimage
+from skimage.graph import MCP_Geometric
+
+from sarbot.core.grid import FREE, distance_to
+from sarbot.world.geometry import cast_rays, rasterize, scenario_shapes
+from sarbot.world.scenario import Scenario, load_scenario
+
+RES_M = 0.1
+RANGE_M = 3.5
+SPEED_MPS = 0.26
+LIDAR_HEIGHT_M = 0.17
+LEVELS = (0.5, 0.75, 0.9, 0.99)
+
+
+class Sight:
+    """The true free cells reachable from the start, and which of them a 2D LiDAR at a point sees."""
+
+    def __init__(self, scenario: Scenario, rays: int = 720) -> None:
+        self.scenario = scenario
+        self.shapes = scenario_shapes(scenario)
+        self.truth = rasterize(scenario, RES_M)
+        free = self.truth.data == FREE
+        labels, _ = ndimage.label(free)
+        i, j = self.truth.world_to_cell(*scenario.robot.start[:2])
+        self.reach = labels == labels[int(j), int(i)]
+        h, w = free.shape
+        self.index = np.full(h * w, -1, dtype=np.int64)
+        cells = np.flatnonzero(self.reach.ravel())
+        self.index[cells] = np.arange(len(cells))
+        self.cells = len(cells)
+        self.angles = np.linspace(-math.pi, math.pi, rays, endpoint=False)
+        self.clear = self.reach & (distance_to(~free) * RES_M >= 0.3)  # where the robot's centre may go
+
+    def seen_from(self, x: float, y: float) -> npt.NDArray[np.int64]:
+        """Indices of the reachable free cells that rays from (x, y) pass over before their first hit."""
+        r = cast_rays((x, y), self.angles, self.shapes, RANGE_M, LIDAR_HEIGHT_M)
+        r = np.where(np.isfinite(r), r, RANGE_M)
+        t = np.minimum(np.arange(0.0, RANGE_M + 1e-9, RES_M / 2)[None, :], r[:, None])
+        px = x + np.cos(self.angles)[:, None] * t
+        py = y + np.sin(self.angles)[:, None] * t
+        i, j = self.truth.world_to_cell(px.ravel(), py.ravel())
+        h, w = self.reach.shape
+        k = self.index[np.clip(j, 0, h - 1) * w + np.clip(i, 0, w - 1)]
+        return np.unique(k[k >= 0])
+
+
+def along(sight: Sight, points: Sequence[tuple[float, float]], step_m: float = 0.2) -> list[tuple[float, float]]:
+    """(path length m, coverage) sampled every ``step_m`` along a polyline, seeing from each sample."""
+    seen = np.zeros(sight.cells, dtype=bool)
+    seen[sight.seen_from(*points[0])] = True
+    out, length = [(0.0, float(seen.mean()))], 0.0
+    for a, b in itertools.pairwise(points):
+        seg = math.hypot(b[0] - a[0], b[1] - a[1])
+        n = max(1, math.ceil(seg / step_m))
+        for s in range(1, n + 1):
+            seen[sight.seen_from(a[0] + (b[0] - a[0]) * s / n, a[1] + (b[1] - a[1]) * s / n)] = True
+            out.append((length + seg * s / n, float(seen.mean())))
+        length += seg
+    return out
+
+
+def greedy(sight: Sight, lattice_m: float = 0.3, stop_at: float = 0.995) -> list[tuple[float, float]]:
+    """The known-map greedy explorer's (path length, coverage) curve."""
+    step = max(1, round(lattice_m / RES_M))
+    vj, vi = np.nonzero(sight.clear)
+    keep = (vj % step == 0) & (vi % step == 0)
+    vj, vi = vj[keep], vi[keep]
+    vx, vy = sight.truth.cell_to_world(vi, vj)
+    views = [sight.seen_from(float(x), float(y)) for x, y in zip(vx, vy, strict=True)]
+    cost = np.where(sight.clear, 1.0, np.inf)
+    pos = (float(sight.scenario.robot.start[0]), float(sight.scenario.robot.start[1]))
+    seen = np.zeros(sight.cells, dtype=bool)
+    seen[sight.seen_from(*pos)] = True
+    curve, length = [(0.0, float(seen.mean()))], 0.0
+    while seen.mean() < stop_at:
+        i, j = sight.truth.world_to_cell(*pos)
+        mcp = MCP_Geometric(cost, fully_connected=True)
+        dist, _ = mcp.find_costs([(int(j), int(i))])
+        d = np.asarray(dist)[vj, vi] * RES_M
+        gain = np.array([np.count_nonzero(~seen[v]) for v in views]) * RES_M**2
+        score = np.where((gain > 0.5) & np.isfinite(d) & (d > 0.2), gain / np.maximum(d, 0.2), -1.0)
+        k = int(np.argmax(score))
+        if score[k] <= 0:
+            break
+        path = [sight.truth.cell_to_world(pi, pj) for pj, pi in mcp.traceback((int(vj[k]), int(vi[k])))]
+        for (ax, ay), (bx, by) in itertools.pairwise(path):
+            length += math.hypot(float(bx - ax), float(by - ay))
+            seen[sight.seen_from(float(bx), float(by))] = True
+            curve.append((length, float(seen.mean())))
+        pos = (float(vx[k]), float(vy[k]))
+    return curve
+
+
+def lap(scenario: Scenario, inset_m: float) -> list[tuple[float, float]]:
+    """From the start east to the lap, then once round a square ``inset_m`` inside the outer walls."""
+    a = min(scenario.size) / 2 - inset_m
+    return [(0.0, 0.0), (a, 0.0), (a, a), (-a, a), (-a, -a), (a, -a), (a, 0.0)]
+
+
+def row(name: str, curve: list[tuple[float, float]]) -> str:
+    cells = []
+    for level in LEVELS:
+        hit = next((d for d, c in curve if c >= level), None)
+        cells.append("never" if hit is None else f"{hit / SPEED_MPS:.0f} s / {hit:.1f} m")
+    return f"| {name} | {curve[-1][1]:.3f} | " + " | ".join(cells) + f" | {curve[-1][0]:.1f} m |"
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--scenario", default="warehouse")
+    ap.add_argument("--insets", type=float, nargs="*", default=[2.0, 2.5, 3.0, 3.5])
+    ap.add_argument("--runs", type=Path, nargs="*", default=[], help="mission folders with groundtruth.tum")
+    args = ap.parse_args()
+    scenario = load_scenario(args.scenario)
+    sight = Sight(scenario)
+    print(f"{args.scenario}: {sight.cells * RES_M**2:.0f} m2 of reachable free space; times at {SPEED_MPS} m/s\n")
+    print("| route | coverage | " + " | ".join(f"{100 * v:.0f} %" for v in LEVELS) + " | length |")
+    print("|---" * (len(LEVELS) + 3) + "|")
+    print(row("greedy explorer that knows the map", greedy(sight)))
+    if min(scenario.size) > 2 * max(args.insets, default=0.0):
+        for inset in args.insets:
+            print(row(f"square lap {inset:.1f} m inside the walls", along(sight, lap(scenario, inset))))
+    for run in args.runs:
+        g = np.loadtxt(run / "groundtruth.tum", ndmin=2)
+        start = scenario.robot.start
+        c, s = math.cos(start[2]), math.sin(start[2])
+        pts = [(start[0] + c * x - s * y, start[1] + s * x + c * y) for x, y in g[::2, 1:3]]
+        print(row(f"{run} (its route, ideal sensing)", along(sight, pts)))
+
+
+if __name__ == "__main__":
+    main()
