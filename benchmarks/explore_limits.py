@@ -9,7 +9,7 @@ explorer could cover a building at all, and how much of a mission's own time to 
 - ``--runs DIR...``: a mission's true trajectory (``groundtruth.tum``) seen with the same ideal sensor: its time
   to X % with nothing lost to mapping (keyframes, ray gaps, the map's thresholds), only to the route.
 
-Coverage here is the fraction of the true free cells (0.1 m grid, connected to the start) within sight; times
+Coverage here is the fraction of the true free cells (0.05 m grid, connected to the start) within sight; times
 are path length / 0.26 m/s (the Waffle's top speed; missions average about 0.25 m/s, as the wheel speed limit
 slows turns). Run: ``.venv/bin/python benchmarks/explore_limits.py [--scenario warehouse] [--runs DIR ...]``
 (about 15 s).
@@ -32,7 +32,7 @@ from sarbot.core.grid import FREE, distance_to
 from sarbot.world.geometry import cast_rays, rasterize, scenario_shapes
 from sarbot.world.scenario import Scenario, load_scenario
 
-RES_M = 0.1
+RES_M = 0.05  # the coverage grid of DESIGN.md section 4
 RANGE_M = 3.5
 SPEED_MPS = 0.26
 LIDAR_HEIGHT_M = 0.17
