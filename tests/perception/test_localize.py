@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from sarbot.core.messages import Detection
@@ -204,6 +204,7 @@ def plan_points(cols: np.ndarray) -> np.ndarray:
 
 @settings(max_examples=60, deadline=None)
 @given(st.floats(1.5, 4.0), st.floats(0.0, math.pi / 2), st.floats(0.4, 1.0))
+@example(3.0, 1.5, 0.4375)  # the side one column short: 1.16 cm before the half-spacing at the face's free end
 def test_square_fitted_to_the_visible_faces_is_centred_at_any_yaw(distance_m: float, yaw: float, side: float) -> None:
     """The fit is exact where front plus half the visible width is not (up to 7 cm at 1.5 m, near face-on):
     within 1 cm, at any yaw and size, its side within 2 cm."""
@@ -216,18 +217,33 @@ def test_square_fitted_to_the_visible_faces_is_centred_at_any_yaw(distance_m: fl
     assert sides == pytest.approx([side, side], abs=0.02)
 
 
+def test_box_fit_side_is_unbiased() -> None:
+    """A face's span between its outermost columns is a column's footprint short of the face: over yaws every
+    degree at 2 and 4 m the fitted side is right on average (within 1 mm; 2.8 mm short without the half spacing
+    at the free ends) and never more than 8 mm off."""
+    errors = []
+    for distance_m in (2.0, 4.0):
+        for yaw_deg in range(90):
+            depth, det, _ = box_depth(distance_m, math.radians(yaw_deg), 0.6)
+            fit = fit_box_centre(plan_points(surface_columns(depth, np.isfinite(depth), det, HFOV)), np.zeros(2))
+            assert fit is not None
+            errors.append(fit[1][0] - 0.6)
+    assert abs(float(np.mean(errors))) <= 0.001
+    assert float(np.max(np.abs(errors))) <= 0.008
+
+
 def test_box_fit_yaw_and_face_on_centre() -> None:
     """Points on two faces of a 0.8 m square turned 30 degrees give its yaw; one face seen square on (the
     viewer's projection inside the span) puts the centre on the face's middle, half a side behind it."""
     c, s = math.cos(math.radians(30)), math.sin(math.radians(30))
-    t = np.linspace(-0.4, 0.4, 50)
+    t = (np.arange(50) + 0.5) / 50 * 0.8 - 0.4  # as image columns sample a face: at their footprints' centres
     south = np.stack([t * c + 0.4 * s, t * s - 0.4 * c], axis=1)  # the faces at -0.4 along each axis
     west = np.stack([-0.4 * c - t * s, -0.4 * s + t * c], axis=1)
     fit = fit_box_centre(np.concatenate([south, west]) + np.array([5.0, 3.0]), np.array([2.0, 0.0]))
     assert fit is not None
     assert fit[0] == pytest.approx([5.0, 3.0], abs=0.005)
     assert math.degrees(fit[2]) % 90 == pytest.approx(30.0, abs=0.2)
-    face = np.stack([np.full(50, 4.6), np.linspace(2.6, 3.4, 50)], axis=1)
+    face = np.stack([np.full(50, 4.6), 2.6 + (np.arange(50) + 0.5) / 50 * 0.8], axis=1)
     fit = fit_box_centre(face, np.array([1.0, 3.1]))
     assert fit is not None
     assert fit[0] == pytest.approx([5.0, 3.0], abs=0.005)

@@ -275,9 +275,20 @@ def fit_box_centre(
     # square: the longer span is the side. A face seen at a grazing angle spans few image columns and its far
     # end is often missing from the detector's box (warehouse, 3 m at 30 degrees: 0.68 of 0.8 m), and face-on
     # the one face's width is all there is to go by
-    sides = np.full(2, float((hi - lo).max()))
     view = axes @ np.asarray(viewer_xy, dtype=np.float64)
     facing = (view < lo) | (view > hi)  # a face across this axis is in view
+    span = hi - lo
+    # a span runs between its face's outermost points, each a column's footprint short of the face's end: the
+    # face seen more squarely (the finer spacing of its points along it; a grazing face's columns lie far apart)
+    # gets half its spacing added at each end that no face across it marks (two face-on, one corner-on)
+    spacing = np.full(2, np.inf)
+    for a, on in ((0, ~across1 & keep), (1, across1 & keep)):
+        if on.sum() > 2:
+            spacing[a] = float(np.median(np.diff(np.sort(proj[a, on]))))
+    fine = int(np.argmin(spacing))
+    if np.isfinite(spacing[fine]):
+        span[fine] += spacing[fine] * (1.0 if facing[fine] else 2.0) / 2.0
+    sides = np.full(2, float(span.max()))
     centre = np.where(facing, np.where(view < lo, lo + sides / 2.0, hi - sides / 2.0), (lo + hi) / 2.0)
     return axes.T @ centre, sides, yaw
 
