@@ -243,7 +243,9 @@ def fit_box_centre(
     by the paper's closeness criterion: the sum over points of 1 / max(d, near_m), d the point's distance to the
     nearest of the four edges that the extreme projections put through the points.
 
-    The footprint is taken as square, its side the longer of the points' two spans. The viewer sees at most one
+    The footprint is taken as square, its side the longer of the points' two spans (the one seen more squarely
+    lengthened by half its points' spacing at each free end: the points sit at image columns' centres, short of
+    the face's ends by half a column's footprint). The viewer sees at most one
     face across each axis, the one on its side. Where it sees one (the viewer's projection lies outside the
     points' span), the centre lies half a side behind that face; where it sees none, the centre is the middle of
     the span. Corner-on, face-on and anything between come out exact on exact points, whatever the yaw, where
