@@ -7,7 +7,8 @@ explorer could cover a building at all, and how much of a mission's own time to 
 - ``laps``: square laps around the room's centre at a fixed distance inside the outer walls, after a straight
   leg from the start: the shape of route the greedy explorer and ours drive.
 - ``--runs DIR...``: a mission's true trajectory (``groundtruth.tum``) seen with the same ideal sensor: its time
-  to X % with nothing lost to mapping (keyframes, ray gaps, the map's thresholds), only to the route.
+  to X % with nothing lost to mapping (keyframes, ray gaps, the map's thresholds), only to the route, both at
+  0.26 m/s and as driven (compare with the mission's own ``time_to_75_s``: the difference is the mapping's).
 
 Coverage here is the fraction of the true free cells (0.05 m grid, connected to the start) within sight; times
 are path length / 0.26 m/s (the Waffle's top speed; missions average about 0.25 m/s, as the wheel speed limit
@@ -124,11 +125,19 @@ def lap(scenario: Scenario, inset_m: float) -> list[tuple[float, float]]:
     return [(0.0, 0.0), (a, 0.0), (a, a), (-a, a), (-a, -a), (a, -a), (a, 0.0)]
 
 
-def row(name: str, curve: list[tuple[float, float]]) -> str:
+def row(name: str, curve: list[tuple[float, float]], stamps: npt.NDArray[np.float64] | None = None) -> str:
+    """A table row: per level the time at 0.26 m/s and the path length; with ``stamps`` (the trajectory's sim time
+    at each path length, as a (2, N) array of lengths and times) also the time as driven."""
     cells = []
     for level in LEVELS:
         hit = next((d for d, c in curve if c >= level), None)
-        cells.append("never" if hit is None else f"{hit / SPEED_MPS:.0f} s / {hit:.1f} m")
+        if hit is None:
+            cells.append("never")
+        elif stamps is None:
+            cells.append(f"{hit / SPEED_MPS:.0f} s / {hit:.1f} m")
+        else:
+            driven = float(np.interp(hit, stamps[0], stamps[1]))
+            cells.append(f"{hit / SPEED_MPS:.0f} s / {hit:.1f} m ({driven:.0f} s as driven)")
     return f"| {name} | {curve[-1][1]:.3f} | " + " | ".join(cells) + f" | {curve[-1][0]:.1f} m |"
 
 
@@ -151,8 +160,10 @@ def main() -> None:
         g = np.loadtxt(run / "groundtruth.tum", ndmin=2)
         start = scenario.robot.start
         c, s = math.cos(start[2]), math.sin(start[2])
-        pts = [(start[0] + c * x - s * y, start[1] + s * x + c * y) for x, y in g[::2, 1:3]]
-        print(row(f"{run} (its route, ideal sensing)", along(sight, pts)))
+        g = g[::2]
+        pts = [(start[0] + c * x - s * y, start[1] + s * x + c * y) for x, y in g[:, 1:3]]
+        lengths = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(g[:, 1:3], axis=0).T))])
+        print(row(f"{run} (its route, ideal sensing)", along(sight, pts), np.stack([lengths, g[:, 0]])))
 
 
 if __name__ == "__main__":
