@@ -221,7 +221,7 @@ def test_strategy_options_come_from_the_config() -> None:
                 "gain_range_fraction": 1.0,
                 "gain_min_m2": 1.5,
                 "gain_ray_cast": True,
-                "gain_behind_walls_weight": 0.25,
+                "gain_behind_walls_weight": 0.5,
             }
         }
     )
@@ -229,7 +229,13 @@ def test_strategy_options_come_from_the_config() -> None:
     assert ex.strategy.hysteresis == 2.0 and ex.strategy.range_fraction == 1.0  # type: ignore[attr-defined]
     assert ex.strategy.ray_cast_gain is True  # type: ignore[attr-defined]
     assert ex.strategy.min_gain_m2 == 1.5  # type: ignore[attr-defined]
-    assert ex.strategy.behind_walls_weight == 0.25  # type: ignore[attr-defined]
+    assert ex.strategy.behind_walls_weight == 0.5  # type: ignore[attr-defined]
+    tour = Explorer(explorer_params(cfg, "tour"), np.random.default_rng(0)).strategy
+    assert tour.behind_walls_weight == 0.25  # type: ignore[attr-defined]  # the tour has its own key
+    cfg = MissionConfig.model_validate({"explore": {"tour_behind_walls_weight": 0.75}})
+    tour = Explorer(explorer_params(cfg, "tour"), np.random.default_rng(0)).strategy
+    assert tour.behind_walls_weight == 0.75  # type: ignore[attr-defined]
+    assert make_strategy("tour").behind_walls_weight == 0.25  # type: ignore[attr-defined]  # class = config default
     assert ex.strategy.turn_cost_m_per_rad == 0.8  # type: ignore[attr-defined]
     nearest = make_strategy("nearest", {"hysteresis": 2.0})  # options of other strategies are ignored
     assert not hasattr(nearest, "hysteresis")

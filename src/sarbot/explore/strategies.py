@@ -413,6 +413,9 @@ class FrontierTour(InformationGain):
     piece_m = 2.0
     hysteresis_m = 1.0
     detour_factor = 1.0  # straight lines between viewpoints, times this, stand for their path lengths
+    # the space behind the walls seen so far counts a quarter (hall: the same hazards, missions 14 % shorter; the
+    # warehouse and the office as with 1: docs/exploration.md)
+    behind_walls_weight = 0.25
 
     def choose(self, ctx: Context) -> Goal | None:
         views = self.viewpoints(ctx)

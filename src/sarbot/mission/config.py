@@ -97,6 +97,8 @@ class ExploreConfig(_Model):
     tour_piece_m: Annotated[float, Field(gt=0)] = 2.0
     tour_hysteresis_m: Annotated[float, Field(ge=0)] = 1.0
     tour_detour_factor: Annotated[float, Field(ge=1)] = 1.0
+    # the tour's own weight of the unknown space behind the walls seen so far (as gain_behind_walls_weight)
+    tour_behind_walls_weight: Annotated[float, Field(ge=0, le=1)] = 0.25
 
 
 class YoloConfig(_Model):
@@ -256,7 +258,7 @@ def explorer_params(cfg: MissionConfig, strategy: str) -> ExplorerParams:
             "min_gain_m2": e.gain_min_m2,
             "ray_cast_gain": e.gain_ray_cast,
             "ray_cast_disc_weight": e.gain_ray_cast_disc_weight,
-            "behind_walls_weight": e.gain_behind_walls_weight,
+            "behind_walls_weight": e.tour_behind_walls_weight if strategy == "tour" else e.gain_behind_walls_weight,
             "piece_m": e.tour_piece_m,
             "hysteresis_m": e.tour_hysteresis_m,
             "detour_factor": e.tour_detour_factor,
