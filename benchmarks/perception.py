@@ -9,9 +9,12 @@
    -20 / 0 / +20 degrees off-axis), the fire's centre from the front plus half the visible width against the
    square fitted to its faces (``perception.fire_box_fit``): mean / median / p90 / max error over whole views
    and over cut ones (some 3 minutes per scenario).
+4. ``--drives N``: the two scripted warehouse drives past both victims (``sarbot.mission.drive_check``: along the
+   walls and across the open middle) with robots 1..N (each its own sensor-noise and gyro-bias draw): each
+   victim's error with the SLAM pose and with the true pose (some 15 s per drive).
 
 Run: ``.venv/bin/python benchmarks/perception.py [--detector yolo|hsv] [--repeat 30] [--fire-sweep warehouse hall
-office]``.
+office] [--drives 12]``.
 """
 
 from __future__ import annotations
@@ -24,6 +27,7 @@ import time
 import numpy as np
 
 from sarbot.core.transforms import Pose2D, pose2d_from_se3
+from sarbot.mission.drive_check import WAREHOUSE_DRIVES, drive_with_perception
 from sarbot.perception.detectors import detect_fire_hsv, detect_victims
 from sarbot.perception.fusion import HazardTracker
 from sarbot.perception.node import PerceptionNode, PerceptionParams
@@ -138,12 +142,33 @@ def fire_sweep(name: str) -> None:
         print(f"| {name} | {'whole' if whole else 'cut'} | {len(sel)} | {cells[0]} | {cells[1]} |")
 
 
+def drives(robots: int) -> None:
+    scn = load_scenario("warehouse")
+    truth = [c.center for c in scn.victims]
+    print("| drive | robot | sim s | victims reported | SLAM pose: error per victim (cm) | true pose (cm) |")
+    print("| --- | --- | --- | --- | --- | --- |")
+    for name, route in WAREHOUSE_DRIVES.items():
+        worst = []
+        for robot in range(1, robots + 1):
+            r = drive_with_perception(scn, route, np.random.default_rng(robot))
+            slam, true = r.errors_m("victim", truth), r.errors_m("victim", truth, true_pose=True)
+            n = sum(h.kind == "victim" for h in r.hazards)
+            cells = [" / ".join(f"{100 * e:.1f}" for e in errs) for errs in (slam, true)]
+            print(f"| {name} | {robot} | {r.duration_s:.0f} | {n} | {cells[0]} | {cells[1]} |", flush=True)
+            worst.append(max(slam))
+        print(f"| {name} | worst | | | {100 * max(worst):.1f} (mean of worst {100 * statistics.mean(worst):.1f}) | |")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--detector", default="yolo", choices=["yolo", "hsv"])
     ap.add_argument("--repeat", type=int, default=30)
     ap.add_argument("--fire-sweep", nargs="*", default=None, metavar="SCENARIO")
+    ap.add_argument("--drives", type=int, default=0, metavar="N", help="scripted drives with robots 1..N")
     args = ap.parse_args()
+    if args.drives:
+        drives(args.drives)
+        return
     if args.fire_sweep is not None:
         print("| scenario | views | n | front + half width: mean / median / p90 / max (cm) | square fit: same |")
         print("| --- | --- | --- | --- | --- |")
