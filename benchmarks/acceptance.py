@@ -4,6 +4,8 @@ reports, zero collisions, goal success >= 98 %, SLAM mean error <= 2 cm.
 
 Run: ``.venv/bin/python benchmarks/acceptance.py [--scenario warehouse] [--seeds 10] [--jobs 2] [--config F.yaml]
 [--strategy tour]`` (``--config``: a ``sarbot run --config`` override for every mission, to compare settings).
+``--scenario random``: seed N's mission runs in the random building ``sarbot make-scenario --seed N`` writes
+(``sarbot.world.generate``; offices or a hall with racks), with the criteria of the office and the hall.
 Missions run as separate processes (``--jobs`` at a time); wall-clock figures are only comparable with ``--jobs 1``.
 """
 
@@ -19,6 +21,12 @@ from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
+
+import numpy as np
+
+from sarbot.core.atomic import atomic_write_text
+from sarbot.world.generate import random_building
+from sarbot.world.scenario import scenario_yaml
 
 
 def mission(scenario: str, seed: int, out: Path, max_time: float, extra: Sequence[str] = ()) -> dict[str, Any]:
@@ -42,20 +50,31 @@ def main() -> None:
     ap.add_argument("--keep", type=Path, default=None, help="keep each mission's output folder here (DIR/sN)")
     args = ap.parse_args()
     min_cov = 0.995 if args.scenario == "warehouse" else 0.99
+    seeds = range(args.first_seed, args.first_seed + args.seeds)
     extra = ["--config", str(args.config.resolve())] if args.config is not None else []
     extra += ["--strategy", args.strategy] if args.strategy is not None else []
     with tempfile.TemporaryDirectory() as tmp, ThreadPoolExecutor(args.jobs) as pool:
         root = args.keep if args.keep is not None else Path(tmp)
-        futures = [
-            pool.submit(mission, args.scenario, s, root / f"s{s}", args.max_time, extra)
-            for s in range(args.first_seed, args.first_seed + args.seeds)
-        ]
+        scenarios = dict.fromkeys(seeds, args.scenario)
+        if args.scenario == "random":
+            root.mkdir(parents=True, exist_ok=True)
+            for s in seeds:
+                scenarios[s] = str(root / f"building{s}.yaml")
+                building = random_building(np.random.default_rng(s), f"building{s}")
+                atomic_write_text(scenarios[s], scenario_yaml(building, f"sarbot make-scenario --seed {s}"))
+                print(
+                    f"building {s}: {building.size[0]:g} x {building.size[1]:g} m, {len(building.walls)} walls, "
+                    f"{len(building.obstacles)} obstacles, {len(building.fires)} fires, {len(building.smoke)} "
+                    f"smoke, {len(building.victims)} victims",
+                    flush=True,
+                )
+        futures = [pool.submit(mission, scenarios[s], s, root / f"s{s}", args.max_time, extra) for s in seeds]
         reports = [f.result() for f in futures]
     print(
         "| seed | coverage | hazards found / truth | worst error (cm) | false | collisions | goal success | "
-        "SLAM mean (cm) | mission (s) | wall (s) | pass |"
+        "SLAM mean (cm) | mission (s) | end | wall (s) | pass |"
     )
-    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     passed = 0
     for s, r in enumerate(reports, args.first_seed):
         hs = r["hazard_summary"]
@@ -79,7 +98,8 @@ def main() -> None:
         print(
             f"| {s} | {r['coverage']:.4f} | {found} / {truth} | {'-' if worst is None else f'{100 * worst:.1f}'} | "
             f"{hs['false_reports']} | {nav['collisions']} | {100 * nav['goal_success_rate']:.0f} % | "
-            f"{100 * r['slam']['ate_mean_m']:.1f} | {r['sim_time_s']:.0f} | {r['wall_time_s']:.0f} | "
+            f"{100 * r['slam']['ate_mean_m']:.1f} | {r['sim_time_s']:.0f} | {r['termination']} | "
+            f"{r['wall_time_s']:.0f} | "
             f"{'yes' if ok else 'no'} |"
         )
     print(f"\n{passed} of {len(reports)} missions meet every criterion ({args.scenario}).")

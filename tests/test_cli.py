@@ -151,3 +151,17 @@ def test_run_with_a_missing_detector_model(tmp_path: Path) -> None:
     assert r.returncode == 2
     assert "m.onnx: detector model not found" in r.stderr
     assert "Traceback" not in r.stderr
+
+
+def test_make_scenario_writes_a_building_that_loads(tmp_path: Path) -> None:
+    path = tmp_path / "b.yaml"
+    res = sarbot("make-scenario", "--seed", "4", "--layout", "hall", "--out", str(path))
+    assert res.returncode == 0, res.stderr
+    assert path.read_text().startswith("# sarbot make-scenario --seed 4 --layout hall\n")
+    again = tmp_path / "again.yaml"
+    sarbot("make-scenario", "--seed", "4", "--layout", "hall", "--out", str(again))
+    assert again.read_text().replace("again", "b") == path.read_text()  # the seed decides the building
+    res = sarbot("render", "--scenario", str(path), "--out", str(tmp_path / "look"))
+    assert res.returncode == 0, res.stderr
+    res = sarbot("make-scenario", "--layout", "castle", "--out", str(path))
+    assert res.returncode == 2 and "--layout: 'castle'" in res.stderr and "Traceback" not in res.stderr

@@ -397,6 +397,33 @@ def scenarios() -> None:
         )
 
 
+@app.command("make-scenario")
+def make_scenario(
+    out: Annotated[Path, typer.Option(help="scenario YAML to write")],
+    seed: Annotated[int, typer.Option(help="seed of the random building")] = 1,
+    layout: Annotated[str, typer.Option(help="offices (rooms off a corridor), hall (racks), or random")] = "random",
+) -> None:
+    """Write a random building (offices or a hall with racks; clutter, fires, smoke, victims) as a scenario YAML
+    for run --scenario."""
+    import numpy as np
+
+    from sarbot.core.atomic import atomic_write_text
+    from sarbot.world.generate import LAYOUTS, random_building
+    from sarbot.world.scenario import scenario_yaml
+
+    if layout not in (*LAYOUTS, "random"):
+        _fail(f"--layout: '{layout}' is not one of {', '.join(LAYOUTS)}, random")
+    scn = random_building(np.random.default_rng(seed), out.stem, None if layout == "random" else layout)
+    try:
+        atomic_write_text(out, scenario_yaml(scn, f"sarbot make-scenario --seed {seed} --layout {layout}"))
+    except OSError as exc:
+        _fail(f"{out}: cannot write: {exc}")
+    console.print(
+        f"wrote {out}: {scn.size[0]:g} x {scn.size[1]:g} m, {len(scn.walls)} walls, {len(scn.obstacles)} obstacles, "
+        f"{len(scn.fires)} fires, {len(scn.smoke)} smoke, {len(scn.victims)} victims"
+    )
+
+
 register_detector_commands(app)
 
 

@@ -17,7 +17,7 @@ from sarbot.mission.metrics import pose_errors, time_to
 from sarbot.mission.output import empty_report, peak_rss_mb
 from sarbot.slam.node import SlamNode
 from sarbot.viz.maps import draw_markers, draw_path, draw_robot, grid_image, save_png
-from sarbot.world.scenario import Scenario
+from sarbot.world.scenario import Scenario, scenario_yaml
 
 
 def write_outputs(
@@ -65,7 +65,7 @@ def write_outputs(
         labels=[h["kind"][0].upper() for h in hazards],
     )
     save_png(out_dir / "map.png", img)
-    atomic_write_text(out_dir / "scenario.yaml", yaml.safe_dump(scenario.model_dump(mode="json"), sort_keys=False))
+    atomic_write_text(out_dir / "scenario.yaml", scenario_yaml(scenario))
     atomic_write_text(out_dir / "config.yaml", yaml.safe_dump(config, sort_keys=False))
 
     stamp_truth = dict(truth)

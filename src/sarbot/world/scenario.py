@@ -135,6 +135,12 @@ def parse_scenario(data: object, source: str = "<scenario>") -> Scenario:
     return scenario
 
 
+def scenario_yaml(scenario: Scenario, header: str = "") -> str:
+    """The scenario as YAML in the format :func:`load_scenario` reads (``header``: comment lines put first)."""
+    head = "".join(f"# {line}\n" for line in header.splitlines())
+    return head + yaml.safe_dump(scenario.model_dump(mode="json"), sort_keys=False, default_flow_style=None)
+
+
 def load_scenario(name_or_path: str | os.PathLike[str]) -> Scenario:
     """Load a built-in scenario by name (``warehouse``) or a YAML file by path."""
     text_name = str(name_or_path)

@@ -1,0 +1,210 @@
+"""Random buildings for whole missions: the stack on floors it has never seen, not only the three built-ins.
+
+Two layouts, drawn from one ``numpy.random.Generator``:
+
+- ``offices``: a corridor (1.6-2.4 m wide) along the building's length with rooms off both sides (3-5.5 m wide),
+  each behind a doorway of 1.0-1.3 m in the corridor wall, or open to it;
+- ``hall``: one open floor with racks (long boxes) and pillars, aisles at least 1.4 m wide.
+
+Clutter, fires (most with a smoke column) and victims are placed by rejection sampling on the ground-truth
+raster: an item's covering circle keeps a set clearance (0.8-1.4 m; a building's first fire and victim may get
+less rather than none) from every solid cell (the Euclidean distance transform of the free space, scipy), so that
+the robot can get round it, its LiDAR sees the floor behind it, and its camera sees each hazard from more than one
+side. The start (the corridor's west end, or the hall's west side) is kept free. :func:`reachability` checks the
+result on the ground truth: the free space the robot's centre can reach with a margin, no free space farther than
+0.6 m from it (no sealed room, no gap too narrow to enter), every hazard within 0.5 m of it (all hold by
+construction, and are tested over many seeds).
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import numpy as np
+import numpy.typing as npt
+from scipy import ndimage
+
+from sarbot.world.geometry import ROBOT_CLEARANCE_RADIUS_M, rasterize
+from sarbot.world.scenario import BoxObstacle, CylinderObstacle, Fire, RobotSpec, Scenario, Smoke, Victim, Wall
+
+LAYOUTS: tuple[str, ...] = ("offices", "hall")
+RESOLUTION_M = 0.05
+WALL_T_M = 0.1  # interior walls
+OUTER_T_M = 0.2  # the scenario's outer walls (``wall_thickness``)
+
+
+@dataclass(frozen=True, slots=True)
+class Reachability:
+    reachable_m2: float  # free area the robot's centre can reach (clearance ROBOT_CLEARANCE_RADIUS_M + 5 cm)
+    unreachable_free_m2: float  # free area farther than 0.6 m from every reachable centre (sealed, too narrow)
+    hazard_distance_m: list[float]  # per fire and victim: distance from its surface to the nearest reachable cell
+
+
+def random_building(rng: np.random.Generator, name: str = "random", layout: str | None = None) -> Scenario:
+    """A random building (``layout``: one of :data:`LAYOUTS`, drawn when None: offices 70 %, hall 30 %)."""
+    kind = layout or ("offices" if rng.random() < 0.7 else "hall")
+    if kind not in LAYOUTS:
+        raise ValueError(f"layout: '{kind}' is not one of {', '.join(LAYOUTS)}")
+    w = round(float(rng.uniform(10.0, 18.0)) * 2) / 2
+    h = round(float(rng.uniform(8.0, 13.0)) * 2) / 2
+    hx, hy = w / 2 - OUTER_T_M / 2, h / 2 - OUTER_T_M / 2  # inner faces of the outer walls
+    walls: list[Wall] = []
+    if kind == "offices":
+        cw = float(rng.uniform(1.6, 2.4))
+        walls = _office_walls(rng, hx, hy, cw)
+        start = (-hx + 1.0, 0.0, 0.0)
+    else:
+        start = (-hx + 1.0, float(rng.uniform(-hy / 2, hy / 2)), 0.0)
+    scn = Scenario(name=name, size=(w, h), wall_thickness=OUTER_T_M, walls=walls, robot=RobotSpec(start=start))
+    place = _Placer(scn, rng)
+    obstacles: list[BoxObstacle | CylinderObstacle] = []
+    if kind == "hall":
+        for _ in range(int(rng.integers(3, 9))):  # racks: long boxes along either axis, aisles >= 1.4 m
+            length, depth = float(rng.uniform(1.5, 4.0)), float(rng.uniform(0.5, 1.0))
+            yaw = 0.0 if rng.random() < 0.5 else math.pi / 2
+            c = place.spot(math.hypot(length, depth) / 2, 1.4)
+            if c is not None:
+                obstacles.append(BoxObstacle(shape="box", center=c, size=(length, depth), height=1.2, yaw=yaw))
+                place.add(obstacles=obstacles)
+    for _ in range(int(rng.integers(2, 7))):  # clutter: furniture, crates, pillars
+        if rng.random() < 0.65:
+            sx, sy = float(rng.uniform(0.4, 1.2)), float(rng.uniform(0.3, 0.8))
+            c = place.spot(math.hypot(sx, sy) / 2, 0.8)
+            if c is not None:
+                yaw = float(rng.choice([0.0, math.pi / 2, float(rng.uniform(0.0, math.pi))]))
+                h_m = float(rng.uniform(0.4, 1.1))
+                obstacles.append(BoxObstacle(shape="box", center=c, size=(sx, sy), height=h_m, yaw=yaw))
+        else:
+            r = float(rng.uniform(0.12, 0.35))
+            c = place.spot(r, 0.8)
+            if c is not None:
+                obstacles.append(CylinderObstacle(shape="cylinder", center=c, radius=r, height=1.0))
+        place.add(obstacles=obstacles)
+    fires: list[Fire] = []
+    smoke: list[Smoke] = []
+    for n in range(int(rng.integers(1, 3))):
+        s = float(rng.uniform(0.4, 0.8))
+        c = place.spot_at_least(s / math.sqrt(2), (1.2, 1.0, 0.8, 0.6) if n == 0 else (1.2,))
+        if c is None:
+            continue
+        room = place.clearance_at(c)  # from the fire's centre to the nearest solid cell
+        fires.append(Fire(center=c, size=(s, s), height=float(rng.uniform(0.6, 1.0))))
+        if rng.random() < 0.6 and room - 0.05 >= 0.6:  # a smoke column that stays inside the room
+            radius = min(float(rng.uniform(0.7, 1.3)), room - 0.05)
+            smoke.append(Smoke(center=c, radius=radius, height=1.8, density=float(rng.uniform(0.25, 0.5))))
+        place.add(fires=fires)
+    victims: list[Victim] = []
+    for n in range(int(rng.integers(1, 4))):
+        c = place.spot_at_least(0.3, (1.0, 0.8) if n == 0 else (1.0,))
+        if c is not None:
+            victims.append(Victim(center=c))
+            place.add(victims=victims)
+    return place.scenario.model_copy(update={"smoke": smoke})
+
+
+def _office_walls(rng: np.random.Generator, hx: float, hy: float, cw: float) -> list[Wall]:
+    """Corridor walls at y = +-cw/2 with a doorway per room (or none: the room is open), room dividers."""
+    walls: list[Wall] = []
+    for side in (1.0, -1.0):
+        y = side * cw / 2
+        xs = [-hx]
+        while xs[-1] < hx - 3.0:  # room boundaries 3-5.5 m apart; the last room takes what is left (>= 3 m)
+            nxt = xs[-1] + float(rng.uniform(3.0, 5.5))
+            xs.append(nxt if nxt < hx - 3.0 else hx)
+        if xs[-1] < hx:
+            xs[-1] = hx
+        for x in xs[1:-1]:  # dividers from the corridor wall to the outer wall
+            walls.append(Wall(start=(x, y), end=(x, side * (hy + OUTER_T_M / 2)), thickness=WALL_T_M))
+        cuts: list[tuple[float, float]] = []  # openings in this corridor wall
+        for a, b in itertools.pairwise(xs):
+            if rng.random() < 0.15:
+                cuts.append((a + 0.3, b - 0.3))  # open to the corridor
+                continue
+            door = float(rng.uniform(1.0, 1.3))
+            lo = float(rng.uniform(a + 0.4, b - 0.4 - door))
+            cuts.append((lo, lo + door))
+        x = -hx - OUTER_T_M / 2
+        for lo, hi in cuts:
+            walls.append(Wall(start=(x, y), end=(lo, y), thickness=WALL_T_M))
+            x = hi
+        walls.append(Wall(start=(x, y), end=(hx + OUTER_T_M / 2, y), thickness=WALL_T_M))
+    return walls
+
+
+class _Placer:
+    """Rejection sampling of covering circles on the clearance field of the scenario built so far."""
+
+    def __init__(self, scenario: Scenario, rng: np.random.Generator, tries: int = 60) -> None:
+        self.scenario, self.rng, self.tries = scenario, rng, tries
+        self._refresh()
+
+    def _refresh(self) -> None:
+        grid = rasterize(self.scenario, RESOLUTION_M, margin_m=0.0)
+        free = grid.data == 0
+        sx, sy, _ = self.scenario.robot.start
+        i, j = grid.world_to_cell(sx, sy)
+        free[j, i] = False  # the start counts as an obstacle, so that nothing is placed on the robot
+        self._grid = grid
+        self._dist = ndimage.distance_transform_edt(free) * RESOLUTION_M
+
+    def clearance_at(self, xy: tuple[float, float]) -> float:
+        i, j = self._grid.world_to_cell(*xy)
+        return float(self._dist[j, i])
+
+    def spot(self, radius_m: float, clearance_m: float) -> tuple[float, float] | None:
+        """A centre whose circle of ``radius_m`` keeps ``clearance_m`` from every solid cell and the start."""
+        hx, hy = self.scenario.inner_half_extent
+        for _ in range(self.tries):
+            c = (float(self.rng.uniform(-hx, hx)), float(self.rng.uniform(-hy, hy)))
+            if self.clearance_at(c) >= radius_m + clearance_m + RESOLUTION_M:
+                return (round(c[0], 2), round(c[1], 2))
+        return None
+
+    def spot_at_least(self, radius_m: float, clearances_m: tuple[float, ...]) -> tuple[float, float] | None:
+        """:meth:`spot` with the first clearance that finds one (the building's first fire and victim are
+        placed with less room rather than not at all)."""
+        for clearance in clearances_m:
+            c = self.spot(radius_m, clearance)
+            if c is not None:
+                return c
+        return None
+
+    def add(self, **lists: object) -> None:
+        self.scenario = self.scenario.model_copy(update=dict(lists))
+        self._refresh()
+
+
+def reachability(scenario: Scenario, near_m: float = 0.6) -> Reachability:
+    """What the robot can reach and see in ``scenario`` (ground truth; for checks, not for the stack)."""
+    grid = rasterize(scenario, RESOLUTION_M, margin_m=0.0)
+    free = grid.data == 0
+    clear = ndimage.distance_transform_edt(free) * RESOLUTION_M > ROBOT_CLEARANCE_RADIUS_M + 0.05
+    labels, _ = ndimage.label(clear)
+    sx, sy, _ = scenario.robot.start
+    i, j = grid.world_to_cell(sx, sy)
+    reach = labels == labels[j, i] if labels[j, i] else np.zeros_like(clear)
+    to_reach = _distance_to(reach)
+    area = RESOLUTION_M**2
+    dists = []
+    ii, jj = np.meshgrid(np.arange(grid.width), np.arange(grid.height))
+    x, y = grid.cell_to_world(ii, jj)
+    circles = [(f.center, math.hypot(*f.size) / 2) for f in scenario.fires]
+    circles += [(v.center, v.radius) for v in scenario.victims]
+    for (cx, cy), r in circles:  # each hazard's covering circle
+        ring = np.abs(np.hypot(x - cx, y - cy) - r) < RESOLUTION_M
+        dists.append(float(to_reach[ring].min()) if ring.any() else math.inf)
+    return Reachability(
+        reachable_m2=float(reach.sum() * area),
+        unreachable_free_m2=float((free & (to_reach > near_m)).sum() * area),
+        hazard_distance_m=dists,
+    )
+
+
+def _distance_to(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.float64]:
+    if not mask.any():
+        return np.full(mask.shape, math.inf)
+    edt: Callable[..., npt.NDArray[np.float64]] = ndimage.distance_transform_edt
+    return edt(~mask) * RESOLUTION_M

@@ -1,0 +1,69 @@
+"""Random buildings (``sarbot.world.generate``): valid, reproducible, and every hazard reachable and seen."""
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from sarbot.world.generate import LAYOUTS, random_building, reachability
+from sarbot.world.geometry import scenario_shapes
+from sarbot.world.scenario import BoxObstacle, Scenario, Wall, check_geometry, load_scenario, scenario_yaml
+
+
+@settings(max_examples=25, deadline=None)
+@given(st.integers(0, 10_000), st.sampled_from(LAYOUTS))
+def test_every_building_is_valid_reachable_and_seen(seed: int, layout: str) -> None:
+    scn = random_building(np.random.default_rng(seed), "b", layout)
+    assert check_geometry(scn) == []
+    assert len(scn.fires) >= 1 and len(scn.victims) >= 1
+    r = reachability(scn)
+    # the robot reaches most of the floor, and no free space lies out of its reach (a sealed room, a narrow gap)
+    assert r.reachable_m2 > 0.5 * scn.size[0] * scn.size[1] and r.unreachable_free_m2 == 0.0
+    assert max(r.hazard_distance_m) <= 0.5  # each fire and victim can be driven up to
+    shapes = [s for s in scenario_shapes(scn) if s.solid]
+    for obj in [*scn.fires, *scn.victims]:  # hazards stand clear of everything else
+        others = [s for s in shapes if s.kind not in ("fire", "victim") or s.distance(*obj.center) > 1e-9]
+        radius = math.hypot(*obj.size) / 2 if hasattr(obj, "size") else obj.radius
+        assert min(s.distance(*obj.center) for s in others) >= radius + 0.55
+
+
+def test_same_seed_same_building_and_the_yaml_round_trips(tmp_path) -> None:
+    a = random_building(np.random.default_rng(7), "b7")
+    assert a == random_building(np.random.default_rng(7), "b7")
+    assert a != random_building(np.random.default_rng(8), "b7")
+    path = tmp_path / "b7.yaml"
+    path.write_text(scenario_yaml(a, "a header\non two lines"))
+    assert path.read_text().startswith("# a header\n# on two lines\n")
+    assert load_scenario(path) == a
+
+
+def test_offices_have_doorways_into_every_room() -> None:
+    scn = random_building(np.random.default_rng(3), "b", "offices")
+    assert scn.walls and all(isinstance(w, Wall) for w in scn.walls)
+    r = reachability(scn)
+    assert r.unreachable_free_m2 == 0.0
+    # closing every gap in the corridor walls leaves rooms the robot cannot reach: the doorways are what open them
+    ys = sorted({w.start[1] for w in scn.walls if w.start[1] == w.end[1]})
+    hx = scn.size[0] / 2
+    closed = scn.model_copy(update={"walls": [*scn.walls, *(Wall(start=(-hx, y), end=(hx, y)) for y in ys)]})
+    assert reachability(closed).reachable_m2 < 0.5 * r.reachable_m2
+
+
+def test_reachability_finds_a_sealed_room_and_a_narrow_gap() -> None:
+    scn = Scenario(name="t", size=(8.0, 6.0))
+    assert reachability(scn).unreachable_free_m2 == 0.0
+    sealed = scn.model_copy(update={"walls": [Wall(start=(1.0, -3.1), end=(1.0, 3.1))]})
+    # the far room (x 1.05..3.9, y +-2.9) but the strip within 0.6 m of the closest centres (x <= 0.64)
+    assert reachability(sealed).unreachable_free_m2 == pytest.approx((3.9 - 1.24) * 5.8, rel=0.03)
+    # a 0.4 m gap between two boxes: too narrow for the robot (0.52 m across its clearance circle)
+    gap = scn.model_copy(
+        update={
+            "obstacles": [
+                BoxObstacle(shape="box", center=(2.0, 0.0), size=(1.0, 1.0)),
+                BoxObstacle(shape="box", center=(3.4, 0.0), size=(1.0, 1.0)),
+            ]
+        }
+    )
+    assert 0.0 < reachability(gap).unreachable_free_m2 < 0.5
