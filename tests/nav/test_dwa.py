@@ -1,11 +1,15 @@
 import math
 
 import numpy as np
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
 
 from sarbot.core.grid import OccupancyGrid
 from sarbot.core.transforms import Pose2D
 from sarbot.nav.costmap import build_costmap
-from sarbot.nav.dwa import DwaParams, dwa_step, rollout
+from sarbot.nav.dwa import DwaParams, dwa_step, rollout, wheel_limited
+from sarbot.sim.kinematics import DriveLimits, limit_twist
 
 
 def open_costmap() -> object:
@@ -72,3 +76,25 @@ def test_inside_the_inscribed_zone_it_backs_away_from_the_wall_never_towards_it(
         assert res.valid
         along = clearance(rollout(pose, np.array([res.linear_mps]), np.array([res.angular_radps]), 1.5, 0.1)[0])
         assert along.min() >= here - 1e-6 and along[-1] > here
+
+
+@given(st.floats(-0.1, 0.26), st.floats(-1.82, 1.82))
+def test_wheel_limit_is_the_simulators(v: float, w: float) -> None:
+    """Oracle: the twist the DWA rolls out is the one the simulator's drive makes of the command (the window
+    aside: the previous twist is the command itself)."""
+    lim = DriveLimits(0.26, 1.82, 2.5, 3.2, 0.26 / 0.033)
+    sim_v, sim_w = limit_twist(v, w, v, w, 0.1, lim, 0.033, 0.287)
+    got_v, got_w = wheel_limited(np.array([v]), np.array([w]), 0.26, 0.287 / 2)
+    assert got_v[0] == pytest.approx(sim_v, abs=1e-12) and got_w[0] == pytest.approx(sim_w, abs=1e-12)
+
+
+def test_a_turn_is_rolled_out_at_the_speed_the_wheels_allow() -> None:
+    # a robot already turning on a path that bends left through 90 degrees on a 0.5 m radius
+    arc = np.linspace(0, math.pi / 2, 30)
+    path = np.stack([0.5 * np.sin(arc), 0.5 - 0.5 * np.cos(arc)], 1)
+    for rim, within in ((0.26, True), (0.0, False)):
+        p = DwaParams(wheel_rim_speed_mps=rim)
+        res = dwa_step(Pose2D(0, 0, 0), 0.2, 0.4, path, open_costmap(), None, p)
+        assert res.valid and res.angular_radps > 0.3
+        # with the limit the chosen twist is one the wheels make; without it the command asks for more
+        assert (res.linear_mps + abs(res.angular_radps) * p.half_track_m <= 0.26 + 1e-9) is within

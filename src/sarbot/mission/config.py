@@ -38,6 +38,9 @@ class DwaConfig(_Model):
     w_heading: float = 0.4
     w_obstacle: float = 0.6
     w_speed: float = 0.5
+    # roll out the twist the wheels' top speed leaves (|v| + |omega| b/2 <= sim.robot.max_linear_mps), not the
+    # command: a turn at full speed slows the robot (docs/navigation.md)
+    wheel_limit: bool = True
 
 
 class NavConfig(_Model):
@@ -210,6 +213,8 @@ def nav_params(cfg: MissionConfig) -> NavParams:
     dwa = DwaParams(
         max_linear_mps=r.max_linear_mps,
         max_angular_radps=r.max_angular_radps,
+        wheel_rim_speed_mps=r.max_linear_mps if d.wheel_limit else 0.0,
+        half_track_m=r.wheel_separation_m / 2.0,
         linear_accel_mps2=r.max_linear_accel_mps2,
         angular_accel_radps2=r.max_angular_accel_radps2,
         control_period_s=1.0 / cfg.rates.control_hz,

@@ -2,10 +2,13 @@
 Avoidance", IEEE RAM 1997), with Nav2 DWB-style critics.
 
 Samples (v, omega) inside the admissible velocities and the window reachable within one control period under the
-acceleration limits, rolls each out for a horizon as a constant-twist arc, discards rollouts whose footprint
-circle meets the costmap's inscribed zone or a current scan point, and scores the rest on: distance of the
-rollout's end to a look-ahead point on the global path, its distance to the path, heading to the look-ahead
-point, obstacle cost along it, and speed. A robot already inside the inscribed zone (where every cost is 253)
+acceleration limits, with the wheels' top speed applied as the robot applies it (a differential drive's wheel
+rims move at v -+ omega b/2, so |v| + |omega| b/2 <= the rims' top speed; the turn keeps priority and v gives
+way, as in the simulator and Nav2's velocity smoother), so that each rollout is the motion the robot will make.
+Rolls each out for a horizon as a constant-twist arc, discards rollouts whose footprint circle meets the
+costmap's inscribed zone or a current scan point, and scores the rest on: distance of the rollout's end to a
+look-ahead point on the global path, its distance to the path, heading to the look-ahead point, obstacle cost
+along it, and speed. A robot already inside the inscribed zone (where every cost is 253)
 follows the costmap's clearance field out of it, never towards the obstacle.
 """
 
@@ -28,6 +31,9 @@ class DwaParams:
     max_linear_mps: float = 0.26
     min_linear_mps: float = -0.1  # slow reversing is allowed
     max_angular_radps: float = 1.82
+    # the wheels' top rim speed applies to |v| + |omega| half_track (0: no wheel limit; Waffle: 0.26 m/s, 0.1435 m)
+    wheel_rim_speed_mps: float = 0.26
+    half_track_m: float = 0.1435
     linear_accel_mps2: float = 2.5
     angular_accel_radps2: float = 3.2
     control_period_s: float = 0.1
@@ -73,6 +79,17 @@ def rollout(pose: Pose2D, v: FloatArray, w: FloatArray, horizon_s: float, step_s
     return np.stack([x, y, th], axis=-1)
 
 
+def wheel_limited(
+    v: FloatArray, w: FloatArray, rim_speed_mps: float, half_track_m: float
+) -> tuple[FloatArray, FloatArray]:
+    """The distinct twists the robot makes for commands (v, w): |v| cut to rim_speed - |w| half_track (at least
+    0), the turn rate kept up to what the wheels turning in place allow."""
+    w = np.clip(w, -rim_speed_mps / half_track_m, rim_speed_mps / half_track_m)
+    room = np.maximum(rim_speed_mps - np.abs(w) * half_track_m, 0.0)
+    pairs = np.unique(np.stack([np.sign(v) * np.minimum(np.abs(v), room), w], axis=1), axis=0)
+    return pairs[:, 0], pairs[:, 1]
+
+
 def lookahead_point(path_xy: FloatArray, xy: tuple[float, float], distance_m: float) -> tuple[FloatArray, int]:
     """The path point ``distance_m`` along the path past the point nearest to ``xy``; and that nearest index."""
     d = np.hypot(path_xy[:, 0] - xy[0], path_xy[:, 1] - xy[1])
@@ -98,6 +115,8 @@ def dwa_step(
     ws = np.linspace(max(-p.max_angular_radps, w0 - dw), min(p.max_angular_radps, w0 + dw), p.angular_samples)
     ws = np.unique(np.concatenate([ws, [0.0]])) if ws[0] <= 0.0 <= ws[-1] else ws
     V, W = (a.ravel() for a in np.meshgrid(vs, ws))
+    if p.wheel_rim_speed_mps > 0.0:
+        V, W = wheel_limited(V, W, p.wheel_rim_speed_mps, p.half_track_m)
     traj = rollout(pose, V, W, p.horizon_s, p.step_s)  # (S, K, 3)
     # footprint circle centres
     cx = traj[..., 0] + p.footprint_offset_m * np.cos(traj[..., 2])
