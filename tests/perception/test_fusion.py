@@ -157,6 +157,30 @@ def test_smoke_far_from_every_fire_is_placed_by_its_rays() -> None:
     assert math.hypot(s.x_m - 4.0, s.y_m - 2.0) < 1e-6
 
 
+def test_smoke_at_no_fire_needs_more_views_than_smoke_at_a_fire() -> None:
+    """A smoke report with no fire at its source needs ``smoke_alone_min_views``: the detector's smoke false
+    alarms (a thin wall seen edge-on in a random office) gave tracks of 4-8 views, real columns 15-95."""
+
+    def tracker(views: int) -> HazardTracker:
+        tr = HazardTracker(gate_m=0.8, min_views=2, smoke_source_gate_m=1.0, smoke_alone_min_views=10)
+        tr.add(Estimate("fire", -3.0, 0.0, 2.0, 0.0, "depth"))
+        tr.add(Estimate("fire", -3.0, 0.0, 2.0, 0.0, "depth"))
+        for k in range(views):  # rays at a column 7 m from the fire, from viewpoints spread along a line
+            tr.add(smoke_ray((4.0, 2.0), -1.0 + 0.5 * k, -2.0))
+        for k in range(3):  # and the fire's own smoke, 3 views
+            tr.add(smoke_ray((-3.0, 0.2), -1.0, -2.0 + 0.8 * k))
+        return tr
+
+    for views, reported in ((9, False), (10, True)):
+        smoke = [h for h in tracker(views).hazards() if h.kind == "smoke"]
+        at_fire = [h for h in smoke if (h.x_m, h.y_m) == (-3.0, 0.0)]
+        assert len(at_fire) == 1 and at_fire[0].views == 3  # smoke at its fire: min_views is enough
+        alone = [h for h in smoke if h not in at_fire]
+        assert len(alone) == int(reported)
+        if reported:
+            assert math.hypot(alone[0].x_m - 4.0, alone[0].y_m - 2.0) < 1e-6
+
+
 def test_tracks_of_one_object_merge_once_they_meet() -> None:
     t = HazardTracker(gate_m=0.8, min_views=2, robust=False)
     t.add(est("fire", 0.0, 0.0))

@@ -130,6 +130,9 @@ class PerceptionConfig(_Model):
     # smoke rises from its source: a smoke track whose rays pass (median) this close to a reported fire is placed
     # at that fire, one report per fire (0: off, smoke placed where its rays cross)
     smoke_source_gate_m: Annotated[float, Field(ge=0)] = 1.0
+    # smoke that is no reported fire's needs this many views: a column is in view for many frames (15-95 views in
+    # the missions measured), the detector's smoke false alarms (thin walls seen edge-on) for a few (4-8)
+    smoke_alone_min_views: Annotated[int, Field(ge=1)] = 10
     # a fire or victim box bordered by a surface this much nearer than the object's front is partly hidden by it
     # (a partial view, which gives way to whole ones; 0: no test)
     occlusion_gap_m: Annotated[float, Field(ge=0)] = 0.2
@@ -286,6 +289,7 @@ def perception_params(cfg: MissionConfig) -> PerceptionParams:
         gate_m=p.gate_m,
         smoke_gate_m=p.smoke_gate_m,
         smoke_source_gate_m=p.smoke_source_gate_m,
+        smoke_alone_min_views=p.smoke_alone_min_views,
         occlusion_gap_m=p.occlusion_gap_m,
         min_views=p.min_views,
         fire_detector=p.fire_detector,

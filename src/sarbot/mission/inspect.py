@@ -28,6 +28,12 @@ from sarbot.nav.planner import reachable_from, traversal_cost
 from sarbot.perception.fusion import Track
 
 
+def seen_well(track: Track, fire_near_m: float = 3.0) -> bool:
+    """Seen whole at least once (a fire: whole from within ``fire_near_m``, where its box is placed best); a track
+    that is not has only biased views so far (cut by the image edge, or from afar)."""
+    return bool(track.near_whole(fire_near_m) if track.kind == "fire" else any(track.whole))
+
+
 class CameraCoverage:
     """World cells (i, j at the map resolution) of occupied map cells that have been in the camera's view."""
 
@@ -150,16 +156,15 @@ class Inspector:
     def active(self) -> bool:
         return self._phase != "idle"
 
+    @property
+    def holding(self) -> bool:
+        """Standing still facing a target: the camera's frames now are the point of the visit."""
+        return self._phase == "hold"
+
     def pending(self, tracks: list[Track]) -> list[Track]:
         """Tracks to look at again: those never seen whole, and fires never seen whole from within
         ``fire_near_view_m``."""
-        return [
-            t
-            for t in tracks
-            if id(t) not in self.done_tracks
-            and t.xs
-            and not (t.near_whole(self.fire_near_view_m) if t.kind == "fire" else any(t.whole))
-        ]
+        return [t for t in tracks if id(t) not in self.done_tracks and t.xs and not seen_well(t, self.fire_near_view_m)]
 
     def viewpoint(
         self,

@@ -161,7 +161,7 @@ class Mission:
         pose = self.pose(obs)
         cam = self._camera_pose(pose)
         if self.gate is not None and not self.gate.should_look(
-            self.robot.time_s, cam, self.grid, self.perception.tracker.tracks
+            self.robot.time_s, cam, self.grid, self.perception.tracker.tracks, force=self.inspector.holding
         ):
             self.log.cpu_s["perception"] += time.thread_time() - t0
             return

@@ -155,11 +155,15 @@ class HazardTracker:
         robust: bool = True,
         smoke_gate_m: float | None = None,
         smoke_source_gate_m: float = 0.0,
+        smoke_alone_min_views: int = 1,
     ) -> None:
         self.gate_m, self.min_views, self.robust = gate_m, min_views, robust
         # a smoke track whose rays pass (median) this close to a reported fire is that fire's smoke: it is placed at
         # the fire, its source (0: off; smoke is then placed by its rays alone)
         self.smoke_source_gate_m = smoke_source_gate_m
+        # smoke at no reported fire is reported from this many views (with min_views): a false alarm of the detector
+        # (a thin wall seen edge-on) lasts a few frames, a column stays in view for many
+        self.smoke_alone_min_views = smoke_alone_min_views
         # a smoke column is wider than the gate (office: 2 m across): rays through its box centres meet up to a
         # radius from its axis, and one column gave two tracks 1.6 m apart (a false report)
         self.smoke_gate_m = gate_m if smoke_gate_m is None else smoke_gate_m
@@ -249,7 +253,7 @@ class HazardTracker:
     def _smoke(self, reported: list[Hazard]) -> list[Hazard]:
         """Smoke hazards: a track that is some fire's smoke (its rays pass close to the fire: smoke rises from its
         source) at that fire, one per fire however many tracks the column gave; the others where their rays
-        cross, once that is observable."""
+        cross, once that is observable and they have ``smoke_alone_min_views`` views."""
         fires = [h for h in reported if h.kind == "fire"]
         at_fire: dict[int, list[Track]] = {}
         out = []
@@ -259,8 +263,8 @@ class HazardTracker:
             k = self._source(t, fires)
             if k is not None:
                 at_fire.setdefault(k, []).append(t)
-            elif not (t.rays and t.triangulated() is None):  # bearing-only and not yet observable: no position
-                out.append(self._hazard(t, *self.position(t)))
+            elif len(t.xs) >= self.smoke_alone_min_views and not (t.rays and t.triangulated() is None):
+                out.append(self._hazard(t, *self.position(t)))  # (bearing-only and not yet observable: no position)
         for k, tracks in sorted(at_fire.items()):
             f = fires[k]  # the smoke's place is the fire's, and so is its uncertainty
             out.append(Hazard("smoke", f.x_m, f.y_m, sum(len(t.xs) for t in tracks), f.covariance))

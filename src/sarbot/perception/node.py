@@ -55,6 +55,7 @@ class PerceptionParams:
     gate_m: float = 0.8
     smoke_gate_m: float = 2.5
     smoke_source_gate_m: float = 1.0  # smoke whose rays pass this close to a reported fire is placed at that fire
+    smoke_alone_min_views: int = 1  # views a smoke report at no fire needs (at least min_views)
     # a box edge bordered by a surface this much nearer than the object is an occluder's edge: a partial view
     # (0: no test)
     occlusion_gap_m: float = 0.2
@@ -111,6 +112,7 @@ class PerceptionNode:
             params.min_views,
             smoke_gate_m=params.smoke_gate_m,
             smoke_source_gate_m=params.smoke_source_gate_m,
+            smoke_alone_min_views=params.smoke_alone_min_views,
         )
         self.frames = 0
         self.detections: dict[str, int] = {"fire": 0, "victim": 0, "smoke": 0}
