@@ -128,3 +128,27 @@ def test_a_failed_visit_counts_and_does_not_turn_in_place() -> None:
     nav._finish(GoalStatus.FAILED, "no progress: recoveries exhausted")
     cmd = insp.step(1.0, pose, [track], grid, lambda: cm, nav)
     assert insp.inspected == 1 and (cmd is None or cmd.angular_radps == 0.0)
+
+
+def test_targets_are_visited_nearest_first_hazards_among_them() -> None:
+    """A box's unseen face near the robot comes before a hazard seen only in part across the room; the hazard is
+    still visited after the sweep has used up its visits."""
+    from sarbot.mission.inspect import CameraCoverage
+    from sarbot.nav.navigator import GoalStatus, Navigator
+
+    data = np.zeros((120, 240), dtype=np.int8)  # 12 m x 6 m
+    data[0, :] = data[-1, :] = data[:, 0] = data[:, -1] = 100
+    data[50:70, 30:50] = 100  # a box at (2, 3), never seen by the camera
+    grid = OccupancyGrid(data, 0.05, 0.0, 0.0)
+    cm = build_costmap(grid, 0.23, 0.8, 4.0)
+    far = Track("victim", [10.0], [3.0], [False], cut=[True])
+    pose = Pose2D(0.8, 1.0, 0.0)
+    nav, insp = Navigator(), Inspector(coverage=CameraCoverage(math.radians(62.0)))
+    insp.step(0.0, pose, [far], grid, lambda: cm, nav)
+    assert nav.goal is not None and math.hypot(nav.goal.goal_xy[0] - 2.0, nav.goal.goal_xy[1] - 3.0) < 2.5  # the box first
+    assert id(far) not in insp.done_tracks
+    nav._finish(GoalStatus.FAILED, "test")
+    insp.max_visits = 1  # the sweep's visits are used up: the hazard is still looked at
+    insp.step(1.0, pose, [far], grid, lambda: cm, nav)
+    assert insp.inspected == 1 and id(far) in insp.done_tracks and nav.goal is not None and not nav.goal.done
+    assert math.hypot(nav.goal.goal_xy[0] - 10.0, nav.goal.goal_xy[1] - 3.0) < 2.0

@@ -105,3 +105,25 @@ def test_bad_frames_give_no_detections() -> None:
     assert det.detect(np.full((480, 640, 3), 255, dtype=np.uint8)) == []
     assert det.detect(np.zeros((480, 640), dtype=np.uint8)) == []
     assert det.detect(np.zeros((4, 4, 3), dtype=np.uint8)) == []
+
+
+def test_smoke_has_its_own_score_threshold() -> None:
+    """The office's smoke column seen from its room: found at the common threshold; a smoke threshold above its
+    score drops the smoke and keeps the fire (and the fire's own threshold is untouched)."""
+    import math
+
+    from sarbot.core.transforms import Pose2D
+    from sarbot.sim.backend import MujocoRobot
+    from sarbot.world.scenario import load_scenario
+
+    robot = MujocoRobot(load_scenario("office"), rng=np.random.default_rng(0))
+    try:
+        robot.reset(Pose2D(3.4, 3.0, math.atan2(0.6, 1.8)))  # 1.9 m from the fire at (5.2, 3.6), facing it
+        image, _ = robot.capture()
+    finally:
+        robot.close()
+    plain = YoloDetector().detect(image.rgb)
+    smoke = [d.score for d in plain if d.kind == "smoke"]
+    assert smoke and any(d.kind == "fire" for d in plain)
+    strict = YoloDetector(kind_conf={"smoke": max(smoke) + 1e-3}).detect(image.rgb)
+    assert [d.kind for d in strict] == [d.kind for d in plain if d.kind == "fire"]

@@ -62,7 +62,7 @@ def _keyframe_errors(slam: SlamNode) -> list[float]:
 
 def test_a_closure_that_pins_position_loosely_is_not_added() -> None:
     """One small feature in a bare corridor (a 0.2 m jog in its wall): closures there fix the position along the
-    corridor only to 6-11 cm, and what they fix it to is the match's guess. The default gate (4 cm, office
+    corridor only to 6-11 cm, and what they fix it to is the match's guess. The default gate (3 cm; 4 cm: office
     missions: SLAM 2.7 / 3.4 -> 0.7 / 0.7 cm) leaves them out and the keyframes stay within 5 mm of the truth;
     the old gate (0.3 m) adds them, and they move the way back by more than that."""
     shapes = [*corridor(), Shape2D("obstacle", "jog", "box", 4.0, 0.9, 1.0, hx=0.1, hy=0.1)]

@@ -107,6 +107,10 @@ class ExploreConfig(_Model):
 class YoloConfig(_Model):
     model: str | None = None  # path to a YOLOv8 ONNX model; None: the one shipped in the package
     conf_threshold: Annotated[float, Field(gt=0, lt=1)] = 0.35
+    # smoke's own operating point: the shipped model's smoke false alarms (thin interior walls seen edge-on) score
+    # 0.36-0.78; at 0.6 it keeps 73 % of its smoke detections (a column is in view for many frames) and 4 % of those
+    # false alarms (docs/perception.md)
+    smoke_conf_threshold: Annotated[float, Field(gt=0, lt=1)] | None = 0.6
     threads: Annotated[int, Field(ge=1, le=64)] = 1
 
 
@@ -295,6 +299,7 @@ def perception_params(cfg: MissionConfig) -> PerceptionParams:
         fire_detector=p.fire_detector,
         yolo_model=p.yolo.model,
         yolo_conf=p.yolo.conf_threshold,
+        yolo_smoke_conf=p.yolo.smoke_conf_threshold,
         yolo_threads=p.yolo.threads,
     )
 

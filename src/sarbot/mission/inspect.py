@@ -5,10 +5,11 @@ when the camera sees it. :class:`CameraCoverage` records which occupied map cell
 (rays over the map within the field of view and 4 m, stopped at the first occupied cell). After exploration the
 inspector visits (1) every hazard seen only in part (the object cut by the image edge: a biased position) and
 every fire seen whole only from afar, and (2) the object surfaces the camera never saw (unseen occupied cells of
-small connected components, not the building's walls), nearest first. For each target it picks a viewpoint
+small connected components, not the building's walls), all of them nearest first (a greedy tour; hazards are
+visited however many visits the sweep of surfaces has used). For each target it picks a viewpoint
 1.5-1.8 m away (2.5 m for a fire) with a clear approach (free, low-cost, reachable cells), drives there with the
 navigator, turns to face the target and holds still for the camera. Each target is visited once, and the
-number of visits is bounded.
+number of surface visits is bounded.
 """
 
 from __future__ import annotations
@@ -247,20 +248,28 @@ class Inspector:
                 return Twist()
             self._phase = "idle"
             self.inspected += 1
-        if self.inspected >= self.max_visits:
-            self.finished = True
-            return None
-        for t in self.pending(tracks):
-            self.done_tracks.add(id(t))
-            d = self.fire_view_distance_m if t.kind == "fire" else None
-            if self._go((float(np.mean(t.xs)), float(np.mean(t.ys))), grid, costmap(), pose, nav, now, None, d):
-                return None
-        if self.coverage is not None:
-            for x, y, cells in self.coverage.unseen_cluster_cells(grid, near=(pose.x, pose.y)):
-                if any(math.hypot(x - a, y - b) < self.spot_radius_m for a, b in self.done_spots):
-                    continue
+        # every target left, nearest first (a greedy tour: random building 7 crossed its 17 m twice, hazards first
+        # and then the unseen surfaces, and ran out of time); hazards seen only in part are visited however many
+        # visits the sweep has used
+        targets: list[tuple[float, float, Track | None, set[tuple[int, int]] | None]] = [
+            (float(np.mean(t.xs)), float(np.mean(t.ys)), t, None) for t in self.pending(tracks)
+        ]
+        if self.coverage is not None and self.inspected < self.max_visits:
+            for x, y, surface in self.coverage.unseen_cluster_cells(grid):
+                if not any(math.hypot(x - a, y - b) < self.spot_radius_m for a, b in self.done_spots):
+                    targets.append((x, y, None, surface))
+        targets.sort(key=lambda c: math.hypot(c[0] - pose.x, c[1] - pose.y))
+        cm: Costmap | None = None
+        for x, y, track, cells in targets:
+            cm = cm or costmap()
+            if track is not None:
+                self.done_tracks.add(id(track))
+                d = self.fire_view_distance_m if track.kind == "fire" else None
+                if self._go((x, y), grid, cm, pose, nav, now, None, d):
+                    return None
+            else:
                 self.done_spots.append((x, y))
-                if self._go((x, y), grid, costmap(), pose, nav, now, cells):
+                if self._go((x, y), grid, cm, pose, nav, now, cells):
                     return None
         self.finished = True
         return None

@@ -15,7 +15,7 @@ from typing import Protocol
 import numpy as np
 import numpy.typing as npt
 
-from sarbot.core.messages import Detection
+from sarbot.core.messages import Detection, HazardKind
 from sarbot.core.registry import Registry
 from sarbot.perception.detectors import BlobParams, detect_fire_hsv
 
@@ -31,6 +31,7 @@ class FireDetectorParams:
     conf_threshold: float = 0.35
     iou_threshold: float = 0.45
     threads: int = 1
+    smoke_conf_threshold: float | None = None  # a learned detector's own threshold for smoke (None: conf_threshold)
 
 
 _DETECTORS: Registry[Callable[[FireDetectorParams], FireDetector]] = Registry("fire detector")
@@ -53,7 +54,8 @@ def _hsv(p: FireDetectorParams) -> FireDetector:
 def _yolo(p: FireDetectorParams) -> FireDetector:
     from sarbot.perception.yolo import YoloDetector
 
-    return YoloDetector(p.model_path, p.conf_threshold, p.iou_threshold, threads=p.threads)
+    kind_conf: dict[HazardKind, float] = {} if p.smoke_conf_threshold is None else {"smoke": p.smoke_conf_threshold}
+    return YoloDetector(p.model_path, p.conf_threshold, p.iou_threshold, threads=p.threads, kind_conf=kind_conf)
 
 
 def fire_detector_names() -> list[str]:

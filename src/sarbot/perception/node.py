@@ -64,6 +64,7 @@ class PerceptionParams:
     fire_detector: str = "yolo"  # registry name: "yolo" (the shipped YOLOv8n model) or "hsv" (paper-mode fallback)
     yolo_model: str | None = None  # None: the model shipped in the package
     yolo_conf: float = 0.35
+    yolo_smoke_conf: float | None = None  # smoke's own score threshold (None: yolo_conf)
     yolo_threads: int = 1
     smoke_nominal_range_m: float = 2.0  # provisional point on a smoke ray until two rays triangulate it
 
@@ -100,7 +101,13 @@ class PerceptionNode:
         self.p = params
         self.fire_detector = fire_detector or make_fire_detector(
             params.fire_detector,
-            FireDetectorParams(params.min_area_px, params.yolo_model, params.yolo_conf, threads=params.yolo_threads),
+            FireDetectorParams(
+                params.min_area_px,
+                params.yolo_model,
+                params.yolo_conf,
+                threads=params.yolo_threads,
+                smoke_conf_threshold=params.yolo_smoke_conf,
+            ),
         )
         self.base_T_cam = base_T_cam
         self.base_T_scan = base_T_scan

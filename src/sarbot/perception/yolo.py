@@ -125,7 +125,8 @@ def default_model_path() -> Path:
 
 class YoloDetector:
     """A YOLOv8 ONNX model on ONNX Runtime (CPU). ``threads`` caps the intra-op threads (1 keeps runs
-    reproducible and leaves the other core to the simulator)."""
+    reproducible and leaves the other core to the simulator). ``kind_conf``: a higher score threshold for some
+    hazard kinds (each class's own operating point on its precision-recall curve) in :meth:`detect`."""
 
     def __init__(
         self,
@@ -135,6 +136,7 @@ class YoloDetector:
         class_map: Mapping[str, HazardKind] | None = None,
         threads: int = 1,
         require_hazard_classes: bool = True,
+        kind_conf: Mapping[HazardKind, float] | None = None,
     ) -> None:
         import onnxruntime as ort
 
@@ -162,6 +164,7 @@ class YoloDetector:
                 "set perception.yolo.class_map"
             )
         self.conf_threshold, self.iou_threshold = conf_threshold, iou_threshold
+        self.kind_conf = dict(kind_conf or {})
 
     def raw(self, rgb: npt.NDArray[np.uint8]) -> list[RawDetection]:
         """All classes' detections (used by ``eval-detector``); [] for frames that are not HxWx3 uint8 or are
@@ -179,7 +182,7 @@ class YoloDetector:
         out = []
         for r in self.raw(rgb):
             kind = self.kind_of.get(r.class_id)
-            if kind is None:
+            if kind is None or r.score < self.kind_conf.get(kind, 0.0):
                 continue
             x0, y0, x1, y1 = (
                 math.floor(r.box_px[0]),
