@@ -12,9 +12,12 @@
 4. ``--drives N``: the two scripted warehouse drives past both victims (``sarbot.mission.drive_check``: along the
    walls and across the open middle) with robots 1..N (each its own sensor-noise and gyro-bias draw): each
    victim's error with the SLAM pose and with the true pose (some 15 s per drive).
+5. ``--smoke-scores SCENARIO...``: the detector's smoke boxes over a grid of camera poses (1 m apart, 8 headings)
+   in each scenario (a name or a YAML path), each counted true when a smoke column's angular span overlaps it:
+   how many true and false boxes each score threshold keeps (some 2 minutes per scenario).
 
 Run: ``.venv/bin/python benchmarks/perception.py [--detector yolo|hsv] [--repeat 30] [--fire-sweep warehouse hall
-office] [--drives 12]``.
+office] [--drives 12] [--smoke-scores office hall b1.yaml]``.
 """
 
 from __future__ import annotations
@@ -142,6 +145,48 @@ def fire_sweep(name: str) -> None:
         print(f"| {name} | {'whole' if whole else 'cut'} | {len(sel)} | {cells[0]} | {cells[1]} |")
 
 
+def smoke_scores(names: list[str]) -> None:
+    from sarbot.world.geometry import scenario_shapes
+
+    det = YoloDetector(conf_threshold=0.2)
+    scores: dict[bool, list[float]] = {True: [], False: []}
+    for name in names:
+        scn = load_scenario(name)
+        robot = MujocoRobot(scn, rng=np.random.default_rng(0))
+        solid = [s for s in scenario_shapes(scn) if s.solid]
+        off = robot.base_T_camera[:2, 3]
+        hx, hy = scn.size[0] / 2 - 0.6, scn.size[1] / 2 - 0.6
+        for x in np.arange(-hx, hx, 1.0):
+            for y in np.arange(-hy, hy, 1.0):
+                if min(s.distance(x, y) for s in solid) < 0.3:
+                    continue
+                for yaw in np.arange(0.0, 2 * math.pi, math.pi / 4):
+                    robot.teleport(Pose2D(float(x), float(y), float(yaw)))
+                    image, _ = robot.capture()
+                    f = (image.rgb.shape[1] / 2) / math.tan(image.hfov_rad / 2)
+                    cx = x + off[0] * math.cos(yaw) - off[1] * math.sin(yaw)
+                    cy = y + off[0] * math.sin(yaw) + off[1] * math.cos(yaw)
+                    for d in det.detect(image.rgb):
+                        if d.kind != "smoke":
+                            continue
+                        left = math.atan((image.rgb.shape[1] / 2 - d.box_px[0]) / f)  # bearing of the box's edges
+                        right = math.atan((image.rgb.shape[1] / 2 - d.box_px[2]) / f)
+                        true = False
+                        for sm in scn.smoke:
+                            b = math.remainder(math.atan2(sm.center[1] - cy, sm.center[0] - cx) - yaw, 2 * math.pi)
+                            r = max(math.hypot(sm.center[0] - cx, sm.center[1] - cy), 1e-6)
+                            half = math.asin(min(1.0, sm.radius / r))
+                            true |= b + half >= right - 0.05 and b - half <= left + 0.05
+                        scores[true].append(d.score)
+        robot.close()
+        print(f"{name}: {len(scores[True])} true and {len(scores[False])} false smoke boxes so far", flush=True)
+    t, fl = np.array(scores[True]), np.array(scores[False])
+    print("| smoke threshold | true boxes kept | false boxes kept |")
+    print("| --- | --- | --- |")
+    for th in (0.35, 0.45, 0.5, 0.55, 0.6, 0.65, 0.7):
+        print(f"| {th:.2f} | {(t >= th).sum()} of {len(t)} | {(fl >= th).sum()} of {len(fl)} |")
+
+
 def drives(robots: int) -> None:
     scn = load_scenario("warehouse")
     truth = [c.center for c in scn.victims]
@@ -165,7 +210,11 @@ def main() -> None:
     ap.add_argument("--repeat", type=int, default=30)
     ap.add_argument("--fire-sweep", nargs="*", default=None, metavar="SCENARIO")
     ap.add_argument("--drives", type=int, default=0, metavar="N", help="scripted drives with robots 1..N")
+    ap.add_argument("--smoke-scores", nargs="+", default=None, metavar="SCENARIO")
     args = ap.parse_args()
+    if args.smoke_scores:
+        smoke_scores(args.smoke_scores)
+        return
     if args.drives:
         drives(args.drives)
         return
