@@ -57,9 +57,13 @@ def test_single_and_fused_errors(
     assert max(errs) <= 0.10, errs
     fused = [h for h in tracker.hazards() if h.kind == kind]
     assert len(fused) == 1 and fused[0].views == 6
-    # the reference's second victim stands with a quarter of its body inside the box at (4, -4): its visible
-    # part is off-centre, so its centre comes out about 6 cm off; the others are within 5 cm
-    tolerance = 0.07 if target == (3.0, -5.0) else 0.05
+    # measured fused errors (session 12): depth 0.15 / 0.13 / 0.02 cm (victims, fire); LiDAR 1.1 / 6.8 / 4.0 cm.
+    # The reference's second victim stands with a quarter of its body inside the box at (4, -4): the LiDAR's beam
+    # at the box's bearing hits the visible, off-centre part (the depth's circle fit does not care)
+    if source == "depth":
+        tolerance = 0.01
+    else:
+        tolerance = 0.075 if target == (3.0, -5.0) else 0.05
     assert math.hypot(fused[0].x_m - target[0], fused[0].y_m - target[1]) <= tolerance
 
 
