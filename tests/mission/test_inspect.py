@@ -145,7 +145,8 @@ def test_targets_are_visited_nearest_first_hazards_among_them() -> None:
     pose = Pose2D(0.8, 1.0, 0.0)
     nav, insp = Navigator(), Inspector(coverage=CameraCoverage(math.radians(62.0)))
     insp.step(0.0, pose, [far], grid, lambda: cm, nav)
-    assert nav.goal is not None and math.hypot(nav.goal.goal_xy[0] - 2.0, nav.goal.goal_xy[1] - 3.0) < 2.5  # the box first
+    assert nav.goal is not None  # the box first
+    assert math.hypot(nav.goal.goal_xy[0] - 2.0, nav.goal.goal_xy[1] - 3.0) < 2.5
     assert id(far) not in insp.done_tracks
     nav._finish(GoalStatus.FAILED, "test")
     insp.max_visits = 1  # the sweep's visits are used up: the hazard is still looked at

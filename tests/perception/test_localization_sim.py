@@ -60,10 +60,8 @@ def test_single_and_fused_errors(
     # measured fused errors (session 12): depth 0.15 / 0.13 / 0.02 cm (victims, fire); LiDAR 1.1 / 6.8 / 4.0 cm.
     # The reference's second victim stands with a quarter of its body inside the box at (4, -4): the LiDAR's beam
     # at the box's bearing hits the visible, off-centre part (the depth's circle fit does not care)
-    if source == "depth":
-        tolerance = 0.01
-    else:
-        tolerance = 0.075 if target == (3.0, -5.0) else 0.05
+    partly_hidden = target == (3.0, -5.0)
+    tolerance = 0.01 if source == "depth" else (0.075 if partly_hidden else 0.05)
     assert math.hypot(fused[0].x_m - target[0], fused[0].y_m - target[1]) <= tolerance
 
 
