@@ -25,6 +25,22 @@ def test_failed_and_stalled_goals_are_blacklisted_reached_ones_not() -> None:
     assert reached.blacklist == {} and reached.current is None
 
 
+def test_a_goal_reached_where_it_was_sent_is_blacklisted() -> None:
+    """The navigator snaps a goal inside an obstacle's inflation to the reachable cell nearest the robot and
+    reports it reached at once: nothing new was seen, and the same frontier would choose it again (a 4 m room's
+    mission re-sent one goal 939 times). A goal reached after driving is not blacklisted."""
+    from sarbot.core.transforms import Pose2D
+
+    here = explorer_with_goal((1.5, 1.2))
+    here._sent_xy = (1.45, 0.66)
+    here.goal_reached(10.0, pose=Pose2D(1.47, 0.67, 0.0))
+    assert here.blacklist == {(1.5, 1.2): 70.0}
+    driven = explorer_with_goal((1.5, 1.2))
+    driven._sent_xy = (0.0, 0.0)
+    driven.goal_reached(10.0, pose=Pose2D(1.47, 1.1, 0.0))
+    assert driven.blacklist == {}
+
+
 def test_a_goal_dropped_as_seen_and_chosen_again_is_not_sent_again() -> None:
     """The running goal's surroundings are known (dropped), but the strategy, which counts unknown space farther
     out, picks the same cell again: the explorer keeps the running goal instead of resending it each period,

@@ -20,6 +20,7 @@ class ExplorerParams:
     period_s: float = 1.0  # how often a running goal is reconsidered
     empty_searches_to_stop: int = 3  # the reference stops after 3 consecutive searches without a cluster
     blacklist_s: float = 60.0
+    reached_in_place_m: float = 0.1  # a goal reached within this of where it was sent is blacklisted
     sensor_range_m: float = 3.5
     # drop a running goal once this much of the area around it is known (strategies that reconsider a running goal)
     goal_known_fraction: float = 0.9
@@ -45,6 +46,7 @@ class Explorer:
         self.state = ExplorerState()
         self.current: Goal | None = None
         self._last_s = -math.inf
+        self._sent_xy: tuple[float, float] | None = None  # where the robot stood when the current goal was sent
         self.returning = False
 
     @property
@@ -57,11 +59,19 @@ class Explorer:
             self.blacklist[self.current.xy] = now_s + self.p.blacklist_s
         self.current = None
 
-    def goal_reached(self, now_s: float = 0.0, stalled: bool = False) -> None:
+    def goal_reached(self, now_s: float = 0.0, stalled: bool = False, pose: Pose2D | None = None) -> None:
         """The navigator reached the current goal; ``stalled``: it stopped short, within the stalled-goal tolerance,
         as near as it could get, so the goal is blacklisted like a failed one (else the frontier it was for, still
-        there, brings the robot back to the same stall)."""
-        if stalled and self.current is not None:
+        there, brings the robot back to the same stall). So is a goal reached where the robot stood when it was
+        sent (``pose`` within ``reached_in_place_m``: the navigator snapped a goal in an obstacle's inflation to
+        the reachable cell nearest the robot): it showed nothing new, and its frontier would choose it again at
+        once (a 4 m room's mission re-sent one goal 939 times)."""
+        in_place = (
+            pose is not None
+            and self._sent_xy is not None
+            and math.hypot(pose.x - self._sent_xy[0], pose.y - self._sent_xy[1]) < self.p.reached_in_place_m
+        )
+        if (stalled or in_place) and self.current is not None:
             self.blacklist[self.current.xy] = now_s + self.p.blacklist_s
         self.current = None
 
@@ -112,6 +122,7 @@ class Explorer:
             self.current = kept
             return None
         self.current = goal
+        self._sent_xy = (pose.x, pose.y)
         self.state.goals.append(goal)
         return goal
 

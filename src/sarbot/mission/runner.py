@@ -293,7 +293,7 @@ class Mission:
         if goal is not None and goal.done and getattr(self, "_seen_goal", None) is not goal:
             self._seen_goal = goal
             if goal.status is GoalStatus.SUCCEEDED:
-                self.explorer.goal_reached(now, stalled=goal.reason == STALLED)
+                self.explorer.goal_reached(now, stalled=goal.reason == STALLED, pose=pose)
             elif goal.status is GoalStatus.FAILED:
                 self.explorer.goal_failed(now)
         new_goal = None
