@@ -78,6 +78,8 @@ class ExploreConfig(_Model):
     period_s: Pos = 1.0
     empty_searches_to_stop: Annotated[int, Field(ge=1)] = 3
     blacklist_s: Pos = 60.0
+    # a goal reached within this of where the robot stood when it was sent is blacklisted (0: off; docs/exploration.md)
+    reached_in_place_m: Annotated[float, Field(ge=0)] = 0.1
     return_to_start: bool = False
     # a frontier goal the robot stalls this close to counts as reached (its unknown area is then in LiDAR range);
     # the hall's tight spots beside shelves and a fire stalled the robot 0.3-0.7 m short, and each such goal cost
@@ -261,6 +263,7 @@ def explorer_params(cfg: MissionConfig, strategy: str) -> ExplorerParams:
         period_s=e.period_s,
         empty_searches_to_stop=e.empty_searches_to_stop,
         blacklist_s=e.blacklist_s,
+        reached_in_place_m=e.reached_in_place_m,
         sensor_range_m=cfg.sim.lidar.range_max_m,
         return_to_start=e.return_to_start,
         strategy_options={
