@@ -261,7 +261,8 @@ class Inspector:
         targets.sort(key=lambda c: math.hypot(c[0] - pose.x, c[1] - pose.y))
         cm: Costmap | None = None
         for x, y, track, cells in targets:
-            cm = cm or costmap()
+            if cm is None:
+                cm = costmap()  # built once, and only when there is a target
             if track is not None:
                 self.done_tracks.add(id(track))
                 d = self.fire_view_distance_m if track.kind == "fire" else None

@@ -20,7 +20,6 @@ from __future__ import annotations
 
 import itertools
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
@@ -82,7 +81,8 @@ def random_building(rng: np.random.Generator, name: str = "random", layout: str 
             c = place.spot(r, 0.8)
             if c is not None:
                 obstacles.append(CylinderObstacle(shape="cylinder", center=c, radius=r, height=1.0))
-        place.add(obstacles=obstacles)
+        if c is not None:  # (re-rasterise only when something was placed)
+            place.add(obstacles=obstacles)
     fires: list[Fire] = []
     smoke: list[Smoke] = []
     for n in range(int(rng.integers(1, 3))):
@@ -206,5 +206,4 @@ def reachability(scenario: Scenario, near_m: float = 0.6) -> Reachability:
 def _distance_to(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.float64]:
     if not mask.any():
         return np.full(mask.shape, math.inf)
-    edt: Callable[..., npt.NDArray[np.float64]] = ndimage.distance_transform_edt
-    return edt(~mask) * RESOLUTION_M
+    return np.asarray(ndimage.distance_transform_edt(~mask), dtype=np.float64) * RESOLUTION_M
