@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 from sarbot.core.grid import OccupancyGrid
 from sarbot.core.transforms import Pose2D
 from sarbot.nav.costmap import build_costmap
-from sarbot.nav.dwa import DwaParams, dwa_step, rollout, wheel_limited
+from sarbot.nav.dwa import DwaParams, clearing_twist, dwa_step, footprint_centres, rollout, wheel_limited
 from sarbot.sim.kinematics import DriveLimits, limit_twist
 
 
@@ -98,3 +98,53 @@ def test_a_turn_is_rolled_out_at_the_speed_the_wheels_allow() -> None:
         assert res.valid and res.angular_radps > 0.3
         # with the limit the chosen twist is one the wheels make; without it the command asks for more
         assert (res.linear_mps + abs(res.angular_radps) * p.half_track_m <= 0.26 + 1e-9) is within
+
+
+def disc_costmap(radius_m: float = 0.3) -> object:
+    """A round obstacle (a victim) at the origin in a 5 m open map."""
+    yy, xx = np.mgrid[0:100, 0:100]
+    cx, cy = (xx + 0.5) * 0.05 - 2.5, (yy + 0.5) * 0.05 - 2.5
+    data = np.where(np.hypot(cx, cy) <= radius_m, 100, 0).astype(np.int8)
+    return build_costmap(OccupancyGrid(data, 0.05, -2.5, -2.5), 0.23, 0.8, 4.0)
+
+
+def test_clearing_twist_gets_a_robot_tangent_to_an_obstacle_off_its_flank() -> None:
+    # random building 19: the robot stood tangent to a victim at the edge of its inscribed zone, the footprint
+    # centre behind the axle: spinning swings the back into the zone, backing straight up grazes it
+    p = DwaParams()
+    cm = disc_costmap()
+    # the footprint centre 0.56 m from the disc's centre, the disc behind and to the right, heading along it
+    a = math.radians(63.0)
+    fx, fy = 0.56 * math.cos(a), 0.56 * math.sin(a)
+    theta = a - math.radians(100.0)
+    pose = Pose2D(fx - p.footprint_offset_m * math.cos(theta), fy - p.footprint_offset_m * math.sin(theta), theta)
+
+    def centres(traj: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        return footprint_centres(traj, p)
+
+    spin = np.array([[pose.x, pose.y, pose.theta + t] for t in np.linspace(0, 2 * math.pi, 24)])
+    assert (cm.cost_at(*centres(spin)) >= 253).any()  # a spin is not clear here
+    here = float(cm.clearance_at(*centres(np.array([[pose.x, pose.y, pose.theta]])))[0])
+    twist = clearing_twist(pose, cm, None, p)
+    assert twist is not None
+    traj = rollout(pose, np.array([twist[0]]), np.array([twist[1]]), p.horizon_s, p.step_s)[0]
+    assert (cm.cost_at(*centres(traj)) < 253).all()  # the arc stays out of the zone
+    assert cm.clearance_at(*centres(traj))[-1] >= here + 0.02
+
+
+def test_clearing_twist_is_none_where_nothing_is_near_or_nothing_gains() -> None:
+    p = DwaParams()
+    assert (
+        clearing_twist(
+            Pose2D(0, 0, 0),
+            build_costmap(OccupancyGrid(np.zeros((60, 60), np.int8), 0.05, -1.5, -1.5), 0.23, 0.8, 4.0),
+            None,
+            p,
+        )
+        is None
+    )
+    # boxed in by scan points all round: no arc gains clearance without touching one
+    ring = np.stack(
+        [0.26 * np.cos(np.linspace(0, 2 * math.pi, 120)), 0.26 * np.sin(np.linspace(0, 2 * math.pi, 120))], 1
+    )
+    assert clearing_twist(Pose2D(0.065, 0, 0), open_costmap(), ring, p) is None

@@ -109,3 +109,32 @@ def test_a_closed_stretch_gives_way_when_it_is_the_only_way() -> None:
     nav.navigate_to((4.0, 1.0), t, pose)
     nav.update(t, pose, grid, None)
     assert nav.path is not None and nav.path.points_xy[:, 1].max() < 1.5  # through the closed stretch after all
+
+
+def test_pressed_against_an_obstacle_where_spin_and_backup_would_touch_it_the_recovery_drives_an_arc_clear() -> None:
+    # random building 19: at the edge of a victim's inscribed zone, the robot stood 190 s in one spot: with the
+    # footprint centred behind the axle a spin swings its back into the zone, a straight backup runs into it,
+    # and waiting changes nothing. Here: a wall along y = 2 m, the robot at its zone's edge, turned 20 degrees
+    # away from it
+    data = np.zeros((80, 80), dtype=np.int8)
+    data[40, :] = 100
+    grid = OccupancyGrid(data, 0.05, 0.0, 0.0)
+    nav = Navigator(NavParams())
+    off, theta = nav.p.dwa.footprint_offset_m, np.radians(20.0)
+    fx, fy = 2.0, 2.025 + 0.26  # the footprint centre 0.26 m from the wall's cells (the zone: 0.23 m)
+    pose = Pose2D(fx - off * np.cos(theta), fy - off * np.sin(theta), float(theta))
+    nav.navigate_to((3.8, 3.5), 0.0, pose)
+    nav.update(0.0, pose, grid, None)
+    assert not nav._spin_is_clear(pose) and not nav._backup_is_clear(pose)
+    t = 0.0
+    while not nav.recovering:
+        t += 0.1
+        nav.update(t, pose, grid, None)  # stalled
+    cmds = set()
+    while nav.recovering:
+        cmds.add((round(nav._v, 3), round(nav._w, 3)))
+        t += 0.1
+        nav.update(t, pose, grid, None)
+    p = nav.p
+    spin_backup_wait = {(0.0, p.spin_speed_radps), (0.0, -p.spin_speed_radps), (-p.backup_speed_mps, 0.0), (0.0, 0.0)}
+    assert len(cmds) == 1 and not cmds & spin_backup_wait  # one arc, the one that gains clearance (test_dwa)

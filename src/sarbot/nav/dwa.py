@@ -100,6 +100,60 @@ def lookahead_point(path_xy: FloatArray, xy: tuple[float, float], distance_m: fl
     return path_xy[min(k + m, len(path_xy) - 1)], k
 
 
+def footprint_centres(traj: FloatArray, p: DwaParams) -> tuple[FloatArray, FloatArray]:
+    """The footprint circle's centre (x, y) at each rollout pose of ``traj`` (..., 3)."""
+    return (
+        traj[..., 0] + p.footprint_offset_m * np.cos(traj[..., 2]),
+        traj[..., 1] + p.footprint_offset_m * np.sin(traj[..., 2]),
+    )
+
+
+def _near_points(pose: Pose2D, scan_xy: FloatArray | None, p: DwaParams) -> FloatArray | None:
+    """The scan points within reach of any rollout (None without a scan)."""
+    if scan_xy is None or not len(scan_xy):
+        return None
+    reach = p.horizon_s * p.max_linear_mps + 0.6
+    return scan_xy[np.hypot(scan_xy[:, 0] - pose.x, scan_xy[:, 1] - pose.y) < reach]
+
+
+def _distances(cx: FloatArray, cy: FloatArray, points: FloatArray) -> FloatArray:
+    """Distance from each footprint centre (cx, cy: any shape) to the nearest of ``points`` (N x 2)."""
+    d2 = (cx[..., None] - points[:, 0]) ** 2 + (cy[..., None] - points[:, 1]) ** 2
+    return np.asarray(np.sqrt(d2.min(axis=-1)))
+
+
+def clearing_twist(
+    pose: Pose2D, costmap: Costmap, scan_xy: FloatArray | None, p: DwaParams, min_gain_m: float = 0.02
+) -> tuple[float, float] | None:
+    """A recovery motion for a robot pressed against an obstacle's flank: over the whole admissible velocity
+    range (reversing included, the wheel limit applied) the constant twist whose rollout keeps the footprint out
+    of the inscribed zone and off the scan points and ends farthest from both; None unless that gains at least
+    ``min_gain_m`` of clearance. Standing tangent to an obstacle at its inscribed zone's edge, with the footprint
+    centred behind the axle, neither a spin (the back swings in) nor a straight backup may be clear while an arc
+    is; and the DWA, scoring progress along a path that leads along the zone, keeps picking the few-millimetre
+    steps that are (random building 19: 190 s in one spot, three goals failed)."""
+    vs = np.linspace(p.min_linear_mps, p.max_linear_mps, p.linear_samples)
+    ws = np.linspace(-p.max_angular_radps, p.max_angular_radps, p.angular_samples)
+    V, W = (a.ravel() for a in np.meshgrid(vs, ws))
+    if p.wheel_rim_speed_mps > 0.0:
+        V, W = wheel_limited(V, W, p.wheel_rim_speed_mps, p.half_track_m)
+    cx, cy = footprint_centres(rollout(pose, V, W, p.horizon_s, p.step_s), p)
+    fx, fy = footprint_centres(np.array([[pose.x, pose.y, pose.theta]]), p)
+    valid = np.all(costmap.cost_at(cx, cy) < INSCRIBED, axis=1)
+    clear, here = costmap.clearance_at(cx, cy), float(costmap.clearance_at(fx, fy)[0])
+    near = _near_points(pose, scan_xy, p)
+    if near is not None and len(near):
+        dmin = _distances(cx, cy, near)
+        valid &= np.all(dmin > p.footprint_radius_m + p.scan_clearance_m, axis=1)
+        clear = np.minimum(clear, dmin)
+        here = min(here, float(_distances(fx, fy, near)[0]))
+    if math.isinf(here):
+        return None  # nothing in reach to clear
+    end = np.where(valid, clear[:, -1], -np.inf)
+    k = int(np.argmax(end))
+    return (float(V[k]), float(W[k])) if end[k] >= here + min_gain_m else None
+
+
 def dwa_step(
     pose: Pose2D,
     v0: float,
@@ -118,24 +172,19 @@ def dwa_step(
     if p.wheel_rim_speed_mps > 0.0:
         V, W = wheel_limited(V, W, p.wheel_rim_speed_mps, p.half_track_m)
     traj = rollout(pose, V, W, p.horizon_s, p.step_s)  # (S, K, 3)
-    # footprint circle centres
-    cx = traj[..., 0] + p.footprint_offset_m * np.cos(traj[..., 2])
-    cy = traj[..., 1] + p.footprint_offset_m * np.sin(traj[..., 2])
+    cx, cy = footprint_centres(traj, p)
     cost = costmap.cost_at(cx, cy).astype(np.float64)
     valid = np.all(cost < INSCRIBED, axis=1)
     scan_pen = np.zeros(len(V))
-    near: FloatArray | None = None  # scan points within reach
+    near = _near_points(pose, scan_xy, p)  # scan points within reach
     dmin: FloatArray | None = None  # (S, K) distance of each rollout's footprint centres to them
-    if scan_xy is not None and len(scan_xy):
-        near = scan_xy[np.hypot(scan_xy[:, 0] - pose.x, scan_xy[:, 1] - pose.y) < p.horizon_s * p.max_linear_mps + 0.6]
-        if len(near):
-            d2 = (cx[..., None] - near[None, None, :, 0]) ** 2 + (cy[..., None] - near[None, None, :, 1]) ** 2
-            dmin = np.sqrt(d2.min(axis=2))  # (S, K)
-            # touching a point seen now is a collision; coming within the clearance margin only costs
-            valid &= np.all(dmin > p.footprint_radius_m, axis=1)
-            scan_pen = np.clip(
-                (p.footprint_radius_m + p.scan_clearance_m - dmin.min(axis=1)) / p.scan_clearance_m, 0.0, 1.0
-            )
+    if near is not None and len(near):
+        dmin = _distances(cx, cy, near)
+        # touching a point seen now is a collision; coming within the clearance margin only costs
+        valid &= np.all(dmin > p.footprint_radius_m, axis=1)
+        scan_pen = np.clip(
+            (p.footprint_radius_m + p.scan_clearance_m - dmin.min(axis=1)) / p.scan_clearance_m, 0.0, 1.0
+        )
     target, nearest = lookahead_point(path_xy, (pose.x, pose.y), p.lookahead_m)
     end = traj[:, -1, :]
     goal_d = np.hypot(end[:, 0] - target[0], end[:, 1] - target[1])

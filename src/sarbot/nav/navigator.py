@@ -3,10 +3,11 @@ and recovery behaviours (Nav2's behaviour tree "NavigateToPose with recovery", a
 
 States of a goal: active -> succeeded | failed(reason) | cancelled. While active, a failed plan or no progress
 (less than ``progress_m`` in ``progress_window_s``) starts the recovery sequence: clear the scan obstacles from
-the costmap and replan, spin in place, back up, wait; a goal whose recoveries are exhausted fails with a reason,
-so the robot never spins forever. A stall also closes the next stretch of its path to the planner for a while
-(advice: used only while another way exists), so that the robot does not drive back into a spot it could not
-get through.
+the costmap and replan, spin in place, back up, wait (where a spin or a backup would itself touch something: the
+arc that gains the most clearance, :func:`~sarbot.nav.dwa.clearing_twist`, else wait); a goal whose recoveries
+are exhausted fails with a reason, so the robot never spins forever. A stall also closes the next stretch of its
+path to the planner for a while (advice: used only while another way exists), so that the robot does not drive
+back into a spot it could not get through.
 """
 
 from __future__ import annotations
@@ -24,7 +25,7 @@ from sarbot.core.messages import Twist
 from sarbot.core.transforms import Pose2D, wrap_angle
 from sarbot.nav.controllers import make_controller
 from sarbot.nav.costmap import Costmap, build_costmap
-from sarbot.nav.dwa import DwaParams
+from sarbot.nav.dwa import DwaParams, clearing_twist
 from sarbot.nav.planner import Path, PlanningError, plan
 
 FloatArray = npt.NDArray[np.float64]
@@ -108,10 +109,11 @@ class NavStats:
 
 @dataclass
 class _Recovery:
-    kind: str  # "spin", "backup", "wait"
+    kind: str  # "spin", "backup", "clear", "wait"
     until_s: float
     start_pose: Pose2D
     direction: float = 1.0
+    twist: tuple[float, float] = (0.0, 0.0)  # "clear": the arc that gains clearance (m/s, rad/s)
 
 
 class Navigator:
@@ -322,19 +324,25 @@ class Navigator:
         kind = ("spin", "backup", "spin", "wait")[self._recovery_step % 4]
         self._recovery_step += 1
         # a behaviour must not itself hit something: spin only where the swept footprint is clear, back up only
-        # where the way back is, else wait (for the map to change, or for the next recovery)
+        # where the way back is, else drive the arc that gains the most clearance (pressed against an obstacle's
+        # flank neither a spin nor a backup may be clear), else wait (for the map to change, or the next recovery)
         if kind == "spin" and not self._spin_is_clear(pose):
             kind = "backup"
         if kind == "backup" and not self._backup_is_clear(pose):
-            kind = "spin" if self._spin_is_clear(pose) else "wait"
+            kind = "spin" if self._spin_is_clear(pose) else "clear"
+        twist = (0.0, 0.0)
+        if kind == "clear":
+            found = clearing_twist(pose, self.costmap, self._scan_xy, self.p.dwa) if self.costmap else None
+            kind, twist = ("clear", found) if found is not None else ("wait", twist)
         p = self.p
         duration = {
             "spin": p.spin_rad / p.spin_speed_radps,
             "backup": p.backup_m / p.backup_speed_mps,
+            "clear": p.dwa.horizon_s,
             "wait": p.wait_s,
         }[kind]
         direction = 1.0 if self._recovery_step % 2 else -1.0
-        self._recovery = _Recovery(kind, now_s + duration, pose, direction)
+        self._recovery = _Recovery(kind, now_s + duration, pose, direction, twist)
         self.path = None
         return self._run_recovery(now_s, pose)
 
@@ -370,6 +378,8 @@ class Navigator:
             return self._out(0.0, r.direction * self.p.spin_speed_radps)
         if r.kind == "backup":
             return self._out(-self.p.backup_speed_mps, 0.0)
+        if r.kind == "clear":
+            return self._out(*r.twist)
         return self._out(0.0, 0.0)
 
     def _out(self, v: float, w: float) -> Twist:

@@ -67,12 +67,10 @@ class MujocoRobot:
         self._scan_site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, SCAN_SITE)
         self._qadr_l = int(m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, LEFT_WHEEL)])
         self._qadr_r = int(m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, RIGHT_WHEEL)])
-        self._robot_geoms = np.flatnonzero(m.geom_group == GROUP_ROBOT)
-        self._floor_geoms = np.flatnonzero(m.geom_group == GROUP_FLOOR)
-        self._is_robot_geom = np.zeros(m.ngeom, dtype=bool)
-        self._is_robot_geom[self._robot_geoms] = True
-        self._is_floor_geom = np.zeros(m.ngeom, dtype=bool)
-        self._is_floor_geom[self._floor_geoms] = True
+        robot_geoms = set(np.flatnonzero(m.geom_group == GROUP_ROBOT).tolist())
+        floor_geoms = set(np.flatnonzero(m.geom_group == GROUP_FLOOR).tolist())
+        self._robot_geom_set = robot_geoms
+        self._world_geom_set = set(range(m.ngeom)) - robot_geoms - floor_geoms  # what the robot may not touch
         rc = self.config.robot
         self._limits = kin.DriveLimits(
             rc.max_linear_mps,
@@ -224,7 +222,8 @@ class MujocoRobot:
 
     def _update_odometry(self) -> None:
         rc, oc = self.config.robot, self.config.odometry
-        ql, qr = float(self.data.qpos[self._qadr_l]), float(self.data.qpos[self._qadr_r])
+        q = self.data.qpos
+        ql, qr = float(q[self._qadr_l]), float(q[self._qadr_r])
         dl, dr = ql - self._last_wheels[0], qr - self._last_wheels[1]
         self._last_wheels = (ql, qr)
         if oc.wheel_noise_frac > 0:
@@ -233,7 +232,9 @@ class MujocoRobot:
         radius = rc.wheel_radius_m * (1.0 + oc.wheel_radius_error_frac)
         ds, dth = kin.odometry_increment(dl, dr, radius, rc.wheel_separation_m)
         if oc.heading_source == "imu":
-            yaw = yaw_from_quat(self.data.qpos[3:7])
+            # yaw_from_quat's formula on the scalars (this runs every tick: no array round trip)
+            w, x, y, z = float(q[3]), float(q[4]), float(q[5]), float(q[6])
+            yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
             arw = math.radians(oc.gyro_noise_dps_sqrthz) * math.sqrt(self._dt_control)  # angle noise per tick
             dth = (
                 math.remainder(yaw - self._last_yaw, 2 * math.pi)
@@ -248,12 +249,13 @@ class MujocoRobot:
         n = self.data.ncon
         hit = False
         if n:
-            g = self.data.contact.geom[:n]
-            robot_side = self._is_robot_geom[g]
-            floor_side = self._is_floor_geom[g]
-            # a robot geom touching anything but the floor (or another robot geom) is a collision
-            other_is_world = ~robot_side[:, ::-1] & ~floor_side[:, ::-1]
-            hit = bool(np.any(robot_side & other_is_world))
+            # a robot geom touching anything but the floor (or another robot geom) is a collision; a handful of
+            # contacts per tick: plain Python over the pairs is cheaper than numpy's per-call overhead
+            robot, world = self._robot_geom_set, self._world_geom_set
+            for g1, g2 in self.data.contact.geom[:n].tolist():
+                if (g1 in robot and g2 in world) or (g2 in robot and g1 in world):
+                    hit = True
+                    break
         if hit and not self._in_collision:
             self._collisions += 1
         self._in_collision = hit
