@@ -15,9 +15,12 @@
 5. ``--smoke-scores SCENARIO...``: the detector's smoke boxes over a grid of camera poses (1 m apart, 8 headings)
    in each scenario (a name or a YAML path), each counted true when a smoke column's angular span overlaps it:
    how many true and false boxes each score threshold keeps (some 2 minutes per scenario).
+6. ``--fire-colour SCENARIO...``: the detector's fire boxes over the same grid, true where the camera's
+   segmentation shows a fire in the box: how many true and false boxes each minimum of flame-coloured pixels in
+   the box (``perception.fire_min_colour_px``) keeps.
 
 Run: ``.venv/bin/python benchmarks/perception.py [--detector yolo|hsv] [--repeat 30] [--fire-sweep warehouse hall
-office] [--drives 12] [--smoke-scores office hall b1.yaml]``.
+office] [--drives 12] [--smoke-scores office hall b1.yaml] [--fire-colour warehouse hall b11.yaml]``.
 """
 
 from __future__ import annotations
@@ -26,12 +29,13 @@ import argparse
 import math
 import statistics
 import time
+from collections.abc import Iterator
 
 import numpy as np
 
 from sarbot.core.transforms import Pose2D, pose2d_from_se3
 from sarbot.mission.drive_check import WAREHOUSE_DRIVES, drive_with_perception
-from sarbot.perception.detectors import detect_fire_hsv, detect_victims
+from sarbot.perception.detectors import detect_fire_hsv, detect_victims, fire_mask
 from sarbot.perception.fusion import HazardTracker
 from sarbot.perception.node import PerceptionNode, PerceptionParams
 from sarbot.perception.yolo import YoloDetector
@@ -145,39 +149,47 @@ def fire_sweep(name: str) -> None:
         print(f"| {name} | {'whole' if whole else 'cut'} | {len(sel)} | {cells[0]} | {cells[1]} |")
 
 
-def smoke_scores(names: list[str]) -> None:
+def pose_grid(robot: MujocoRobot) -> Iterator[tuple[float, float, float]]:
+    """Teleports the robot over a grid of poses in its scenario (1 m apart, 8 headings, 0.3 m clear of anything
+    solid) and yields each (x, y, yaw)."""
     from sarbot.world.geometry import scenario_shapes
 
+    scn = robot.scenario
+    solid = [s for s in scenario_shapes(scn) if s.solid]
+    hx, hy = scn.size[0] / 2 - 0.6, scn.size[1] / 2 - 0.6
+    for x in np.arange(-hx, hx, 1.0):
+        for y in np.arange(-hy, hy, 1.0):
+            if min(s.distance(x, y) for s in solid) < 0.3:
+                continue
+            for yaw in np.arange(0.0, 2 * math.pi, math.pi / 4):
+                robot.teleport(Pose2D(float(x), float(y), float(yaw)))
+                yield float(x), float(y), float(yaw)
+
+
+def smoke_scores(names: list[str]) -> None:
     det = YoloDetector(conf_threshold=0.2)
     scores: dict[bool, list[float]] = {True: [], False: []}
     for name in names:
         scn = load_scenario(name)
         robot = MujocoRobot(scn, rng=np.random.default_rng(0))
-        solid = [s for s in scenario_shapes(scn) if s.solid]
         off = robot.base_T_camera[:2, 3]
-        hx, hy = scn.size[0] / 2 - 0.6, scn.size[1] / 2 - 0.6
-        for x in np.arange(-hx, hx, 1.0):
-            for y in np.arange(-hy, hy, 1.0):
-                if min(s.distance(x, y) for s in solid) < 0.3:
+        for x, y, yaw in pose_grid(robot):
+            image, _ = robot.capture()
+            f = (image.rgb.shape[1] / 2) / math.tan(image.hfov_rad / 2)
+            cx = x + off[0] * math.cos(yaw) - off[1] * math.sin(yaw)
+            cy = y + off[0] * math.sin(yaw) + off[1] * math.cos(yaw)
+            for d in det.detect(image.rgb):
+                if d.kind != "smoke":
                     continue
-                for yaw in np.arange(0.0, 2 * math.pi, math.pi / 4):
-                    robot.teleport(Pose2D(float(x), float(y), float(yaw)))
-                    image, _ = robot.capture()
-                    f = (image.rgb.shape[1] / 2) / math.tan(image.hfov_rad / 2)
-                    cx = x + off[0] * math.cos(yaw) - off[1] * math.sin(yaw)
-                    cy = y + off[0] * math.sin(yaw) + off[1] * math.cos(yaw)
-                    for d in det.detect(image.rgb):
-                        if d.kind != "smoke":
-                            continue
-                        left = math.atan((image.rgb.shape[1] / 2 - d.box_px[0]) / f)  # bearing of the box's edges
-                        right = math.atan((image.rgb.shape[1] / 2 - d.box_px[2]) / f)
-                        true = False
-                        for sm in scn.smoke:
-                            b = math.remainder(math.atan2(sm.center[1] - cy, sm.center[0] - cx) - yaw, 2 * math.pi)
-                            r = max(math.hypot(sm.center[0] - cx, sm.center[1] - cy), 1e-6)
-                            half = math.asin(min(1.0, sm.radius / r))
-                            true |= b + half >= right - 0.05 and b - half <= left + 0.05
-                        scores[true].append(d.score)
+                left = math.atan((image.rgb.shape[1] / 2 - d.box_px[0]) / f)  # bearing of the box's edges
+                right = math.atan((image.rgb.shape[1] / 2 - d.box_px[2]) / f)
+                true = False
+                for sm in scn.smoke:
+                    b = math.remainder(math.atan2(sm.center[1] - cy, sm.center[0] - cx) - yaw, 2 * math.pi)
+                    r = max(math.hypot(sm.center[0] - cx, sm.center[1] - cy), 1e-6)
+                    half = math.asin(min(1.0, sm.radius / r))
+                    true |= b + half >= right - 0.05 and b - half <= left + 0.05
+                scores[true].append(d.score)
         robot.close()
         print(f"{name}: {len(scores[True])} true and {len(scores[False])} false smoke boxes so far", flush=True)
     t, fl = np.array(scores[True]), np.array(scores[False])
@@ -185,6 +197,41 @@ def smoke_scores(names: list[str]) -> None:
     print("| --- | --- | --- |")
     for th in (0.35, 0.45, 0.5, 0.55, 0.6, 0.65, 0.7):
         print(f"| {th:.2f} | {(t >= th).sum()} of {len(t)} | {(fl >= th).sum()} of {len(fl)} |")
+
+
+def fire_colour(names: list[str]) -> None:
+    """The learned fire boxes over the pose grid, each counted true when the camera's segmentation puts a fire's
+    geom (box or flame) in it, with the flame-coloured pixels (the HSV rule's mask) inside it: how many true and
+    false boxes each minimum of colour support keeps, at the detector's fire threshold."""
+    det = YoloDetector(conf_threshold=0.2)
+    rows: dict[bool, list[tuple[float, int]]] = {True: [], False: []}  # (score, flame pixels in the box)
+    for name in names:
+        robot = MujocoRobot(load_scenario(name), rng=np.random.default_rng(0))
+        names = [robot.model.geom(g).name or "" for g in range(robot.model.ngeom)]
+        fire_ids = np.array([g for g, n in enumerate(names) if n.startswith("fire_")])
+        smoke = [g for g, n in enumerate(names) if n.startswith("smoke_")]
+        rgba = robot.model.geom_rgba.copy()
+        for _ in pose_grid(robot):
+            image, _ = robot.capture()
+            boxes = [d for d in det.detect(image.rgb) if d.kind == "fire"]
+            if not boxes:
+                continue
+            robot.model.geom_rgba[smoke, 3] = 0.0  # the segmentation sees the fire behind its smoke
+            seg, colour = robot.segmentation(), fire_mask(image.rgb) > 0
+            robot.model.geom_rgba[:] = rgba
+            for d in boxes:
+                x0, y0, x1, y1 = d.box_px
+                true = bool(np.isin(seg[y0:y1, x0:x1], fire_ids).any())
+                rows[true].append((d.score, int(colour[y0:y1, x0:x1].sum())))
+        robot.close()
+        print(f"{name}: {len(rows[True])} true and {len(rows[False])} false fire boxes so far", flush=True)
+    th = YoloDetector().conf_threshold
+    print(f"| flame pixels in the box at least | true boxes kept (score >= {th}) | false boxes kept |")
+    print("| --- | --- | --- |")
+    for need in (0, 1, 10, 30, 100):
+        kept = [sum(1 for sc, n in rows[t] if sc >= th and n >= need) for t in (True, False)]
+        total = [sum(1 for sc, _ in rows[t] if sc >= th) for t in (True, False)]
+        print(f"| {need} | {kept[0]} of {total[0]} | {kept[1]} of {total[1]} |")
 
 
 def drives(robots: int) -> None:
@@ -211,7 +258,11 @@ def main() -> None:
     ap.add_argument("--fire-sweep", nargs="*", default=None, metavar="SCENARIO")
     ap.add_argument("--drives", type=int, default=0, metavar="N", help="scripted drives with robots 1..N")
     ap.add_argument("--smoke-scores", nargs="+", default=None, metavar="SCENARIO")
+    ap.add_argument("--fire-colour", nargs="+", default=None, metavar="SCENARIO")
     args = ap.parse_args()
+    if args.fire_colour:
+        fire_colour(args.fire_colour)
+        return
     if args.smoke_scores:
         smoke_scores(args.smoke_scores)
         return

@@ -126,6 +126,9 @@ class PerceptionConfig(_Model):
     fire_half_size_m: Annotated[float, Field(ge=0)] = 0.4  # assumed by the colour rule; YOLO boxes measure it
     fire_max_box_fraction: Annotated[float, Field(gt=0, le=1)] = 0.6  # wider fire boxes: close-ups, leads only
     fire_box_fit: bool = True  # with depth and YOLO: the fire's centre from a square fitted to its visible faces
+    # a learned fire box with fewer flame-coloured pixels (the HSV rule's mask) than this is dropped: the detector
+    # takes thin wall ends for fire (scores to 0.40) in boxes with none (0: no test)
+    fire_min_colour_px: Annotated[int, Field(ge=0)] = 10
     min_area_px: Annotated[int, Field(ge=1)] = 400
     max_range_m: Pos = 4.0
     min_views: Annotated[int, Field(ge=1)] = 2
@@ -291,6 +294,7 @@ def perception_params(cfg: MissionConfig) -> PerceptionParams:
         fire_half_size_m=p.fire_half_size_m,
         fire_max_box_fraction=p.fire_max_box_fraction,
         fire_box_fit=p.fire_box_fit,
+        fire_min_colour_px=p.fire_min_colour_px,
         min_area_px=p.min_area_px,
         max_range_m=p.max_range_m,
         gate_m=p.gate_m,

@@ -47,6 +47,8 @@ class PerceptionParams:
     fire_max_half_size_m: float = 1.0
     # with depth and a learned detector: the fire's centre from a square fitted to its visible faces
     fire_box_fit: bool = True
+    # a learned fire box needs this many flame-coloured pixels (the HSV rule's mask) in it (0: no test)
+    fire_min_colour_px: int = 10
     min_area_px: int = 400
     max_range_m: float = 4.0  # farther detections are too uncertain to place
     fire_max_box_fraction: float = 0.6  # a fire box wider than this share of the image is treated as cut
@@ -159,7 +161,9 @@ class PerceptionNode:
                 continue
             mask = mask_fn(rgb) > 0 if mask_fn is not None else None
             for det in dets:
-                x0, _, x1, _ = det.box_px
+                x0, y0, x1, y1 = det.box_px
+                if kind == "fire" and mask is not None and int(mask[y0:y1, x0:x1].sum()) < self.p.fire_min_colour_px:
+                    continue  # no flame colour in the box: a wall end seen edge-on, not a fire
                 cut = x0 <= self.p.edge_margin_px or x1 >= image.width_px - self.p.edge_margin_px
                 # a fire box this wide is a close-up (under a metre): the model's box no longer spans the flames
                 # there (warehouse seed 6: 21-27 cm off), so such a view is a lead, as a cut one
