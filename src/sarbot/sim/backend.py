@@ -67,10 +67,9 @@ class MujocoRobot:
         self._scan_site = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, SCAN_SITE)
         self._qadr_l = int(m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, LEFT_WHEEL)])
         self._qadr_r = int(m.jnt_qposadr[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_JOINT, RIGHT_WHEEL)])
-        robot_geoms = set(np.flatnonzero(m.geom_group == GROUP_ROBOT).tolist())
+        self._robot_geom_set = set(np.flatnonzero(m.geom_group == GROUP_ROBOT).tolist())
         floor_geoms = set(np.flatnonzero(m.geom_group == GROUP_FLOOR).tolist())
-        self._robot_geom_set = robot_geoms
-        self._world_geom_set = set(range(m.ngeom)) - robot_geoms - floor_geoms  # what the robot may not touch
+        self._world_geom_set = set(range(m.ngeom)) - self._robot_geom_set - floor_geoms  # what the robot may not touch
         rc = self.config.robot
         self._limits = kin.DriveLimits(
             rc.max_linear_mps,
@@ -232,9 +231,7 @@ class MujocoRobot:
         radius = rc.wheel_radius_m * (1.0 + oc.wheel_radius_error_frac)
         ds, dth = kin.odometry_increment(dl, dr, radius, rc.wheel_separation_m)
         if oc.heading_source == "imu":
-            # yaw_from_quat's formula on the scalars (this runs every tick: no array round trip)
-            w, x, y, z = float(q[3]), float(q[4]), float(q[5]), float(q[6])
-            yaw = math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
+            yaw = yaw_from_quat(q[3:7])
             arw = math.radians(oc.gyro_noise_dps_sqrthz) * math.sqrt(self._dt_control)  # angle noise per tick
             dth = (
                 math.remainder(yaw - self._last_yaw, 2 * math.pi)
