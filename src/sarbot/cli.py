@@ -42,7 +42,7 @@ ScenarioOpt = Annotated[str, typer.Option("--scenario", "-s", help="built-in nam
 def run(
     scenario: ScenarioOpt = "warehouse",
     strategy: Annotated[
-        str, typer.Option(help="exploration: gain, tour, sweep (sarbot), largest (reference), nearest, random, scripted")
+        str, typer.Option(help="exploration: gain, tour (sarbot), largest (reference), nearest, random, scripted")
     ] = "gain",
     seed: Annotated[int, typer.Option(help="seed of every random draw")] = 1,
     max_time: Annotated[float, typer.Option("--max-time", help="sim-time limit (s)")] = 900.0,

@@ -298,7 +298,6 @@ class InformationGain(StrategyBase):
     # when the window cannot prove its best goal (most searches end in the first window: a full-map search was
     # the largest single cost of a mission)
     window_radii_m = (4.0, 8.0)
-    max_gain_m2 = 0.0  # the last search's largest gain at any frontier cell clear of obstacles
 
     def gain_and_frontiers(self, ctx: Context) -> tuple[npt.NDArray[np.float64], list[Cluster], int]:
         """The unknown area (m^2) within range of every cell (the unknown mask convolved with a disc, by FFT), the
@@ -327,7 +326,6 @@ class InformationGain(StrategyBase):
         cells = np.concatenate([c.cells_ij for c in frontiers])
         cells = cells[ctx.costmap.costs[cells[:, 1], cells[:, 0]] < min(200, ctx.plan_max_cost)]
         gain = gain_map[cells[:, 1], cells[:, 0]]
-        self.max_gain_m2 = float(gain.max()) if len(gain) else 0.0
         x = grid.origin_x_m + (cells[:, 0] + 0.5) * res - ctx.pose.x
         y = grid.origin_y_m + (cells[:, 1] + 0.5) * res - ctx.pose.y
         line_m = np.hypot(x, y)

@@ -104,9 +104,6 @@ class ExploreConfig(_Model):
     tour_detour_factor: Annotated[float, Field(ge=1)] = 1.0
     # the tour's own weight of the unknown space behind the walls seen so far (as gain_behind_walls_weight)
     tour_behind_walls_weight: Annotated[float, Field(ge=0, le=1)] = 0.25
-    # ``sweep``: gain (the walls' far side not counted) while a frontier cell has this much unknown area in range
-    # (m^2), then tour
-    sweep_until_m2: Annotated[float, Field(ge=0)] = 6.0
 
 
 class YoloConfig(_Model):
@@ -279,13 +276,10 @@ def explorer_params(cfg: MissionConfig, strategy: str) -> ExplorerParams:
             "min_gain_m2": e.gain_min_m2,
             "ray_cast_gain": e.gain_ray_cast,
             "ray_cast_disc_weight": e.gain_ray_cast_disc_weight,
-            "behind_walls_weight": (
-                e.tour_behind_walls_weight if strategy in ("tour", "sweep") else e.gain_behind_walls_weight
-            ),
+            "behind_walls_weight": e.tour_behind_walls_weight if strategy == "tour" else e.gain_behind_walls_weight,
             "piece_m": e.tour_piece_m,
             "hysteresis_m": e.tour_hysteresis_m,
             "detour_factor": e.tour_detour_factor,
-            "sweep_until_m2": e.sweep_until_m2,
         },
     )
 
