@@ -332,7 +332,7 @@ class Navigator:
             kind = "spin" if self._spin_is_clear(pose) else "clear"
         twist = (0.0, 0.0)
         if kind == "clear":
-            found = clearing_twist(pose, self.costmap, self._scan_xy, self.p.dwa) if self.costmap else None
+            found = None if self.costmap is None else clearing_twist(pose, self.costmap, self._scan_xy, self.p.dwa)
             kind, twist = ("clear", found) if found is not None else ("wait", twist)
         p = self.p
         duration = {
