@@ -207,9 +207,9 @@ def fire_colour(names: list[str]) -> None:
     rows: dict[bool, list[tuple[float, int]]] = {True: [], False: []}  # (score, flame pixels in the box)
     for name in names:
         robot = MujocoRobot(load_scenario(name), rng=np.random.default_rng(0))
-        names = [robot.model.geom(g).name or "" for g in range(robot.model.ngeom)]
-        fire_ids = np.array([g for g, n in enumerate(names) if n.startswith("fire_")])
-        smoke = [g for g, n in enumerate(names) if n.startswith("smoke_")]
+        geoms = [robot.model.geom(g).name or "" for g in range(robot.model.ngeom)]
+        fire_ids = np.array([g for g, n in enumerate(geoms) if n.startswith("fire_")])
+        smoke = [g for g, n in enumerate(geoms) if n.startswith("smoke_")]
         rgba = robot.model.geom_rgba.copy()
         for _ in pose_grid(robot):
             image, _ = robot.capture()

@@ -234,7 +234,7 @@ def _escape(
     inside = float(costmap.cost_at(fx, fy)[0]) >= INSCRIBED
     if near_xy is not None and near_d is not None:
         clear = np.minimum(clear, near_d)
-        here_scan = float(np.sqrt(((near_xy - [fx[0], fy[0]]) ** 2).sum(axis=1).min()))
+        here_scan = float(_distances(fx, fy, near_xy)[0])
         inside |= here_scan <= p.footprint_radius_m
         here = min(here, here_scan)
     if not inside:
