@@ -93,3 +93,14 @@ def test_distance_to_matches_scipy_edt(mask: np.ndarray) -> None:
         assert np.all(np.isinf(d))
         return
     np.testing.assert_allclose(d, ndimage.distance_transform_edt(~mask), rtol=1e-6, atol=1e-5)
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(1, 60), st.integers(1, 60), st.floats(0.0, 0.2), st.floats(0.0, 13.0), st.integers(0, 2**31 - 1))
+def test_within_is_the_distance_transforms_threshold(h: int, w: int, density: float, r: float, seed: int) -> None:
+    from sarbot.core.grid import within
+
+    mask = np.random.default_rng(seed).random((h, w)) < density
+    expected = distance_to(mask) <= r if mask.any() else np.zeros((h, w), dtype=bool)
+    np.testing.assert_array_equal(within(mask, r), expected)
+    np.testing.assert_array_equal(within(mask, float(round(r))), distance_to(mask) <= round(r))

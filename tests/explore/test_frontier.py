@@ -286,3 +286,25 @@ def test_path_cost_leaves_pockets_the_coarse_lattice_would_open() -> None:
     assert np.isinf(dist[11, 11])
     assert np.isfinite(dist[13, 13]) and np.isfinite(dist[5, 5])
     assert dist[13, 13] == pytest.approx(math.hypot(30 - 13, 30 - 13) * 0.05, abs=0.15)  # lengths to 0.1 m
+
+
+def _clusters_by_scipy(mask: np.ndarray, min_size: int) -> list[tuple[int, tuple[float, float], list[list[int]]]]:
+    """The slow reference: scipy's labels in raster order, each cluster's cells in raster order, stable sort."""
+    from scipy import ndimage
+
+    labels, n = ndimage.label(mask, structure=np.ones((3, 3), dtype=bool))
+    out = []
+    for lab in range(1, n + 1):
+        jj, ii = np.nonzero(labels == lab)
+        if len(jj) >= min_size:
+            out.append((len(jj), (float(ii.mean()), float(jj.mean())), np.stack([ii, jj], axis=1).tolist()))
+    out.sort(key=lambda c: (-c[0], c[1]))
+    return out
+
+
+@settings(max_examples=60, deadline=None)
+@given(st.integers(1, 50), st.integers(1, 50), st.floats(0.0, 0.6), st.integers(1, 6), st.integers(0, 2**31 - 1))
+def test_clusters_are_scipys_in_the_same_order(h: int, w: int, density: float, min_size: int, seed: int) -> None:
+    mask = np.random.default_rng(seed).random((h, w)) < density
+    got = [(c.size, c.centroid_ij, c.cells_ij.tolist()) for c in clusters(mask, min_size)]
+    assert got == _clusters_by_scipy(mask, min_size)

@@ -165,3 +165,43 @@ def test_windowed_dijkstra_takes_a_far_gap_over_a_costly_crossing(gap_at: int) -
     assert _path_cost(cost, cells) == pytest.approx(float(acc[goal]), rel=1e-9)
     crossing = [c for c in cells if c[0] == 80]
     assert crossing and (crossing[0][1] >= gap_at) == (float(acc[goal]) < 500.0)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.floats(0.0, 0.4), st.floats(0.0, 1.2), st.floats(0.5, 8.0))
+def test_inflation_and_traversal_cost_are_the_per_cell_formulas(seed: int, r_in: float, ring: float, k: float) -> None:
+    """Oracle: the vectorised kernels against Nav2's formula evaluated cell by cell."""
+    from sarbot.core.grid import distance_to
+    from sarbot.nav.costmap import Costmap, inflate_distance
+
+    rng = np.random.default_rng(seed)
+    occ = rng.random((23, 31)) < 0.02
+    occ[rng.integers(23), rng.integers(31)] = True
+    d = distance_to(occ) * 0.05
+    got = inflate_distance(d, r_in, r_in + ring, k)
+    for (j, i), dist in np.ndenumerate(d):
+        if dist <= 0.0:
+            want = 254
+        elif dist <= r_in:
+            want = 253
+        elif dist <= r_in + ring:
+            want = math.floor(252 * math.exp(-k * (dist - r_in)))
+        else:
+            want = 0
+        assert got[j, i] == want
+    cm = Costmap(got, 0.05, 0.0, 0.0, d.astype(np.float32))
+    weight, max_cost = float(rng.uniform(0, 5)), int(rng.integers(0, 300))
+    mult = traversal_cost(cm, weight, max_cost)
+    for (j, i), c in np.ndenumerate(got):
+        assert mult[j, i] == (math.inf if c >= max_cost else 1.0 + weight * float(c) / 252)
+
+
+def test_snap_goal_among_keeps_to_the_given_cells() -> None:
+    from sarbot.nav.planner import snap_goal
+
+    cost = np.ones((9, 9))
+    among = np.zeros((9, 9), dtype=bool)
+    among[4, 8] = among[0, 0] = True
+    assert snap_goal(cost, (4, 4), 4) == (4, 4)
+    assert snap_goal(cost, (4, 4), 4, among=among) == (4, 8)  # the nearest allowed cell
+    assert snap_goal(cost, (4, 4), 3, among=among) is None

@@ -2,13 +2,22 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from sarbot.core.grid import OccupancyGrid
 from sarbot.core.transforms import Pose2D
 from sarbot.nav.costmap import build_costmap
-from sarbot.nav.dwa import DwaParams, clearing_twist, dwa_step, footprint_centres, rollout, wheel_limited
+from sarbot.nav.dwa import (
+    DwaParams,
+    _nearest_distance,
+    clearing_twist,
+    dwa_step,
+    footprint_centres,
+    linspace,
+    rollout,
+    wheel_limited,
+)
 from sarbot.sim.kinematics import DriveLimits, limit_twist
 
 
@@ -148,3 +157,34 @@ def test_clearing_twist_is_none_where_nothing_is_near_or_nothing_gains() -> None
         [0.26 * np.cos(np.linspace(0, 2 * math.pi, 120)), 0.26 * np.sin(np.linspace(0, 2 * math.pi, 120))], 1
     )
     assert clearing_twist(Pose2D(0.065, 0, 0), open_costmap(), ring, p) is None
+
+
+@given(st.floats(-3, 3), st.floats(-3, 3), st.integers(0, 30))
+def test_linspace_is_numpys_to_the_bit(a: float, b: float, n: int) -> None:
+    assert linspace(a, b, n) == np.linspace(a, b, n).tolist()
+
+
+@settings(max_examples=60)
+@given(
+    st.lists(st.sampled_from([-0.1, 0.0, 0.05, 0.13, 0.2, 0.26]), min_size=1, max_size=40),
+    st.lists(st.sampled_from([-2.0, -1.82, -0.5, 0.0, 0.3, 1.0, 1.82]), min_size=1, max_size=40),
+)
+def test_wheel_limited_is_the_unique_rows_of_the_limited_twists(vs: list[float], ws: list[float]) -> None:
+    """Oracle: numpy.unique over the rows of (v cut to the rims' room, w clipped), in its (v, w) order."""
+    n = min(len(vs), len(ws))
+    v, w = np.array(vs[:n]), np.array(ws[:n])
+    wc = np.clip(w, -0.26 / 0.1435, 0.26 / 0.1435)
+    room = np.maximum(0.26 - np.abs(wc) * 0.1435, 0.0)
+    want = np.unique(np.stack([np.sign(v) * np.minimum(np.abs(v), room), wc], axis=1), axis=0)
+    got_v, got_w = wheel_limited(v, w, 0.26, 0.1435)
+    np.testing.assert_array_equal(np.stack([got_v, got_w], axis=1), want)
+
+
+@settings(max_examples=60)
+@given(st.integers(1, 30), st.integers(1, 80), st.integers(0, 2**31 - 1))
+def test_nearest_distance_is_the_least_hypot(rows: int, points: int, seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    x, y = rng.normal(size=rows), rng.normal(size=rows)
+    pts = np.round(rng.normal(size=(points, 2)), int(rng.integers(1, 4)))  # ties and near-ties
+    want = np.min(np.hypot(x[:, None] - pts[None, :, 0], y[:, None] - pts[None, :, 1]), axis=1)
+    np.testing.assert_array_equal(_nearest_distance(x, y, pts), want)

@@ -38,6 +38,19 @@ def distance_to(mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.float64]:
     return np.asarray(d, dtype=np.float64)
 
 
+def within(mask: npt.NDArray[np.bool_], radius_cells: float) -> npt.NDArray[np.bool_]:
+    """Cells whose distance to the nearest True cell of ``mask`` is at most ``radius_cells``: ``distance_to(mask)
+    <= radius_cells`` to the last cell (the disc's offsets pass the same float32 test), by a dilation with that
+    disc, several times faster than the transform for small radii."""
+    if not mask.any() or radius_cells < 0:
+        return np.zeros(mask.shape, dtype=bool)
+    r = math.floor(radius_cells)
+    yy, xx = np.mgrid[-r : r + 1, -r : r + 1]
+    disc = np.sqrt((xx * xx + yy * yy).astype(np.float64)).astype(np.float32) <= radius_cells
+    out = cv2.dilate(mask.astype(np.uint8), disc.astype(np.uint8), borderType=cv2.BORDER_CONSTANT, borderValue=0)
+    return np.asarray(out > 0)
+
+
 def world_to_cell(
     x_m: npt.ArrayLike, y_m: npt.ArrayLike, origin_x_m: float, origin_y_m: float, resolution_m: float
 ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:

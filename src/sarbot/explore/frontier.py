@@ -1,8 +1,9 @@
 """Frontier kernels (Yamauchi 1997; the reference's Algorithm 2), vectorised.
 
 - frontier cells: free cells (0) with at least one 4-neighbour unknown (-1);
-- safety filter: keep cells farther than ``d_safe`` cells from every occupied cell (a distance transform);
-- clusters: 8-connected components (scipy.ndimage.label), those under ``min_size`` cells dropped;
+- safety filter: keep cells farther than ``d_safe`` cells from every occupied cell (a dilation by the disc of
+  that radius: the distance transform's threshold, cell for cell);
+- clusters: 8-connected components (OpenCV's labelling), those under ``min_size`` cells dropped;
 - centroid -> world: x = x_origin + (i + 0.5) r, y = y_origin + (j + 0.5) r.
 """
 
@@ -10,14 +11,13 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 import numpy.typing as npt
-from scipy import ndimage
 
-from sarbot.core.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid, distance_to
+from sarbot.core.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid, within
 
 BoolGrid = npt.NDArray[np.bool_]
-EIGHT = np.ones((3, 3), dtype=bool)
 
 
 def frontier_cells(data: npt.NDArray[np.int8]) -> BoolGrid:
@@ -36,8 +36,7 @@ def safe(frontier: BoolGrid, data: npt.NDArray[np.int8], d_safe_cells: float) ->
     occupied = data == OCCUPIED
     if not occupied.any():
         return frontier.copy()
-    d = distance_to(occupied)
-    return np.asarray(frontier & (d > d_safe_cells))
+    return np.asarray(frontier & ~within(occupied, d_safe_cells))
 
 
 @dataclass(frozen=True, slots=True)
@@ -52,8 +51,8 @@ class Cluster:
 
 def clusters(mask: BoolGrid, min_size: int = 5) -> list[Cluster]:
     """8-connected clusters of at least ``min_size`` cells, largest first (ties by centroid for determinism)."""
-    labels, n = ndimage.label(mask, structure=EIGHT)
-    if n == 0:
+    n, labels = cv2.connectedComponents(mask.astype(np.uint8), connectivity=8, ltype=cv2.CV_32S)
+    if n <= 1:
         return []
     jj, ii = np.nonzero(labels)
     lab = labels[jj, ii]
@@ -65,7 +64,8 @@ def clusters(mask: BoolGrid, min_size: int = 5) -> list[Cluster]:
         if len(j_part) >= min_size:
             cells = np.stack([i_part, j_part], axis=1).astype(np.int64)
             out.append(Cluster(cells, (float(i_part.mean()), float(j_part.mean()))))
-    out.sort(key=lambda c: (-c.size, c.centroid_ij))
+    # ties (same size and centroid) by the first cell in raster order, scipy.ndimage.label's numbering
+    out.sort(key=lambda c: (-c.size, c.centroid_ij, int(c.cells_ij[0, 1]), int(c.cells_ij[0, 0])))
     return out
 
 

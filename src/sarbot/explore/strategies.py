@@ -16,7 +16,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Hashable, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -96,13 +96,15 @@ class Context:
         start = (j - j0, i - i0)
         window[start] = 1.0  # a robot standing in the inscribed zone still starts its paths here
         d, _ = MCP_Geometric(window, fully_connected=True).find_costs([start])
-        coarse = np.full((h, w), np.inf)
-        coarse[j0:j1, i0:i1] = np.asarray(d, dtype=np.float64) * res
+        coarse = np.asarray(d, dtype=np.float64) * res
         if not math.isinf(bound_m):
             coarse[coarse >= bound_m] = np.inf
+        # each fine cell of the window takes its coarse cell's length; every cell outside the window is inf
         fh, fw = self.costmap.shape
-        dist = np.repeat(np.repeat(coarse, s, axis=0), s, axis=1)[:fh, :fw]
-        dist[~self._fine_reach()] = np.inf
+        fj0, fj1, fi0, fi1 = j0 * s, min(fh, j1 * s), i0 * s, min(fw, i1 * s)
+        fine = np.repeat(np.repeat(coarse, s, axis=0), s, axis=1)[: fj1 - fj0, : fi1 - fi0]
+        dist = np.full((fh, fw), np.inf)
+        dist[fj0:fj1, fi0:fi1] = np.where(self._fine_reach()[fj0:fj1, fi0:fi1], fine, np.inf)
         if math.isinf(bound_m):
             self._dist = dist
         return dist, bound_m
@@ -130,9 +132,12 @@ class Context:
             fine = self._fine_passable()
             fh, fw = fine.shape
             h, w = -(-fh // s), -(-fw // s)
-            padded = np.zeros((h * s, w * s), dtype=bool)
-            padded[:fh, :fw] = fine
-            self._coarse = np.asarray(padded.reshape(h, s, w, s).any(axis=(1, 3)))
+            coarse = np.zeros((h, w), dtype=bool)
+            for dj in range(s):  # an OR of the s x s strided views: a max-pool without numpy's slow any(axis)
+                for di in range(s):
+                    part = fine[dj::s, di::s]
+                    coarse[: part.shape[0], : part.shape[1]] |= part
+            self._coarse = coarse
         return self._coarse
 
     def blacklisted_many(
@@ -193,15 +198,34 @@ class LargestFrontier(StrategyBase):
         return None
 
 
-def convolve_same(image: npt.NDArray[np.float32], kernel: npt.NDArray[np.float32]) -> npt.NDArray[np.float64]:
+def convolve_same(
+    image: npt.NDArray[np.float32], kernel: npt.NDArray[np.float32], kernel_key: Hashable | None = None
+) -> npt.NDArray[np.float64]:
     """2-D convolution by FFT, the central part of the image's size: ``scipy.signal.fftconvolve(image, kernel,
     "same")`` to the last bit (the same transforms and padding), without importing scipy.signal (some 36 MB of
-    memory in a mission process for this one function)."""
+    memory in a mission process for this one function). With a ``kernel_key`` (which names the kernel) the
+    kernel's transform is kept for the next call of that padded size: a third of the work, once per second."""
     shape = [image.shape[k] + kernel.shape[k] - 1 for k in range(2)]
     fshape = [fft.next_fast_len(n, True) for n in shape]
-    full = fft.irfftn(fft.rfftn(image, fshape) * fft.rfftn(kernel, fshape), fshape)[: shape[0], : shape[1]]
+    spectrum = _kernel_spectrum(kernel, kernel_key, tuple(fshape))
+    full = fft.irfftn(fft.rfftn(image, fshape) * spectrum, fshape)[: shape[0], : shape[1]]
     j0, i0 = ((shape[k] - image.shape[k]) // 2 for k in range(2))
     return np.array(full[j0 : j0 + image.shape[0], i0 : i0 + image.shape[1]])
+
+
+_SPECTRA: dict[tuple[Hashable, tuple[int, ...]], npt.NDArray[np.complexfloating[Any, Any]]] = {}
+
+
+def _kernel_spectrum(
+    kernel: npt.NDArray[np.float32], key: Hashable | None, fshape: tuple[int, ...]
+) -> npt.NDArray[np.complexfloating[Any, Any]]:
+    if key is None:
+        return np.asarray(fft.rfftn(kernel, fshape))
+    if (key, fshape) not in _SPECTRA:
+        if len(_SPECTRA) >= 8:  # a map that grows changes the padded size now and then
+            _SPECTRA.clear()
+        _SPECTRA[(key, fshape)] = np.asarray(fft.rfftn(kernel, fshape))
+    return _SPECTRA[(key, fshape)]
 
 
 def behind_walls(data: npt.NDArray[np.int8], pocket_cells: int = 15) -> npt.NDArray[np.bool_]:
@@ -313,7 +337,7 @@ class InformationGain(StrategyBase):
             unknown[behind_walls(grid.data, round(self.pocket_m / res))] = self.behind_walls_weight
         yy, xx = np.mgrid[-r : r + 1, -r : r + 1]
         disc = (xx**2 + yy**2 <= r * r).astype(np.float32)
-        gain_map = convolve_same(unknown, disc) * res * res
+        gain_map = convolve_same(unknown, disc, ("disc", r)) * res * res
         return gain_map, find_frontiers(grid, self.d_safe_cells, min_size=5), r
 
     def choose(self, ctx: Context) -> Goal | None:

@@ -38,14 +38,15 @@ def inflate(
 def inflate_distance(
     d: npt.NDArray[np.float64], inscribed_radius_m: float, inflation_radius_m: float, cost_scaling: float
 ) -> CostArray:
-    """Cost per cell from each cell's distance (m) to the nearest obstacle cell (0 on obstacles)."""
-    obstacles = d <= 0.0
-    cost = np.zeros(obstacles.shape, dtype=np.float64)
-    ring = (d > inscribed_radius_m) & (d <= inflation_radius_m)
-    cost[ring] = MAX_NON_OBSTACLE * np.exp(-cost_scaling * (d[ring] - inscribed_radius_m))
-    out = np.floor(cost).astype(np.uint8)
+    """Cost per cell from each cell's distance (m) to the nearest obstacle cell (0 on obstacles). The decay is
+    evaluated on the ring's cells only (a few in ten of a map; the rest cost 0, 253 or 254)."""
+    out = np.zeros(d.shape, dtype=np.uint8)
+    flat = d.ravel()
+    ring = np.flatnonzero((flat > inscribed_radius_m) & (flat <= inflation_radius_m))
+    decay = MAX_NON_OBSTACLE * np.exp(-cost_scaling * (flat[ring] - inscribed_radius_m))
+    out.ravel()[ring] = np.floor(decay).astype(np.uint8)
     out[d <= inscribed_radius_m] = INSCRIBED
-    out[obstacles] = LETHAL
+    out[d <= 0.0] = LETHAL
     return out
 
 

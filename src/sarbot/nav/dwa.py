@@ -60,34 +60,57 @@ class DwaResult:
     trajectory_xy: FloatArray  # the chosen rollout (K x 2), world frame
 
 
-def rollout(pose: Pose2D, v: FloatArray, w: FloatArray, horizon_s: float, step_s: float) -> FloatArray:
-    """Poses along constant-twist arcs: (S, K, 3) for S samples and K steps (exact unicycle integration)."""
+def _arcs(
+    pose: Pose2D, v: FloatArray, w: FloatArray, horizon_s: float, step_s: float
+) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    """x, y, heading and the heading's cosine and sine (each (S, K)) along constant-twist arcs: exact unicycle
+    integration, x = x0 + v/w (sin(th) - sin(th0)), y = y0 - v/w (cos(th) - cos(th0)), straight where w ~ 0."""
     t = np.arange(1, round(horizon_s / step_s) + 1) * step_s
     th = pose.theta + w[:, None] * t[None, :]
+    sin_th, cos_th = np.sin(th), np.cos(th)
     straight = np.abs(w) < 1e-6
     wsafe = np.where(straight, 1.0, w)
-    x = np.where(
-        straight[:, None],
-        pose.x + v[:, None] * t[None, :] * np.cos(pose.theta),
-        pose.x + (v / wsafe)[:, None] * (np.sin(th) - np.sin(pose.theta)),
-    )
-    y = np.where(
-        straight[:, None],
-        pose.y + v[:, None] * t[None, :] * np.sin(pose.theta),
-        pose.y - (v / wsafe)[:, None] * (np.cos(th) - np.cos(pose.theta)),
-    )
+    r = (v / wsafe)[:, None]
+    s0, c0 = np.sin(pose.theta), np.cos(pose.theta)
+    x = pose.x + r * (sin_th - s0)
+    y = pose.y - r * (cos_th - c0)
+    if straight.any():
+        vt = v[straight, None] * t[None, :]
+        x[straight] = pose.x + vt * c0
+        y[straight] = pose.y + vt * s0
+    return x, y, th, cos_th, sin_th
+
+
+def rollout(pose: Pose2D, v: FloatArray, w: FloatArray, horizon_s: float, step_s: float) -> FloatArray:
+    """Poses along constant-twist arcs: (S, K, 3) for S samples and K steps (exact unicycle integration)."""
+    x, y, th, _, _ = _arcs(pose, v, w, horizon_s, step_s)
     return np.stack([x, y, th], axis=-1)
+
+
+def linspace(start: float, stop: float, num: int) -> list[float]:
+    """``numpy.linspace(start, stop, num)`` to the last bit (i * step + start, the end point exact), as a list:
+    for a handful of samples ten times cheaper than the array call."""
+    if num <= 1:
+        return [float(start)] * num
+    step = (stop - start) / (num - 1)
+    out = [i * step + start for i in range(num)]
+    out[-1] = float(stop)
+    return out
 
 
 def wheel_limited(
     v: FloatArray, w: FloatArray, rim_speed_mps: float, half_track_m: float
 ) -> tuple[FloatArray, FloatArray]:
     """The distinct twists the robot makes for commands (v, w): |v| cut to rim_speed - |w| half_track (at least
-    0), the turn rate kept up to what the wheels turning in place allow."""
+    0), the turn rate kept up to what the wheels turning in place allow. Sorted by v, then w."""
     w = np.clip(w, -rim_speed_mps / half_track_m, rim_speed_mps / half_track_m)
     room = np.maximum(rim_speed_mps - np.abs(w) * half_track_m, 0.0)
-    pairs = np.unique(np.stack([np.sign(v) * np.minimum(np.abs(v), room), w], axis=1), axis=0)
-    return pairs[:, 0], pairs[:, 1]
+    v = np.sign(v) * np.minimum(np.abs(v), room)
+    order = np.lexsort((w, v))  # numpy.unique(axis=0)'s order, without its structured-array sort
+    v, w = v[order], w[order]
+    keep = np.ones(len(v), dtype=bool)
+    keep[1:] = (v[1:] != v[:-1]) | (w[1:] != w[:-1])
+    return v[keep], w[keep]
 
 
 def lookahead_point(path_xy: FloatArray, xy: tuple[float, float], distance_m: float) -> tuple[FloatArray, int]:
@@ -165,17 +188,19 @@ def dwa_step(
 ) -> DwaResult:
     """One DWA decision for the robot at ``pose`` moving at (v0, w0) along the global path ``path_xy``."""
     dv, dw = p.linear_accel_mps2 * p.control_period_s, p.angular_accel_radps2 * p.control_period_s
-    vs = np.linspace(max(p.min_linear_mps, v0 - dv), min(p.max_linear_mps, v0 + dv), p.linear_samples)
-    ws = np.linspace(max(-p.max_angular_radps, w0 - dw), min(p.max_angular_radps, w0 + dw), p.angular_samples)
-    ws = np.unique(np.concatenate([ws, [0.0]])) if ws[0] <= 0.0 <= ws[-1] else ws
-    V, W = (a.ravel() for a in np.meshgrid(vs, ws))
+    vs = linspace(max(p.min_linear_mps, v0 - dv), min(p.max_linear_mps, v0 + dv), p.linear_samples)
+    ws = linspace(max(-p.max_angular_radps, w0 - dw), min(p.max_angular_radps, w0 + dw), p.angular_samples)
+    if ws and ws[0] <= 0.0 <= ws[-1]:
+        ws = sorted(set(ws) | {0.0})  # the straight line is always a sample
+    V = np.tile(np.array(vs), len(ws))  # the grid of samples, row by row (numpy.meshgrid's order)
+    W = np.repeat(np.array(ws), len(vs))
     if p.wheel_rim_speed_mps > 0.0:
         V, W = wheel_limited(V, W, p.wheel_rim_speed_mps, p.half_track_m)
-    traj = rollout(pose, V, W, p.horizon_s, p.step_s)  # (S, K, 3)
-    cx, cy = footprint_centres(traj, p)
-    cost = costmap.cost_at(cx, cy).astype(np.float64)
-    valid = np.all(cost < INSCRIBED, axis=1)
-    scan_pen = np.zeros(len(V))
+    x, y, th, cos_th, sin_th = _arcs(pose, V, W, p.horizon_s, p.step_s)  # (S, K) each
+    cx, cy = x + p.footprint_offset_m * cos_th, y + p.footprint_offset_m * sin_th
+    cost_u8 = costmap.cost_at(cx, cy)
+    valid = np.all(cost_u8 < INSCRIBED, axis=1)
+    scan_pen: FloatArray | float = 0.0
     near = _near_points(pose, scan_xy, p)  # scan points within reach
     dmin: FloatArray | None = None  # (S, K) distance of each rollout's footprint centres to them
     if near is not None and len(near):
@@ -186,27 +211,44 @@ def dwa_step(
             (p.footprint_radius_m + p.scan_clearance_m - dmin.min(axis=1)) / p.scan_clearance_m, 0.0, 1.0
         )
     target, nearest = lookahead_point(path_xy, (pose.x, pose.y), p.lookahead_m)
-    end = traj[:, -1, :]
-    goal_d = np.hypot(end[:, 0] - target[0], end[:, 1] - target[1])
-    rest = path_xy[nearest:]
-    path_d = np.min(np.hypot(end[:, None, 0] - rest[None, :, 0], end[:, None, 1] - rest[None, :, 1]), axis=1)
-    heading = np.abs(wrap_angles(np.arctan2(target[1] - end[:, 1], target[0] - end[:, 0]) - end[:, 2]))
+    ex, ey, eth = x[:, -1], y[:, -1], th[:, -1]
+    goal_d = np.hypot(ex - target[0], ey - target[1])
+    path_d = _nearest_distance(ex, ey, path_xy[nearest:])
+    heading = np.abs(wrap_angles(np.arctan2(target[1] - ey, target[0] - ex) - eth))
+    # the mean cost along a rollout: integer costs, so the sum is exact in any order
+    mean_cost = cost_u8.sum(axis=1, dtype=np.float64) / cost_u8.shape[1]
     # heading only matters once near the look-ahead point's direction; far off it, turning first is right
     score = (
         p.w_goal * goal_d
         + p.w_path * path_d
         + p.w_heading * heading
-        + p.w_obstacle * (cost.mean(axis=1) / MAX_NON_OBSTACLE + scan_pen)
+        + p.w_obstacle * (mean_cost / MAX_NON_OBSTACLE + scan_pen)
         - p.w_speed * V
     )
     if not valid.any():
+        cost = cost_u8.astype(np.float64)
         escape = _escape(pose, cx, cy, cost, near, dmin, goal_d, costmap, p)
         if escape is not None:
-            return DwaResult(float(V[escape]), float(W[escape]), True, traj[escape, :, :2])
-        return DwaResult(0.0, 0.0, False, traj[0, :, :2])
+            return DwaResult(float(V[escape]), float(W[escape]), True, np.stack([x[escape], y[escape]], axis=1))
+        return DwaResult(0.0, 0.0, False, np.stack([x[0], y[0]], axis=1))
     score[~valid] = np.inf
     k = int(np.argmin(score))
-    return DwaResult(float(V[k]), float(W[k]), True, traj[k, :, :2])
+    return DwaResult(float(V[k]), float(W[k]), True, np.stack([x[k], y[k]], axis=1))
+
+
+def _nearest_distance(x: FloatArray, y: FloatArray, points: FloatArray) -> FloatArray:
+    """Per (x, y): the least ``hypot`` distance to ``points`` (N x 2), as numpy.hypot gives it. The squared
+    distances pick the few candidates within a relative 1e-9 of each row's least; hypot runs on those only
+    (its result is within an ulp of the true distance, so no other point can hold the least hypot)."""
+    dx = x[:, None] - points[None, :, 0]
+    dy = y[:, None] - points[None, :, 1]
+    d2 = dx * dx + dy * dy
+    m = d2.min(axis=1)
+    rows, cols = np.nonzero(d2 <= m[:, None] * (1.0 + 1e-9))
+    h = np.hypot(dx[rows, cols], dy[rows, cols])
+    out = np.full(len(x), np.inf)
+    np.minimum.at(out, rows, h)
+    return out
 
 
 def _escape(

@@ -18,9 +18,9 @@ import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 import numpy.typing as npt
-from scipy import ndimage
 from skimage.graph import MCP_Geometric
 
 from sarbot.core.registry import Registry
@@ -53,10 +53,10 @@ planner_names = _PLANNERS.names
 
 def traversal_cost(costmap: Costmap, cost_weight: float, max_cost: int = int(INSCRIBED)) -> npt.NDArray[np.float64]:
     """Per-cell multiplier of step length; inf where not traversable (cost >= ``max_cost``)."""
-    c = costmap.costs.astype(np.float64)
-    out = 1.0 + cost_weight * c / MAX_NON_OBSTACLE
-    out[costmap.costs >= max_cost] = np.inf
-    return out
+    # one entry per cost value, looked up per cell (costs are uint8): the same numbers as per-cell arithmetic
+    table = 1.0 + cost_weight * np.arange(256, dtype=np.float64) / MAX_NON_OBSTACLE
+    table[max(0, max_cost) :] = np.inf
+    return np.asarray(table[costmap.costs])
 
 
 @register_planner("dijkstra")
@@ -192,8 +192,11 @@ def astar(cost: npt.NDArray[np.float64], start: Cell, goal: Cell) -> list[Cell]:
     return []
 
 
-def snap_goal(cost: npt.NDArray[np.float64], goal: Cell, tolerance_cells: int) -> Cell | None:
-    """The traversable cell nearest to ``goal`` within the tolerance (the goal itself when traversable)."""
+def snap_goal(
+    cost: npt.NDArray[np.float64], goal: Cell, tolerance_cells: int, among: npt.NDArray[np.bool_] | None = None
+) -> Cell | None:
+    """The traversable cell nearest to ``goal`` within the tolerance (the goal itself when traversable); with
+    ``among`` (the cost's shape), only its cells count."""
     h, w = cost.shape
     j, i = goal
     j0, j1 = max(0, j - tolerance_cells), min(h, j + tolerance_cells + 1)
@@ -201,6 +204,8 @@ def snap_goal(cost: npt.NDArray[np.float64], goal: Cell, tolerance_cells: int) -
     if j0 >= j1 or i0 >= i1:
         return None
     window = np.isfinite(cost[j0:j1, i0:i1])
+    if among is not None:
+        window &= among[j0:j1, i0:i1]
     if not window.any():
         return None
     jj, ii = np.nonzero(window)
@@ -245,7 +250,7 @@ def plan(
     # the goal snaps to the nearest cell that the robot can reach (Nav2's goal tolerance): a goal in a free pocket
     # that obstacles close off (a frontier behind an object the map has not recorded yet) is approached, not failed
     reach = reachable(cost, start)
-    goal = snap_goal(np.where(reach, cost, np.inf), goal_cell, tolerance)
+    goal = snap_goal(cost, goal_cell, tolerance, among=reach)
     if goal is None:
         raise PlanningError(f"goal ({goal_xy[0]:.2f}, {goal_xy[1]:.2f}) is not reachable from the start")
     cells = _PLANNERS.get(planner)(cost, start, goal)
@@ -262,7 +267,9 @@ def plan(
 
 def reachable(cost: npt.NDArray[np.float64], start: Cell) -> npt.NDArray[np.bool_]:
     """Traversable cells 8-connected to ``start`` (a flood fill: fails fast for enclosed goals)."""
-    labels, _ = ndimage.label(np.isfinite(cost), structure=np.ones((3, 3), dtype=bool))
+    # OpenCV's labelling (Bolelli et al.'s Spaghetti), five times faster than scipy.ndimage.label: one component's
+    # cells are the same whatever the labels' numbering
+    _, labels = cv2.connectedComponents(np.isfinite(cost).astype(np.uint8), connectivity=8, ltype=cv2.CV_32S)
     lab = labels[start]
     return np.asarray(labels == lab) if lab else np.zeros(cost.shape, dtype=bool)
 
