@@ -74,3 +74,22 @@ def test_g2o_export(tmp_path: object) -> None:
 
     graph, values = gtsam.readG2o(str(path), False)
     assert values.size() == len(g) and graph.size() == len(g) - 1
+
+
+def test_poses_are_the_estimates_and_a_refresh_without_update_changes_nothing() -> None:
+    g, _ = build(noisy=True, closures=[(0, 40, Pose2D(0, 0, 0))])
+    g.refresh()
+    est = g._isam.calculateEstimate()
+    want = [(est.atPose2(k).x(), est.atPose2(k).y(), est.atPose2(k).theta()) for k in range(len(g))]
+    assert [(p.x, p.y, p.theta) for p in g.poses] == want
+    before = g.poses
+    g.refresh()
+    assert g.poses == before
+    g.add_node(g.pose(len(g) - 1).compose(Pose2D(0.5, 0.0, 0.0)))
+    g.add_edge("odometry", len(g) - 2, len(g) - 1, Pose2D(0.5, 0.0, 0.0), ODOM_COV)
+    g.optimize(refresh_last=2)
+    g.refresh()  # an update came: every pose is read again
+    est = g._isam.calculateEstimate()
+    assert [(p.x, p.y, p.theta) for p in g.poses] == [
+        (est.atPose2(k).x(), est.atPose2(k).y(), est.atPose2(k).theta()) for k in range(len(g))
+    ]

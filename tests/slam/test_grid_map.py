@@ -61,3 +61,43 @@ def test_grazing_beams_do_not_erase_a_wall() -> None:
     occ = g.data[j, i] == OCCUPIED
     assert occ.mean() > 0.95
     assert math.isclose(float(g.cell_to_world(0, j[0])[1]), 0.975, abs_tol=1e-9)
+
+
+def _beam_cells_by_loop(
+    origin: tuple[float, float],
+    angles: np.ndarray,
+    ranges: np.ndarray,
+    hit: np.ndarray,
+    res: float,
+    grid_origin: tuple[float, float],
+) -> list[list[int]]:
+    """The slow reference: each beam's half-cell samples and end cell, one beam at a time."""
+    cos, sin = np.cos(angles), np.sin(angles)  # elementwise as the kernel takes them
+    fi: list[int] = []
+    fj: list[int] = []
+    oi: list[int] = []
+    oj: list[int] = []
+    for k, r in enumerate(ranges):
+        for m in range(max(math.floor(r / (res * 0.5)), 0)):
+            t = m * (res * 0.5)
+            fi.append(math.floor((origin[0] + t * cos[k] - grid_origin[0]) / res))
+            fj.append(math.floor((origin[1] + t * sin[k] - grid_origin[1]) / res))
+        if hit[k]:
+            oi.append(math.floor((origin[0] + r * cos[k] - grid_origin[0]) / res))
+            oj.append(math.floor((origin[1] + r * sin[k] - grid_origin[1]) / res))
+    return [fi, fj, oi, oj]
+
+
+def test_beam_cells_are_the_per_beam_samples() -> None:
+    from sarbot.slam.grid_map import beam_cells
+
+    rng = np.random.default_rng(3)
+    angles = np.sort(rng.uniform(-math.pi, math.pi, 40))
+    ranges = rng.uniform(0.0, 3.0, 40)
+    ranges[:3] = 0.0
+    hit = rng.random(40) < 0.7
+    origin, grid_origin = (1.234, -0.567), (-4.0, -3.95)
+    got = beam_cells(origin, angles, ranges, hit, 0.05, grid_origin)
+    want = _beam_cells_by_loop(origin, angles, ranges, hit, 0.05, grid_origin)
+    for g, w in zip(got, want, strict=True):
+        assert g.tolist() == w

@@ -38,6 +38,15 @@ def _pose(p: gtsam.Pose2) -> Pose2D:
     return Pose2D(float(p.x()), float(p.y()), float(p.theta()))
 
 
+def _first_poses(values: gtsam.Values, n: int) -> list[Pose2D]:
+    """The poses of keys 0 .. n-1 (the keyframes; the axis variable's key sorts after them), read in one call:
+    the same numbers as ``atPose2(k)`` each, without a wrapper call per coordinate."""
+    xyt = gtsam.utilities.extractPose2(values)
+    if xyt.shape[0] < n:
+        raise RuntimeError(f"the estimate holds {xyt.shape[0]} poses, the graph {n}")
+    return [Pose2D(x, y, t) for x, y, t in xyt[:n].tolist()]
+
+
 class PoseGraph:
     """Nodes are keyframe poses; edges are relative-pose measurements with covariances."""
 
@@ -46,6 +55,7 @@ class PoseGraph:
         self._pending = gtsam.NonlinearFactorGraph()
         self._pending_values = gtsam.Values()
         self._poses: list[Pose2D] = []
+        self._fresh = True  # every pose in _poses is iSAM2's current estimate (no update since the last full read)
         self.edges: list[Edge] = []
         self._has_axis = False
         self._axis_rad = 0.0
@@ -64,6 +74,7 @@ class PoseGraph:
     def add_node(self, initial: Pose2D) -> int:
         k = len(self._poses)
         self._poses.append(initial)
+        self._fresh = False
         self._pending_values.insert(k, _gtsam_pose(initial))
         if k == 0:
             noise = gtsam.noiseModel.Diagonal.Sigmas(PRIOR_SIGMAS)
@@ -116,14 +127,15 @@ class PoseGraph:
         """Fold the new nodes and edges into iSAM2 and update the pose estimates: all of them, or only the last
         ``refresh_last`` (cheap; older ones barely move without a loop closure)."""
         self._isam.update(self._pending, self._pending_values)
+        self._fresh = False
         for _ in range(extra_iterations):
             self._isam.update()
         self._pending = gtsam.NonlinearFactorGraph()
         self._pending_values = gtsam.Values()
         n = len(self._poses)
         if refresh_last is None or refresh_last >= n:
-            est = self._isam.calculateEstimate()
-            self._poses = [_pose(est.atPose2(k)) for k in range(n)]
+            self._poses = _first_poses(self._isam.calculateEstimate(), n)
+            self._fresh = True
         else:
             for k in range(n - refresh_last, n):
                 self._poses[k] = _pose(self._isam.calculateEstimatePose2(k))
@@ -131,10 +143,10 @@ class PoseGraph:
             self._axis_rad = float(self._isam.calculateEstimatePose2(AXIS_KEY).theta())
 
     def refresh(self) -> None:
-        """Re-read every pose estimate from iSAM2."""
-        if len(self._poses):
-            est = self._isam.calculateEstimate()
-            self._poses = [_pose(est.atPose2(k)) for k in range(len(self._poses))]
+        """Re-read every pose estimate from iSAM2 (nothing to do when no update came since the last read)."""
+        if len(self._poses) and not self._fresh:
+            self._poses = _first_poses(self._isam.calculateEstimate(), len(self._poses))
+            self._fresh = True
 
     def loop_closures(self) -> int:
         return sum(1 for e in self.edges if e.kind == "loop")

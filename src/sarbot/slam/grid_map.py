@@ -18,6 +18,7 @@ from sarbot.core.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid
 from sarbot.core.transforms import Pose2D
 
 FloatArray = npt.NDArray[np.float64]
+IntArray = npt.NDArray[np.int64]
 
 
 @dataclass(frozen=True, slots=True)
@@ -46,15 +47,14 @@ def beam_cells(
     n = np.maximum(np.floor(r / step).astype(np.int64), 0)
     total = int(n.sum())
     if total:
-        beam = np.repeat(np.arange(r.size), n)
         # sample index within its beam: 0 .. n_k - 1
         first = np.cumsum(n) - n
         k = np.arange(total) - np.repeat(first, n)
         t = k * step
-        fx = origin_xy[0] + t * c[beam]
-        fy = origin_xy[1] + t * s[beam]
-        fi = np.floor((fx - ox) / resolution_m).astype(np.int64)
-        fj = np.floor((fy - oy) / resolution_m).astype(np.int64)
+        # in place, on each beam's repeated direction (no index gathers): the same operations as
+        # floor((x0 + t c - ox) / res), value for value
+        fi = _cells(np.repeat(c, n), t, origin_xy[0], ox, resolution_m)
+        fj = _cells(np.repeat(s, n), t, origin_xy[1], oy, resolution_m)
     else:
         fi = fj = np.zeros(0, dtype=np.int64)
     ex = origin_xy[0] + r[hit] * c[hit]
@@ -62,6 +62,16 @@ def beam_cells(
     oi = np.floor((ex - ox) / resolution_m).astype(np.int64)
     oj = np.floor((ey - oy) / resolution_m).astype(np.int64)
     return fi, fj, oi, oj
+
+
+def _cells(direction: FloatArray, t: FloatArray, start_m: float, origin_m: float, resolution_m: float) -> IntArray:
+    """floor((start + t * direction - origin) / resolution) per sample, computed in ``direction``'s buffer."""
+    np.multiply(direction, t, out=direction)
+    direction += start_m
+    direction -= origin_m
+    direction /= resolution_m
+    np.floor(direction, out=direction)
+    return direction.astype(np.int64)
 
 
 class LogOddsMap:
