@@ -122,5 +122,5 @@ def pose2d_from_se3(T: npt.ArrayLike) -> Pose2D:
 
 def yaw_from_quat(wxyz: npt.ArrayLike) -> float:
     """Heading of a unit quaternion (w, x, y, z), i.e. the yaw of its ZYX Euler decomposition."""
-    w, x, y, z = (float(v) for v in np.asarray(wxyz, dtype=np.float64).reshape(4))
+    w, x, y, z = np.asarray(wxyz, dtype=np.float64).reshape(4).tolist()
     return math.atan2(2.0 * (w * z + x * y), 1.0 - 2.0 * (y * y + z * z))
