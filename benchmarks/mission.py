@@ -18,6 +18,27 @@ from acceptance import mission  # benchmarks/ is on the path when this script ru
 MODES = ("yolo", "hsv", "none")  # camera with YOLO, camera with the HSV fire rule, no camera
 
 
+def machine_index_s(repeats: int = 3) -> float:
+    """Seconds for a fixed single-thread workload (a pure-Python loop and small numpy calls, the mix a mission's
+    stack is made of), best of ``repeats``: the development machine's speed has varied 1.6x between sessions
+    (and within one), so a table's real-time factors compare only beside the index they were measured with."""
+    import time
+
+    import numpy as np
+
+    a = np.linspace(0.0, 1.0, 200)
+    best = float("inf")
+    for _ in range(repeats):
+        t0 = time.perf_counter()
+        total = 0.0
+        for i in range(200_000):
+            total += (i % 7) * 0.5
+        for _ in range(20_000):
+            total += float(np.hypot(a, a).min())
+        best = min(best, time.perf_counter() - t0)
+    return best
+
+
 def run(mode: str, scenario: str, seed: int, max_time: float, work: Path) -> dict[str, Any]:
     cfg = work / f"{mode}.yaml"
     cfg.write_text(f"perception:\n  fire_detector: {'yolo' if mode == 'yolo' else 'hsv'}\n")
@@ -32,11 +53,17 @@ def main() -> None:
     ap.add_argument("--max-time", type=float, default=900.0)
     ap.add_argument("--modes", nargs="+", default=["yolo", "none"], choices=MODES)
     args = ap.parse_args()
+    index_before = machine_index_s()
     with tempfile.TemporaryDirectory() as tmp:
         rows = []
         for mode in args.modes:
             r = run(mode, args.scenario, args.seed, args.max_time, Path(tmp))
             rows.append((mode, r))
+    index_after = machine_index_s()
+    print(
+        f"machine index (benchmarks/mission.py's fixed workload, lower is faster): {index_before:.3f} s before, "
+        f"{index_after:.3f} s after the missions"
+    )
     print(
         "| camera / detector | sim (s) | wall (s) | x real time | peak RSS (MB) | frames | "
         "CPU per mission s: sim, SLAM, nav, explore, perception |"
