@@ -97,3 +97,31 @@ def test_topdown_view_then_the_camera_again(robot: MujocoRobot) -> None:
     after, depth = robot.capture()
     np.testing.assert_array_equal(after.rgb, before.rgb)
     assert np.all(depth.depth_m > 0)
+
+
+def test_antialiasing_is_a_setting_and_changes_only_edges(warehouse: object, robot: MujocoRobot) -> None:
+    """Without multisampling (a frame in half the time) the frame differs from the default's (4 samples) along
+    edges only. The top-down overview is drawn with 4 samples either way and leaves the model as it was."""
+    from sarbot.sim.config import CameraConfig, SimConfig
+
+    robot.close()
+    robot = MujocoRobot(warehouse, SimConfig(camera=CameraConfig(antialias_samples=0)), np.random.default_rng(7))  # type: ignore[arg-type]
+    smooth = MujocoRobot(warehouse, SimConfig(), np.random.default_rng(7))  # type: ignore[arg-type]
+    try:
+        assert robot.model.vis.quality.offsamples == 0 and smooth.model.vis.quality.offsamples == 4
+        for r in (robot, smooth):
+            r.teleport(Pose2D(0.0, 0.0, 0.3))
+        sharp_img, sharp_depth = robot.capture()
+        smooth_img, smooth_depth = smooth.capture()
+        diff = np.abs(sharp_img.rgb.astype(int) - smooth_img.rgb.astype(int)).max(axis=2)
+        assert 0 < np.mean(diff > 20) < 0.01  # a few edge pixels
+        # depth agrees on near surfaces; a multisampled depth buffer is resolved from one sample, off the pixel's
+        # centre, which on the floor far off at a grazing angle is centimetres (without, depth is the centre's)
+        a, b = sharp_depth.depth_m, smooth_depth.depth_m
+        near = np.isfinite(a) & np.isfinite(b) & (a < 1.0)
+        assert near.mean() > 0.2 and np.percentile(np.abs(a[near] - b[near]), 99) < 0.01
+        robot.render_topdown(100)
+        assert robot.model.vis.quality.offsamples == 0 and robot.model.vis.global_.offwidth == 1280
+    finally:
+        smooth.close()
+        robot.close()

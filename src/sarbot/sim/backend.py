@@ -188,7 +188,10 @@ class MujocoRobot:
             self._camera.close()
             self._camera = None
         if self._topdown is None:
-            self._topdown = CameraRenderer(self.model, TOPDOWN_CAMERA, size_px, size_px, 1e3, show_robot=True)
+            # the overview is a figure for people: smooth edges
+            self._topdown = CameraRenderer(
+                self.model, TOPDOWN_CAMERA, size_px, size_px, 1e3, show_robot=True, samples=4
+            )
         return self._topdown.rgb(self.data)
 
     def close(self) -> None:

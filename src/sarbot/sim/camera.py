@@ -36,9 +36,17 @@ class CameraRenderer:
         shadows: bool = False,
         reflections: bool = False,
         show_robot: bool = False,
+        samples: int | None = None,
     ) -> None:
         self._model = model
         self._w, self._h = width_px, height_px
+        # the offscreen buffer is made at the model's offwidth x offheight with its offsamples when the context is:
+        # this renderer's own size (a buffer for the largest view would hold several times the pixels, and with
+        # multisampling four samples of each) and ``samples`` (None: the model's); the model is left as it was
+        saved = (model.vis.global_.offwidth, model.vis.global_.offheight, model.vis.quality.offsamples)
+        model.vis.global_.offwidth, model.vis.global_.offheight = width_px, height_px
+        if samples is not None:
+            model.vis.quality.offsamples = samples
         try:
             self._gl = mujoco.GLContext(width_px, height_px)
             self._gl.make_current()
@@ -48,6 +56,8 @@ class CameraRenderer:
                 f"cannot create an offscreen OpenGL context with MUJOCO_GL={os.environ.get('MUJOCO_GL')}: {exc}. "
                 "Install libegl1 libegl-mesa0 libgl1 libgl1-mesa-dri (make run/test do), or set MUJOCO_GL=osmesa."
             ) from exc
+        finally:
+            model.vis.global_.offwidth, model.vis.global_.offheight, model.vis.quality.offsamples = saved
         mujoco.mjr_setBuffer(mujoco.mjtFramebuffer.mjFB_OFFSCREEN.value, self._ctx)
         self._ctx.readDepthMap = mujoco.mjtDepthMap.mjDEPTH_ZEROFAR
         self._scene = mujoco.MjvScene(model, maxgeom=2000)

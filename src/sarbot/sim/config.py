@@ -70,6 +70,10 @@ class CameraConfig(_Model):
     far_m: Pos = 20.0
     shadows: bool = False
     reflections: bool = False
+    # multisample anti-aliasing of the camera's offscreen buffer (MuJoCo's vis.quality.offsamples, its default 4).
+    # 0: a software renderer draws a frame in half the time, the images differ along edges only, and depth is
+    # the pixel centre's (docs/simulator.md); the top-down overview always has 4
+    antialias_samples: Annotated[int, Field(ge=0, le=16)] = 4
 
 
 class SimConfig(_Model):
