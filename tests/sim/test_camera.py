@@ -100,13 +100,11 @@ def test_topdown_view_then_the_camera_again(robot: MujocoRobot) -> None:
 
 
 def test_antialiasing_is_a_setting_and_changes_only_edges(warehouse: object, robot: MujocoRobot) -> None:
-    """Without multisampling (a frame in half the time) the frame differs from the default's (4 samples) along
-    edges only. The top-down overview is drawn with 4 samples either way and leaves the model as it was."""
+    """Off by default (a frame in half the time); with 4 samples (MuJoCo's default) the frame differs along edges
+    only. The top-down overview is drawn with 4 samples either way and leaves the model as it was."""
     from sarbot.sim.config import CameraConfig, SimConfig
 
-    robot.close()
-    robot = MujocoRobot(warehouse, SimConfig(camera=CameraConfig(antialias_samples=0)), np.random.default_rng(7))  # type: ignore[arg-type]
-    smooth = MujocoRobot(warehouse, SimConfig(), np.random.default_rng(7))  # type: ignore[arg-type]
+    smooth = MujocoRobot(warehouse, SimConfig(camera=CameraConfig(antialias_samples=4)), np.random.default_rng(7))  # type: ignore[arg-type]
     try:
         assert robot.model.vis.quality.offsamples == 0 and smooth.model.vis.quality.offsamples == 4
         for r in (robot, smooth):
@@ -124,4 +122,3 @@ def test_antialiasing_is_a_setting_and_changes_only_edges(warehouse: object, rob
         assert robot.model.vis.quality.offsamples == 0 and robot.model.vis.global_.offwidth == 1280
     finally:
         smooth.close()
-        robot.close()

@@ -71,9 +71,9 @@ class CameraConfig(_Model):
     shadows: bool = False
     reflections: bool = False
     # multisample anti-aliasing of the camera's offscreen buffer (MuJoCo's vis.quality.offsamples, its default 4).
-    # 0: a software renderer draws a frame in half the time, the images differ along edges only, and depth is
-    # the pixel centre's (docs/simulator.md); the top-down overview always has 4
-    antialias_samples: Annotated[int, Field(ge=0, le=16)] = 4
+    # Off: a software renderer draws a frame in half the time, the images differ along edges only, and depth is
+    # the pixel centre's, as the back-projection assumes (docs/simulator.md); the top-down overview always has 4
+    antialias_samples: Annotated[int, Field(ge=0, le=16)] = 0
 
 
 class SimConfig(_Model):
