@@ -211,8 +211,8 @@ def build_mjcf(scenario: Scenario, cfg: SimConfig) -> BuiltModel:
     ET.SubElement(root, "option", {"timestep": _fmt(1.0 / cfg.physics_hz), "integrator": "implicitfast"})
     ET.SubElement(root, "statistic", {"extent": _fmt(extent), "center": "0 0 0.5"})
     visual = ET.SubElement(root, "visual")
-    # the offscreen buffer's size and samples are set per renderer (sim/camera.py); these are MJCF's defaults for
-    # other viewers of the model
+    # sarbot's renderers size their offscreen buffers themselves (sim/camera.py); 1280 is for other viewers of the
+    # model (a saved scene opened elsewhere), the samples are the camera's setting
     ET.SubElement(visual, "global", {"offwidth": "1280", "offheight": "1280"})
     ET.SubElement(visual, "quality", {"shadowsize": "0", "offsamples": str(cfg.camera.antialias_samples)})
     ET.SubElement(visual, "headlight", {"ambient": "0.35 0.35 0.35", "diffuse": "0.45 0.45 0.45", "specular": "0 0 0"})
