@@ -125,10 +125,14 @@ def lookahead_point(path_xy: FloatArray, xy: tuple[float, float], distance_m: fl
 
 def footprint_centres(traj: FloatArray, p: DwaParams) -> tuple[FloatArray, FloatArray]:
     """The footprint circle's centre (x, y) at each rollout pose of ``traj`` (..., 3)."""
-    return (
-        traj[..., 0] + p.footprint_offset_m * np.cos(traj[..., 2]),
-        traj[..., 1] + p.footprint_offset_m * np.sin(traj[..., 2]),
-    )
+    return _centres(traj[..., 0], traj[..., 1], np.cos(traj[..., 2]), np.sin(traj[..., 2]), p)
+
+
+def _centres(
+    x: FloatArray, y: FloatArray, cos_th: FloatArray, sin_th: FloatArray, p: DwaParams
+) -> tuple[FloatArray, FloatArray]:
+    """The footprint circle's centre from base poses given by position and heading's cosine and sine."""
+    return x + p.footprint_offset_m * cos_th, y + p.footprint_offset_m * sin_th
 
 
 def _near_points(pose: Pose2D, scan_xy: FloatArray | None, p: DwaParams) -> FloatArray | None:
@@ -197,7 +201,7 @@ def dwa_step(
     if p.wheel_rim_speed_mps > 0.0:
         V, W = wheel_limited(V, W, p.wheel_rim_speed_mps, p.half_track_m)
     x, y, th, cos_th, sin_th = _arcs(pose, V, W, p.horizon_s, p.step_s)  # (S, K) each
-    cx, cy = x + p.footprint_offset_m * cos_th, y + p.footprint_offset_m * sin_th
+    cx, cy = _centres(x, y, cos_th, sin_th, p)
     cost_u8 = costmap.cost_at(cx, cy)
     valid = np.all(cost_u8 < INSCRIBED, axis=1)
     scan_pen: FloatArray | float = 0.0
