@@ -12,18 +12,25 @@ explorer could cover a building at all, and how much of a mission's own time to 
 
 Coverage here is the fraction of the true free cells (0.05 m grid, connected to the start) within sight; times
 are path length / 0.26 m/s (the Waffle's top speed; missions average about 0.25 m/s, as the wheel speed limit
-slows turns). Run: ``.venv/bin/python benchmarks/explore_limits.py [--scenario warehouse] [--runs DIR ...]``
-(about 15 s).
+slows turns). A second table splits each route's time to 75 % into its parts. The wheels' rims move at
+v -+ omega b/2 and neither may pass 0.26 m/s, so |v| + (b/2) |omega| <= 0.26 m/s at every instant, and a route of
+length L whose heading turns through Theta in all takes at least T = (L + (b/2) Theta) / 0.26 m/s (b/2 = 0.1435 m:
+0.55 s per radian of turning, 3.5 s for one lap round a room, however wide the curves). Theta is counted on the
+route simplified to 0.1 m (a grid path's staircase is not turning), from the start's heading; for a mission,
+on its true headings. Run: ``.venv/bin/python benchmarks/explore_limits.py [--scenario warehouse] [--runs DIR
+...]`` (about 15 s, and 15 s per run).
 """
 
 from __future__ import annotations
 
 import argparse
 import itertools
+import json
 import math
 from collections.abc import Sequence
 from pathlib import Path
 
+import cv2
 import numpy as np
 import numpy.typing as npt
 from scipy import ndimage
@@ -36,6 +43,7 @@ from sarbot.world.scenario import Scenario, load_scenario
 RES_M = 0.05  # the coverage grid of DESIGN.md section 4
 RANGE_M = 3.5
 SPEED_MPS = 0.26
+HALF_TRACK_M = 0.1435  # the Waffle's wheel separation / 2
 LIDAR_HEIGHT_M = 0.17
 LEVELS = (0.5, 0.75, 0.9, 0.99)
 
@@ -87,8 +95,10 @@ def along(sight: Sight, points: Sequence[tuple[float, float]], step_m: float = 0
     return out
 
 
-def greedy(sight: Sight, lattice_m: float = 0.3, stop_at: float = 0.995) -> list[tuple[float, float]]:
-    """The known-map greedy explorer's (path length, coverage) curve."""
+def greedy(
+    sight: Sight, lattice_m: float = 0.3, stop_at: float = 0.995
+) -> tuple[list[tuple[float, float]], list[tuple[float, float]]]:
+    """The known-map greedy explorer's (path length, coverage) curve and its route (the cells it drives over)."""
     step = max(1, round(lattice_m / RES_M))
     vj, vi = np.nonzero(sight.clear)
     keep = (vj % step == 0) & (vi % step == 0)
@@ -100,6 +110,7 @@ def greedy(sight: Sight, lattice_m: float = 0.3, stop_at: float = 0.995) -> list
     seen = np.zeros(sight.cells, dtype=bool)
     seen[sight.seen_from(*pos)] = True
     curve, length = [(0.0, float(seen.mean()))], 0.0
+    route = [pos]
     while seen.mean() < stop_at:
         i, j = sight.truth.world_to_cell(*pos)
         mcp = MCP_Geometric(cost, fully_connected=True)
@@ -115,14 +126,68 @@ def greedy(sight: Sight, lattice_m: float = 0.3, stop_at: float = 0.995) -> list
             length += math.hypot(float(bx - ax), float(by - ay))
             seen[sight.seen_from(float(bx), float(by))] = True
             curve.append((length, float(seen.mean())))
+            route.append((float(bx), float(by)))
         pos = (float(vx[k]), float(vy[k]))
-    return curve
+    return curve, route
 
 
 def lap(scenario: Scenario, inset_m: float) -> list[tuple[float, float]]:
     """From the start east to the lap, then once round a square ``inset_m`` inside the outer walls."""
     a = min(scenario.size) / 2 - inset_m
     return [(0.0, 0.0), (a, 0.0), (a, a), (-a, a), (-a, -a), (a, -a), (a, 0.0)]
+
+
+def polyline_turning(
+    points: Sequence[tuple[float, float]], start_yaw: float, simplify_m: float = 0.1
+) -> npt.NDArray[np.float64]:
+    """(2, N) path length and total turning so far (rad) along a polyline driven from heading ``start_yaw``: the
+    heading changes at the vertices of the route simplified to ``simplify_m`` (Douglas-Peucker, OpenCV), the
+    first being the turn from the start's heading onto the route."""
+    pts = np.asarray(points, dtype=np.float64)
+    step = np.hypot(*np.diff(pts, axis=0).T)
+    lengths = np.concatenate([[0.0], np.cumsum(step)])
+    kept = cv2.approxPolyDP(pts.astype(np.float32).reshape(-1, 1, 2), simplify_m, False).reshape(-1, 2)
+    # the simplified vertices are points of the route: their path lengths, in order
+    idx, at = [], 0
+    for q in kept:
+        at += int(np.argmin(np.hypot(*(pts[at:] - q).T)))
+        idx.append(at)
+    idx = sorted(set(idx))
+    v = np.diff(pts[idx], axis=0)
+    headings = np.arctan2(v[:, 1], v[:, 0])
+    turns = np.abs(np.angle(np.exp(1j * np.diff(np.concatenate([[start_yaw], headings])))))
+    # each turn is made at the start of its leg: the simplified vertex where the leg begins
+    return np.stack([lengths[idx[:-1]], np.cumsum(turns)])
+
+
+def heading_turning(lengths: npt.NDArray[np.float64], yaw: npt.NDArray[np.float64]) -> npt.NDArray[np.float64]:
+    """(2, N) path length and total turning so far (rad) of a driven trajectory, from its true headings."""
+    turned = np.abs(np.angle(np.exp(1j * np.diff(yaw))))
+    return np.stack([lengths, np.concatenate([[0.0], np.cumsum(turned)])])
+
+
+def split_75(
+    name: str,
+    curve: list[tuple[float, float]],
+    turning: npt.NDArray[np.float64],
+    stamps: npt.NDArray[np.float64] | None = None,
+    on_map_s: float | None = None,
+) -> str:
+    """A row of the time-to-75 % table: the route's length and turning to 75 %, the time that length takes at top
+    speed, the wheel-limited least time with the turning, and (a mission) its time as driven and on its SLAM map."""
+    hit = next((d for d, c in curve if c >= 0.75), None)
+    if hit is None:
+        return f"| {name} | never | | | | | |"
+    theta = float(np.interp(hit, turning[0], turning[1])) if turning.shape[1] else 0.0
+    cells = [
+        f"{hit:.1f} m",
+        f"{theta:.1f} rad",
+        f"{hit / SPEED_MPS:.0f} s",
+        f"{(hit + HALF_TRACK_M * theta) / SPEED_MPS:.0f} s",
+    ]
+    cells.append(f"{float(np.interp(hit, stamps[0], stamps[1])):.0f} s" if stamps is not None else "")
+    cells.append(f"{on_map_s:.0f} s" if on_map_s is not None else "")
+    return f"| {name} | " + " | ".join(cells) + " |"
 
 
 def row(name: str, curve: list[tuple[float, float]], stamps: npt.NDArray[np.float64] | None = None) -> str:
@@ -152,10 +217,17 @@ def main() -> None:
     print(f"{args.scenario}: {sight.cells * RES_M**2:.0f} m2 of reachable free space; times at {SPEED_MPS} m/s\n")
     print("| route | coverage | " + " | ".join(f"{100 * v:.0f} %" for v in LEVELS) + " | length |")
     print("|---" * (len(LEVELS) + 3) + "|")
-    print(row("greedy explorer that knows the map", greedy(sight)))
+    splits = []
+    curve, route = greedy(sight)
+    print(row("greedy explorer that knows the map", curve))
+    start_yaw = float(scenario.robot.start[2])
+    splits.append(split_75("greedy explorer that knows the map", curve, polyline_turning(route, start_yaw)))
     if min(scenario.size) > 2 * max(args.insets, default=0.0):
         for inset in args.insets:
-            print(row(f"square lap {inset:.1f} m inside the walls", along(sight, lap(scenario, inset))))
+            points = lap(scenario, inset)
+            curve = along(sight, points)
+            print(row(f"square lap {inset:.1f} m inside the walls", curve))
+            splits.append(split_75(f"square lap {inset:.1f} m", curve, polyline_turning(points, start_yaw)))
     for run in args.runs:
         g = np.loadtxt(run / "groundtruth.tum", ndmin=2)
         start = scenario.robot.start
@@ -163,7 +235,19 @@ def main() -> None:
         g = g[::2]
         pts = [(start[0] + c * x - s * y, start[1] + s * x + c * y) for x, y in g[:, 1:3]]
         lengths = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(g[:, 1:3], axis=0).T))])
-        print(row(f"{run} (its route, ideal sensing)", along(sight, pts), np.stack([lengths, g[:, 0]])))
+        stamps = np.stack([lengths, g[:, 0]])
+        curve = along(sight, pts)
+        print(row(f"{run} (its route, ideal sensing)", curve, stamps))
+        yaw = start[2] + 2.0 * np.arctan2(g[:, 6], g[:, 7])
+        report = run / "report.json"
+        on_map = json.loads(report.read_text()).get("time_to_75_s") if report.exists() else None
+        splits.append(split_75(str(run), curve, heading_turning(lengths, yaw), stamps, on_map))
+    print("\nTime to 75 %: the route's length and turning to it, the time at top speed, the wheels' least time")
+    print("(L + 0.1435 m x turning) / 0.26 m/s, and a mission's time as driven (ideal sensing) and on its own map.\n")
+    print("| route | length | turning | at 0.26 m/s | wheel-limited | as driven | on its map |")
+    print("|---" * 7 + "|")
+    for line in splits:
+        print(line)
 
 
 if __name__ == "__main__":
