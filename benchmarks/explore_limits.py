@@ -167,26 +167,28 @@ def heading_turning(lengths: npt.NDArray[np.float64], yaw: npt.NDArray[np.float6
 
 
 def split_75(
-    name: str,
     curve: list[tuple[float, float]],
     turning: npt.NDArray[np.float64],
     stamps: npt.NDArray[np.float64] | None = None,
     on_map_s: float | None = None,
-) -> str:
-    """A row of the time-to-75 % table: the route's length and turning to 75 %, the time that length takes at top
-    speed, the wheel-limited least time with the turning, and (a mission) its time as driven and on its SLAM map."""
+) -> list[float] | None:
+    """The route's time to 75 % in parts: its length (m) and turning (rad) to 75 %, the time that length takes at
+    top speed, the wheel-limited least time with the turning, and (a mission) its time as driven and on its own
+    SLAM map (NaN where not known); None when the route never gets there."""
     hit = next((d for d, c in curve if c >= 0.75), None)
     if hit is None:
-        return f"| {name} | never | | | | | |"
+        return None
     theta = float(np.interp(hit, turning[0], turning[1])) if turning.shape[1] else 0.0
-    cells = [
-        f"{hit:.1f} m",
-        f"{theta:.1f} rad",
-        f"{hit / SPEED_MPS:.0f} s",
-        f"{(hit + HALF_TRACK_M * theta) / SPEED_MPS:.0f} s",
-    ]
-    cells.append(f"{float(np.interp(hit, stamps[0], stamps[1])):.0f} s" if stamps is not None else "")
-    cells.append(f"{on_map_s:.0f} s" if on_map_s is not None else "")
+    driven = float(np.interp(hit, stamps[0], stamps[1])) if stamps is not None else math.nan
+    on_map = float(on_map_s) if on_map_s is not None else math.nan
+    return [hit, theta, hit / SPEED_MPS, (hit + HALF_TRACK_M * theta) / SPEED_MPS, driven, on_map]
+
+
+def split_row(name: str, parts: list[float] | None) -> str:
+    if parts is None:
+        return f"| {name} | never | | | | | |"
+    units = ("m", "rad", "s", "s", "s", "s")
+    cells = ["" if math.isnan(v) else f"{v:.1f} {u}" for v, u in zip(parts, units, strict=True)]
     return f"| {name} | " + " | ".join(cells) + " |"
 
 
@@ -217,17 +219,18 @@ def main() -> None:
     print(f"{args.scenario}: {sight.cells * RES_M**2:.0f} m2 of reachable free space; times at {SPEED_MPS} m/s\n")
     print("| route | coverage | " + " | ".join(f"{100 * v:.0f} %" for v in LEVELS) + " | length |")
     print("|---" * (len(LEVELS) + 3) + "|")
-    splits = []
+    splits: list[tuple[str, list[float] | None]] = []
+    runs: list[list[float] | None] = []
     curve, route = greedy(sight)
     print(row("greedy explorer that knows the map", curve))
     start_yaw = float(scenario.robot.start[2])
-    splits.append(split_75("greedy explorer that knows the map", curve, polyline_turning(route, start_yaw)))
+    splits.append(("greedy explorer that knows the map", split_75(curve, polyline_turning(route, start_yaw))))
     if min(scenario.size) > 2 * max(args.insets, default=0.0):
         for inset in args.insets:
             points = lap(scenario, inset)
             curve = along(sight, points)
             print(row(f"square lap {inset:.1f} m inside the walls", curve))
-            splits.append(split_75(f"square lap {inset:.1f} m", curve, polyline_turning(points, start_yaw)))
+            splits.append((f"square lap {inset:.1f} m", split_75(curve, polyline_turning(points, start_yaw))))
     for run in args.runs:
         g = np.loadtxt(run / "groundtruth.tum", ndmin=2)
         start = scenario.robot.start
@@ -241,13 +244,18 @@ def main() -> None:
         yaw = start[2] + 2.0 * np.arctan2(g[:, 6], g[:, 7])
         report = run / "report.json"
         on_map = json.loads(report.read_text()).get("time_to_75_s") if report.exists() else None
-        splits.append(split_75(str(run), curve, heading_turning(lengths, yaw), stamps, on_map))
+        splits.append((str(run), split_75(curve, heading_turning(lengths, yaw), stamps, on_map)))
+        runs.append(splits[-1][1])
     print("\nTime to 75 %: the route's length and turning to it, the time at top speed, the wheels' least time")
     print("(L + 0.1435 m x turning) / 0.26 m/s, and a mission's time as driven (ideal sensing) and on its own map.\n")
     print("| route | length | turning | at 0.26 m/s | wheel-limited | as driven | on its map |")
     print("|---" * 7 + "|")
-    for line in splits:
-        print(line)
+    for name, parts in splits:
+        print(split_row(name, parts))
+    got = [p for p in runs if p is not None]
+    if len(runs) > 1:
+        mean = np.mean(np.array(got), axis=0).tolist() if got else None
+        print(split_row(f"mean of the {len(got)} of {len(runs)} runs that reach 75 %", mean))
 
 
 if __name__ == "__main__":
