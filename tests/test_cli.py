@@ -165,3 +165,38 @@ def test_make_scenario_writes_a_building_that_loads(tmp_path: Path) -> None:
     assert res.returncode == 0, res.stderr
     res = sarbot("make-scenario", "--layout", "castle", "--out", str(path))
     assert res.returncode == 2 and "--layout: 'castle'" in res.stderr and "Traceback" not in res.stderr
+
+
+EXAMPLE_PLUGIN = Path(__file__).resolve().parents[1] / "examples" / "plugins" / "closest_frontier.py"
+
+
+def test_run_with_the_example_plugin_strategy(tmp_path: Path) -> None:
+    path = tmp_path / "corridor.yaml"  # longer than the LiDAR's range: the strategy has to send the robot
+    path.write_text(yaml.safe_dump({"name": "corridor", "size": [10, 3], "robot": {"start": [-4.0, 0.0, 0.0]}}))
+    out = tmp_path / "run"
+    args = ("run", "--scenario", str(path), "--no-camera", "--quiet", "--max-time", "200", "--out", str(out))
+    res = sarbot(*args, "--plugin", str(EXAMPLE_PLUGIN), "--strategy", "closest")
+    assert res.returncode == 0, res.stderr
+    report = json.loads((out / "report.json").read_text())
+    assert report["strategy"] == "closest" and report["termination"] == "no_frontiers"
+    assert report["coverage"] > 0.98 and report["navigation"]["goals_sent"] >= 1
+    # the saved config names the plugin, so the run folder's config.yaml reruns it as it was
+    saved = yaml.safe_load((out / "config.yaml").read_text())["mission"]
+    assert saved["plugins"] == [str(EXAMPLE_PLUGIN)]
+    again = sarbot(*args[:-1], str(tmp_path / "again"), "--config", str(out / "config.yaml"), "--strategy", "closest")
+    assert again.returncode == 0, again.stderr
+    assert json.loads((tmp_path / "again" / "report.json").read_text())["path_length_m"] == report["path_length_m"]
+
+
+def test_bad_plugin_and_plugin_listing(tmp_path: Path) -> None:
+    broken = tmp_path / "broken.py"
+    broken.write_text("import no_such_dependency_of_a_plugin\n")
+    res = sarbot("run", "--plugin", str(broken), "--out", str(tmp_path / "o"))
+    assert res.returncode == 2 and "Traceback" not in res.stderr + res.stdout
+    lines = [ln for ln in res.stderr.splitlines() if ln.strip()]
+    assert len(lines) == 1 and "broken.py" in lines[0] and "no_such_dependency_of_a_plugin" in lines[0]
+    res = sarbot("run", "--strategy", "closest", "--out", str(tmp_path / "o"))  # without its plugin
+    assert res.returncode == 2 and "--strategy 'closest': choose one of" in res.stderr
+    assert not (tmp_path / "o").exists()
+    res = sarbot("plugins")
+    assert res.returncode == 0 and "gain, largest, nearest, random, tour" in res.stdout and "dijkstra" in res.stdout

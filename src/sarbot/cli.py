@@ -56,26 +56,39 @@ def run(
     live_port: Annotated[int, typer.Option("--live-port", min=0, max=65535, help="port of the live view")] = 8765,
     video: Annotated[bool, typer.Option("--video", help="also write OUT/mission.gif")] = False,
     quiet: Annotated[bool, typer.Option("--quiet", help="no DETECTION SUMMARY blocks")] = False,
+    plugin: Annotated[
+        list[str] | None,
+        typer.Option("--plugin", help="a plugin (Python file or module) registering strategies etc.; repeatable"),
+    ] = None,
 ) -> None:
     """Run one mission in the simulator (explore, map, report) and write its output folder."""
+    from sarbot.core.plugins import PluginError
     from sarbot.explore.strategies import strategy_names
     from sarbot.io.bag import BagError
-    from sarbot.mission.config import ConfigError, load_config
+    from sarbot.mission.config import ConfigError, check_strategy_options, load_config, with_plugins
     from sarbot.mission.output import default_run_dir
     from sarbot.perception.yolo import ModelError
     from sarbot.sim.camera import RenderError
 
-    if strategy not in [*strategy_names(), "scripted"]:
-        _fail(f"--strategy {strategy!r}: choose one of {', '.join([*strategy_names(), 'scripted'])}")
     if strategy == "scripted" and (record or live or video):
         _fail("--record, --live and --video need an autonomous strategy (not scripted)")
     if not (max_time > 0 and math.isfinite(max_time)):
         _fail("--max-time must be a positive number of seconds")
     try:
         scn = load_scenario(scenario)
-        cfg = load_config(config)
+        cfg = with_plugins(load_config(config), plugin or [])
     except (ScenarioError, ConfigError) as exc:
         _fail(str(exc))
+    except PluginError as exc:
+        _fail(f"--plugin: {exc}")
+    # the strategies known now: the built-in ones and those the plugins registered
+    if strategy not in [*strategy_names(), "scripted"]:
+        _fail(f"--strategy {strategy!r}: choose one of {', '.join([*strategy_names(), 'scripted'])}")
+    if strategy != "scripted":
+        try:
+            check_strategy_options(cfg, strategy)
+        except ConfigError as exc:
+            _fail(f"{config}: {exc}" if config else str(exc))
     out_dir = out or default_run_dir()
     console.print(f"[bold]sarbot run[/] scenario={scn.name} strategy={strategy} seed={seed} -> {out_dir}")
     with Progress(
@@ -183,6 +196,28 @@ def reproduce(
     run_reproduce(out, seeds, max_time, on_progress=lambda m: console.print(m))
     console.print((out / "table.md").read_text())
     console.print(f"wrote {out / 'table.md'}, {out / 'results.json'} and figures in {out}")
+
+
+@app.command("plugins")
+def plugins_cmd() -> None:
+    """List what can be chosen by name: strategies, planners, controllers, fire detectors (built-in and from the
+    installed plugins; docs/extending.md)."""
+    from sarbot.core.plugins import loaded_plugins
+    from sarbot.explore.strategies import strategy_names
+    from sarbot.nav.controllers import controller_names
+    from sarbot.nav.planner import planner_names
+    from sarbot.perception.fire import fire_detector_names
+
+    table = Table(title="sarbot registries")
+    table.add_column("kind")
+    table.add_column("names (choose with)")
+    table.add_row("exploration strategy", f"{', '.join(strategy_names())} (run --strategy)")
+    table.add_row("global planner", f"{', '.join(planner_names())} (config nav.planner)")
+    table.add_row("local planner", f"{', '.join(controller_names())} (config nav.controller)")
+    table.add_row("fire detector", f"{', '.join(fire_detector_names())} (config perception.fire_detector)")
+    console.print(table)
+    loaded = loaded_plugins()
+    console.print(f"plugins loaded: {', '.join(loaded) if loaded else 'none installed'}")
 
 
 @app.command("config")
@@ -425,6 +460,17 @@ def make_scenario(
 
 
 register_detector_commands(app)
+
+
+@app.callback()
+def _load_installed_plugins() -> None:
+    """The installed plugins (entry points of the group sarbot.plugins) register before any command runs."""
+    from sarbot.core.plugins import PluginError, load_plugins
+
+    try:
+        load_plugins()
+    except PluginError as exc:
+        _fail(str(exc))
 
 
 def main() -> None:

@@ -3,12 +3,21 @@ reaches the component it is for."""
 
 import dataclasses
 from collections.abc import Callable
+from pathlib import Path
 
+import pytest
+import yaml
+
+from sarbot.explore.strategies import make_strategy
 from sarbot.mission.config import (
+    ConfigError,
     DwaConfig,
     MissionConfig,
     NavConfig,
     PerceptionConfig,
+    check_strategy_options,
+    explorer_params,
+    load_config,
     nav_params,
     perception_params,
     slam_config,
@@ -57,3 +66,47 @@ def test_every_setting_reaches_its_component() -> None:
     assert _check_reaches("perception", PerceptionConfig, perception_params) >= 10
     assert _check_reaches("nav", NavConfig, nav_params) >= 10
     assert _check_reaches("nav.dwa", DwaConfig, lambda c: nav_params(c).dwa) >= 5
+
+
+PLUGIN = """
+from sarbot.explore.strategies import StrategyBase, register_strategy
+
+@register_strategy("config-plugin-test")
+class Mine(StrategyBase):
+    reach_m = 2.0
+
+    def choose(self, ctx):
+        return None
+"""
+
+
+def test_plugins_load_from_the_config_relative_to_it(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
+    (tmp_path / "lab").mkdir()
+    (tmp_path / "lab" / "mine.py").write_text(PLUGIN)
+    cfg_path = tmp_path / "lab" / "my.yaml"
+    # the plugin's strategy option is checked against the plugin's class, which the config itself loads
+    cfg_path.write_text("plugins: [mine.py]\nexplore:\n  strategy_options: {reach_m: 3.5}\n")
+    monkeypatch.chdir(tmp_path)
+    cfg = load_config(cfg_path)
+    assert cfg.plugins == [str((tmp_path / "lab" / "mine.py").resolve())]
+    check_strategy_options(cfg, "config-plugin-test")
+    strategy = make_strategy("config-plugin-test", explorer_params(cfg, "config-plugin-test").strategy_options)
+    assert strategy.reach_m == 3.5  # type: ignore[attr-defined]
+    # a run folder's config.yaml (the resolved config under "mission") loads as it was
+    saved = tmp_path / "config.yaml"
+    saved.write_text(yaml.safe_dump({"mission": cfg.model_dump(mode="json")}))
+    assert load_config(saved) == cfg
+
+
+def test_strategy_options_and_plugins_errors_name_the_field(tmp_path: Path) -> None:
+    cfg = MissionConfig.model_validate({"explore": {"strategy_options": {"hysteresis": 2.0, "hysterisis": 2.0}}})
+    with pytest.raises(ConfigError, match=r"explore\.strategy_options: hysterisis: not a setting of strategy 'gain'"):
+        check_strategy_options(cfg, "gain")
+    assert make_strategy("gain", explorer_params(cfg, "gain").strategy_options).hysteresis == 2.0  # type: ignore[attr-defined]
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("plugins: [missing.py]\n")
+    with pytest.raises(ConfigError, match=r"bad\.yaml: plugins: plugin .*missing\.py: no such file"):
+        load_config(bad)
+    bad.write_text("plugins: missing.py\n")
+    with pytest.raises(ConfigError, match=r"bad\.yaml: plugins: a list"):
+        load_config(bad)

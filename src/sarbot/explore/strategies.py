@@ -174,6 +174,10 @@ register_strategy = _STRATEGIES.register
 strategy_names = _STRATEGIES.names
 
 
+def strategy_class(name: str) -> type[StrategyBase]:
+    return _STRATEGIES.get(name)
+
+
 def make_strategy(name: str, options: Mapping[str, float | bool] | None = None) -> StrategyBase:
     return _STRATEGIES.get(name)(options)
 

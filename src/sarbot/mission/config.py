@@ -14,6 +14,7 @@ from typing import Annotated, Any, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, field_validator
 
+from sarbot.core.plugins import PluginError, is_path, load_plugins
 from sarbot.explore.explorer import ExplorerParams
 from sarbot.nav.dwa import DwaParams
 from sarbot.nav.navigator import NavParams
@@ -104,6 +105,8 @@ class ExploreConfig(_Model):
     tour_detour_factor: Annotated[float, Field(ge=1)] = 1.0
     # the tour's own weight of the unknown space behind the walls seen so far (as gain_behind_walls_weight)
     tour_behind_walls_weight: Annotated[float, Field(ge=0, le=1)] = 0.25
+    # settings of the chosen strategy by its attribute names, over the ones above (a plugin strategy's own, too)
+    strategy_options: dict[str, float | bool] = Field(default_factory=dict)
 
 
 class YoloConfig(_Model):
@@ -173,6 +176,9 @@ class RatesConfig(_Model):
 
 
 class MissionConfig(_Model):
+    # plugin modules (Python files or module names) that register strategies, planners, controllers or fire
+    # detectors (core/plugins.py); a relative file path is relative to the config file
+    plugins: list[str] = Field(default_factory=list)
     rates: RatesConfig = Field(default_factory=RatesConfig)
     sim: SimConfig = Field(default_factory=SimConfig)
     slam: SlamConfig = Field(default_factory=SlamConfig)
@@ -197,6 +203,17 @@ def load_config(path: str | os.PathLike[str] | None) -> MissionConfig:
         raise ConfigError(f"{p}: not valid YAML: {exc}".replace("\n", " ")) from None
     if not isinstance(data, dict):
         raise ConfigError(f"{p}: a configuration must be a YAML mapping")
+    if set(data) == {"mission"} and isinstance(data["mission"], dict):
+        data = data["mission"]  # a run folder's config.yaml: the resolved config under "mission"
+    # the plugins first: the rest of the file may name what they register
+    plugins = data.get("plugins", [])
+    if not isinstance(plugins, list) or not all(isinstance(x, str) for x in plugins):
+        raise ConfigError(f"{p}: plugins: a list of Python files or module names")
+    data = {**data, "plugins": [_relative_to(p, x) for x in plugins]}
+    try:
+        load_plugins(data["plugins"])
+    except PluginError as exc:
+        raise ConfigError(f"{p}: plugins: {exc}") from None
     try:
         return MissionConfig.model_validate(data)
     except ValidationError as exc:
@@ -205,6 +222,31 @@ def load_config(path: str | os.PathLike[str] | None) -> MissionConfig:
             loc = ".".join(str(x) for x in e["loc"])
             msgs.append(f"{p}: {loc}: {'unknown key' if e['type'] == 'extra_forbidden' else e['msg']}")
         raise ConfigError("; ".join(msgs)) from None
+
+
+def _relative_to(config_path: Path, spec: str) -> str:
+    """A plugin file named relative to its config file, made absolute (the saved config then works anywhere)."""
+    if not is_path(spec):
+        return spec
+    q = Path(spec).expanduser()
+    return str(q if q.is_absolute() else (config_path.parent / q).resolve())
+
+
+def with_plugins(cfg: MissionConfig, specs: list[str]) -> MissionConfig:
+    """``cfg`` with more plugins (loaded now; file paths made absolute): ``sarbot run --plugin``."""
+    specs = [str(Path(s).expanduser().resolve()) if is_path(s) else s for s in specs]
+    load_plugins(specs)
+    return cfg.model_copy(update={"plugins": [*cfg.plugins, *(s for s in specs if s not in cfg.plugins)]})
+
+
+def check_strategy_options(cfg: MissionConfig, strategy: str) -> None:
+    """Every name in ``explore.strategy_options`` must be a setting of ``strategy`` (a typo would do nothing)."""
+    from sarbot.explore.strategies import strategy_class
+
+    cls = strategy_class(strategy)
+    unknown = [k for k in cfg.explore.strategy_options if not hasattr(cls, k)]
+    if unknown:
+        raise ConfigError(f"explore.strategy_options: {', '.join(unknown)}: not a setting of strategy {strategy!r}")
 
 
 def defaults_yaml() -> str:
@@ -280,6 +322,7 @@ def explorer_params(cfg: MissionConfig, strategy: str) -> ExplorerParams:
             "piece_m": e.tour_piece_m,
             "hysteresis_m": e.tour_hysteresis_m,
             "detour_factor": e.tour_detour_factor,
+            **e.strategy_options,
         },
     )
 

@@ -20,6 +20,7 @@ import numpy as np
 
 from sarbot.core.grid import OccupancyGrid
 from sarbot.core.messages import Image, LaserScan, Odometry, PoseAnchor, Twist
+from sarbot.core.plugins import load_plugins
 from sarbot.core.transforms import Pose2D, pose2d_from_se3
 from sarbot.explore.explorer import Explorer
 from sarbot.mission.camera_gate import CameraGate
@@ -66,6 +67,7 @@ class Mission:
     ) -> None:
         self.scenario, self.strategy, self.seed = scenario, strategy, seed
         self.cfg = config or MissionConfig()
+        load_plugins(self.cfg.plugins)  # in a worker process too: what the config's strategy or planner needs
         self.rng = np.random.default_rng(seed)
         self.log = MissionLog()
         self._wall0 = time.perf_counter()

@@ -35,6 +35,7 @@ class FireDetectorParams:
 
 
 _DETECTORS: Registry[Callable[[FireDetectorParams], FireDetector]] = Registry("fire detector")
+register_fire_detector = _DETECTORS.register  # a factory: FireDetectorParams -> FireDetector
 
 
 class HsvFireDetector:
@@ -45,12 +46,12 @@ class HsvFireDetector:
         return detect_fire_hsv(rgb, self.blob, stamp_s)
 
 
-@_DETECTORS.register("hsv")
+@register_fire_detector("hsv")
 def _hsv(p: FireDetectorParams) -> FireDetector:
     return HsvFireDetector(p.min_area_px)
 
 
-@_DETECTORS.register("yolo")
+@register_fire_detector("yolo")
 def _yolo(p: FireDetectorParams) -> FireDetector:
     from sarbot.perception.yolo import YoloDetector
 
