@@ -17,11 +17,11 @@ import numpy as np
 from sarbot.core.grid import OccupancyGrid
 from sarbot.core.trajectory import path_length_m
 from sarbot.core.transforms import Pose2D
+from sarbot.mission.navigate import navigate_goals
 from sarbot.nav.costmap import build_costmap
 from sarbot.nav.dwa import DwaParams, dwa_step
 from sarbot.nav.navigator import GoalStatus, NavParams
 from sarbot.nav.planner import PlanningError, plan
-from sarbot.nav.session import navigate_goals
 from sarbot.sim.backend import MujocoRobot
 from sarbot.world.geometry import rasterize
 from sarbot.world.scenario import load_scenario

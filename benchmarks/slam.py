@@ -21,12 +21,12 @@ from sarbot.core.messages import Odometry
 from sarbot.core.trajectory import path_length_m
 from sarbot.core.transforms import Pose2D, pose2d_from_se3
 from sarbot.mission.scripted import ScriptedDrive
+from sarbot.mission.slam_log import CARMEN_CONFIG
 from sarbot.sim.backend import MujocoRobot
 from sarbot.slam import node as node_module
 from sarbot.slam.carmen import OdometryNoise, read_carmen, synthesize_odometry
 from sarbot.slam.metrics import ate, rpe
 from sarbot.slam.node import SlamNode
-from sarbot.slam.offline import CARMEN_CONFIG
 from sarbot.world.scenario import load_scenario
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "carmen"

@@ -276,8 +276,8 @@ def slam_log(
     seed: Annotated[int, typer.Option(help="seed of the synthetic odometry noise")] = 1,
 ) -> None:
     """SLAM on a recorded Carmen log: trajectory (TUM), map (PGM/YAML/PNG), pose graph (g2o), metrics.json."""
+    from sarbot.mission.slam_log import run_carmen
     from sarbot.slam.carmen import CarmenFormatError
-    from sarbot.slam.offline import run_carmen
 
     if not file.is_file():
         _fail(f"{file}: file not found")
@@ -358,9 +358,9 @@ def navigate(
     import numpy as np
 
     from sarbot.core.atomic import atomic_write_json
+    from sarbot.mission.navigate import navigate_goals
     from sarbot.nav.navigator import NavParams
     from sarbot.nav.planner import planner_names
-    from sarbot.nav.session import navigate_goals
     from sarbot.sim.backend import MujocoRobot
     from sarbot.viz.maps import draw_markers, draw_path, grid_image, save_png
     from sarbot.world.geometry import rasterize
