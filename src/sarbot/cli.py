@@ -128,7 +128,7 @@ def run(
                         task,
                         completed=t,
                         info=f"t={t:6.1f} s  coverage {100 * cov:5.1f} %  hazards: {found}  "
-                        f"goals {m.nav.stats.goals_sent}  collisions {m.robot.ground_truth().collisions}",
+                        f"goals {m.nav.stats.goals_sent}  collisions {m.collisions()}",
                     )
 
                 from sarbot.perception.node import DetectionEvent, summary_lines

@@ -7,6 +7,7 @@ import math
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 import yaml
 
 from sarbot.core.atomic import atomic_write_json, atomic_write_text
@@ -41,7 +42,8 @@ def write_outputs(
     out_dir.mkdir(parents=True, exist_ok=True)
     write_map(grid, out_dir / "map.pgm")
     write_tum(out_dir / "trajectory.tum", [t for t, _ in estimate], [p for _, p in estimate])
-    write_tum(out_dir / "groundtruth.tum", [t for t, _ in truth], [p for _, p in truth])
+    if truth:  # a backend without ground truth (a real robot) has none
+        write_tum(out_dir / "groundtruth.tum", [t for t, _ in truth], [p for _, p in truth])
     atomic_write_text(
         out_dir / "coverage.csv", "time_s,coverage\n" + "".join(f"{t:.1f},{c:.5f}\n" for t, c in coverage)
     )
@@ -75,7 +77,7 @@ def write_outputs(
         if k.stamp_s in stamp_truth
     ]
     kf_err = pose_errors([a for a, _ in kf], [b for _, b in kf])
-    online = pose_errors([p for _, p in estimate], [p for _, p in truth])
+    online = pose_errors([p for _, p in estimate], [p for _, p in truth]) if truth else np.zeros(0)
     report = empty_report(scenario.name, strategy, seed)
     report |= {
         "sim_time_s": round(sim_time_s, 3),
@@ -84,7 +86,7 @@ def write_outputs(
         "time_to_75_s": time_to(coverage, 0.75),
         "time_to_90_s": time_to(coverage, 0.90),
         "time_to_99_s": time_to(coverage, 0.99),
-        "path_length_m": round(path_length_m([p for _, p in truth]), 3),
+        "path_length_m": round(path_length_m([p for _, p in truth]), 3) if truth else None,
         "termination": termination,
     }
     report["slam"] = {

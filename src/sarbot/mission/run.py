@@ -7,12 +7,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Protocol
 
+from sarbot.core.robot import Robot
 from sarbot.mission.config import MissionConfig, dump
 from sarbot.mission.metrics import match_hazards
 from sarbot.mission.recording import BagSink, MissionTap, Sink
 from sarbot.mission.report import write_outputs
 from sarbot.mission.runner import Mission, startup_summary
 from sarbot.perception.node import DetectionEvent
+from sarbot.sim.backend import MujocoRobot
 from sarbot.viz.maps import save_png
 from sarbot.world.scenario import Scenario
 
@@ -71,8 +73,11 @@ def run_mission(
     on_tick: Callable[[Mission], None] | None = None,
     on_detection: Callable[[DetectionEvent], None] | None = None,
     recording: Recording | None = None,
+    robot: Robot | None = None,
 ) -> dict[str, Any]:
-    mission = Mission(scenario, strategy, seed, config, camera, on_detection)
+    """One mission on the scenario's simulated robot, or on ``robot`` (any Robot backend: without ground truth
+    the report's truth-based figures, path length, SLAM error and collisions, are None)."""
+    mission = Mission(scenario, strategy, seed, config, camera, on_detection, robot)
     out_dir.mkdir(parents=True, exist_ok=True)
     if camera:
         save_png(out_dir / "camera_start.png", mission.robot.capture()[0].rgb)
@@ -93,9 +98,10 @@ def run_mission(
     robot, nav = mission.robot, mission.nav
     if camera:
         save_png(out_dir / "camera_end.png", robot.capture()[0].rgb)
-        save_png(out_dir / "topdown.png", robot.render_topdown())
+        if isinstance(robot, MujocoRobot):
+            save_png(out_dir / "topdown.png", robot.render_topdown())
     st = nav.stats
-    gt = robot.ground_truth()
+    gt = mission.truth.ground_truth() if mission.truth is not None else None
     navigation = {
         "goals_sent": st.goals_sent,
         "goals_succeeded": st.goals_succeeded,
@@ -103,7 +109,7 @@ def run_mission(
         "goals_cancelled": st.goals_cancelled,
         "recovery_events": st.recovery_events,
         "keep_outs": st.keep_outs,  # stretches of path closed to the planner after a stall
-        "collisions": gt.collisions,
+        "collisions": gt.collisions if gt is not None else None,
         "mean_goal_distance_m": round(st.mean_goal_distance_m, 3),
         # of the goals that ran to an end (a goal the explorer replaces by a better one is cancelled, not failed)
         "goal_success_rate": round(st.goals_succeeded / max(st.goals_succeeded + st.goals_failed, 1), 4),
@@ -164,5 +170,6 @@ def run_mission(
         navigation,
         extra,
     )
-    robot.close()
+    if isinstance(robot, MujocoRobot):
+        robot.close()
     return report

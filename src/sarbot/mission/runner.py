@@ -21,6 +21,7 @@ import numpy as np
 from sarbot.core.grid import OccupancyGrid
 from sarbot.core.messages import Image, LaserScan, Odometry, PoseAnchor, Twist
 from sarbot.core.plugins import load_plugins
+from sarbot.core.robot import Robot
 from sarbot.core.transforms import Pose2D, pose2d_from_se3
 from sarbot.explore.explorer import Explorer
 from sarbot.mission.camera_gate import CameraGate
@@ -30,7 +31,7 @@ from sarbot.mission.metrics import CoverageMeter
 from sarbot.nav.costmap import Costmap, build_costmap
 from sarbot.nav.navigator import STALLED, GoalStatus, Navigator
 from sarbot.perception.node import DetectionEvent, FrameResult, PerceptionNode
-from sarbot.sim.backend import MujocoRobot
+from sarbot.sim.backend import MujocoRobot, TruthSource
 from sarbot.slam.node import SlamNode
 from sarbot.world.geometry import rasterize
 from sarbot.world.scenario import Scenario
@@ -54,7 +55,10 @@ class MissionLog:
 
 
 class Mission:
-    """Composes the stack on a simulated robot; :meth:`run` executes the mission."""
+    """Composes the stack on a robot (the scenario's simulated one unless ``robot`` is given: any backend of the
+    Robot protocol); :meth:`run` executes the mission. The truth-based metrics (true trajectory, path length,
+    SLAM error, collisions) need a backend that knows the truth (:class:`~sarbot.sim.backend.TruthSource`); the
+    scenario's geometry gives coverage and hazard matching."""
 
     def __init__(
         self,
@@ -64,6 +68,7 @@ class Mission:
         config: MissionConfig | None = None,
         camera: bool = True,
         on_detection: Callable[[DetectionEvent], None] | None = None,
+        robot: Robot | None = None,
     ) -> None:
         self.scenario, self.strategy, self.seed = scenario, strategy, seed
         self.cfg = config or MissionConfig()
@@ -71,8 +76,11 @@ class Mission:
         self.rng = np.random.default_rng(seed)
         self.log = MissionLog()
         self._wall0 = time.perf_counter()
-        # 1. simulator (its noise draws come from the same seeded generator family)
-        self.robot = MujocoRobot(scenario, self.cfg.sim, np.random.default_rng(self.rng.integers(2**63)))
+        # 1. simulator (its noise draws come from the same seeded generator family; drawn also when a robot is
+        # given, so that every later draw is the same)
+        sim_rng = np.random.default_rng(self.rng.integers(2**63))
+        self.robot: Robot = robot if robot is not None else MujocoRobot(scenario, self.cfg.sim, sim_rng)
+        self.truth = self.robot if isinstance(self.robot, TruthSource) else None  # metrics only
         self._ready("simulator")
         # 2. robot state: the sensor mounting transforms (the robot_state_publisher's job)
         self.base_T_scan = pose2d_from_se3(self.robot.base_T_scan)
@@ -136,7 +144,8 @@ class Mission:
             self.log.cpu_s["slam"] += time.thread_time() - t0
             self.last_scan = (obs.scan, obs.scan_odometry)
             self.log.estimate.append((obs.scan.stamp_s, self.slam.pose))
-            self.log.truth.append((obs.scan.stamp_s, self.robot.ground_truth().pose))
+            if self.truth is not None:
+                self.log.truth.append((obs.scan.stamp_s, self.truth.ground_truth().pose))
             if "slam" not in self.log.startup and self.slam.keyframes:
                 self._ready("slam")  # 4. SLAM has a map frame and a first keyframe
         # current scan end points in the map frame, for the costmap and the local planner
@@ -211,6 +220,10 @@ class Mission:
         if self.on_detection is not None:
             for e in events:
                 self.on_detection(e)
+
+    def collisions(self) -> int | None:
+        """Collision events so far (metrics: from the backend's truth; None without one)."""
+        return self.truth.ground_truth().collisions if self.truth is not None else None
 
     def pose(self, obs: Any | None = None) -> Pose2D:
         """Map-frame pose now: the SLAM pose at the last scan plus the odometry since."""

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
 
 import mujoco
 import numpy as np
@@ -47,6 +48,13 @@ class GroundTruth:
     pose: Pose2D
     in_collision: bool
     collisions: int  # collision events (contact onsets) since the start
+
+
+@runtime_checkable
+class TruthSource(Protocol):
+    """A backend that knows the truth (a simulator; not part of the Robot protocol, not a real robot)."""
+
+    def ground_truth(self) -> GroundTruth: ...
 
 
 class MujocoRobot:
