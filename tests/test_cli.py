@@ -200,3 +200,7 @@ def test_bad_plugin_and_plugin_listing(tmp_path: Path) -> None:
     assert not (tmp_path / "o").exists()
     res = sarbot("plugins")
     assert res.returncode == 0 and "gain, largest, nearest, random, tour" in res.stdout and "dijkstra" in res.stdout
+    res = sarbot("plugins", "--plugin", str(EXAMPLE_PLUGIN))
+    assert res.returncode == 0 and "closest, gain, largest" in res.stdout and "closest_frontier.py" in res.stdout
+    res = sarbot("plugins", "--plugin", str(broken))
+    assert res.returncode == 2 and "broken.py" in res.stderr and "Traceback" not in res.stderr

@@ -199,10 +199,19 @@ def reproduce(
 
 
 @app.command("plugins")
-def plugins_cmd() -> None:
-    """List what can be chosen by name: strategies, planners, controllers, fire detectors (built-in and from the
-    installed plugins; docs/extending.md)."""
-    from sarbot.core.plugins import loaded_plugins
+def plugins_cmd(
+    plugin: Annotated[
+        list[str] | None, typer.Option("--plugin", help="also load this plugin (Python file or module); repeatable")
+    ] = None,
+) -> None:
+    """List what can be chosen by name: strategies, planners, controllers, fire detectors (built-in, from the
+    installed plugins and from --plugin; docs/extending.md)."""
+    from sarbot.core.plugins import PluginError, load_plugins, loaded_plugins
+
+    try:
+        load_plugins(plugin or [], entry_points=False)
+    except PluginError as exc:
+        _fail(f"--plugin: {exc}")
     from sarbot.explore.strategies import strategy_names
     from sarbot.nav.controllers import controller_names
     from sarbot.nav.planner import planner_names
@@ -217,7 +226,7 @@ def plugins_cmd() -> None:
     table.add_row("fire detector", f"{', '.join(fire_detector_names())} (config perception.fire_detector)")
     console.print(table)
     loaded = loaded_plugins()
-    console.print(f"plugins loaded: {', '.join(loaded) if loaded else 'none installed'}")
+    console.print(f"plugins loaded: {', '.join(loaded) if loaded else 'none'}")
 
 
 @app.command("config")
