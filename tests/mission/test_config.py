@@ -22,6 +22,7 @@ from sarbot.mission.config import (
     perception_params,
     slam_config,
 )
+from tests.core.test_plugins import STRATEGY
 
 
 def test_wheel_heading_gets_the_wheel_model_unless_set() -> None:
@@ -68,16 +69,7 @@ def test_every_setting_reaches_its_component() -> None:
     assert _check_reaches("nav.dwa", DwaConfig, lambda c: nav_params(c).dwa) >= 5
 
 
-PLUGIN = """
-from sarbot.explore.strategies import StrategyBase, register_strategy
-
-@register_strategy("config-plugin-test")
-class Mine(StrategyBase):
-    reach_m = 2.0
-
-    def choose(self, ctx):
-        return None
-"""
+PLUGIN = STRATEGY.format(name="config-plugin-test")
 
 
 def test_plugins_load_from_the_config_relative_to_it(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:

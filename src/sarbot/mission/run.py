@@ -170,6 +170,6 @@ def run_mission(
         navigation,
         extra,
     )
-    if isinstance(robot, MujocoRobot):
+    if mission.owns_robot and isinstance(robot, MujocoRobot):
         robot.close()
     return report

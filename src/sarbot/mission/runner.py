@@ -80,6 +80,7 @@ class Mission:
         # given, so that every later draw is the same)
         sim_rng = np.random.default_rng(self.rng.integers(2**63))
         self.robot: Robot = robot if robot is not None else MujocoRobot(scenario, self.cfg.sim, sim_rng)
+        self.owns_robot = robot is None  # the mission closes the simulator it made, not a caller's robot
         self.truth = self.robot if isinstance(self.robot, TruthSource) else None  # metrics only
         self._ready("simulator")
         # 2. robot state: the sensor mounting transforms (the robot_state_publisher's job)
