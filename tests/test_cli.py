@@ -204,3 +204,22 @@ def test_bad_plugin_and_plugin_listing(tmp_path: Path) -> None:
     assert res.returncode == 0 and "closest, gain, largest" in res.stdout and "closest_frontier.py" in res.stdout
     res = sarbot("plugins", "--plugin", str(broken))
     assert res.returncode == 2 and "broken.py" in res.stderr and "Traceback" not in res.stderr
+
+
+def test_navigate_with_a_plugin_planner(tmp_path: Path) -> None:
+    planner = tmp_path / "straight_planner.py"
+    planner.write_text(
+        "from sarbot.nav.planner import register_planner\n\n"
+        "@register_planner('straight-test')\n"
+        "def straight(cost, start, goal):\n"
+        "    # a straight run of cells (the open warehouse middle has nothing in the way)\n"
+        "    n = max(abs(goal[0] - start[0]), abs(goal[1] - start[1]), 1)\n"
+        "    return [(start[0] + (goal[0] - start[0]) * k // n, start[1] + (goal[1] - start[1]) * k // n)\n"
+        "            for k in range(n + 1)]\n"
+    )
+    args = ("navigate", "--goal", "2", "0", "--planner", "straight-test", "--out", str(tmp_path / "nav"))
+    res = sarbot(*args)
+    assert res.returncode == 2 and "--planner 'straight-test': choose one of" in res.stderr
+    res = sarbot(*args, "--plugin", str(planner))
+    assert res.returncode == 0, res.stderr
+    assert json.loads((tmp_path / "nav" / "navigate.json").read_text())["goals"][0]["status"] == "succeeded"

@@ -359,14 +359,18 @@ def navigate(
         list[str] | None, typer.Option(help="further goals, each 'X,Y' (repeat the option for a sequence)")
     ] = None,
     scenario: ScenarioOpt = "warehouse",
-    planner: Annotated[str, typer.Option(help="global planner: dijkstra or astar")] = "dijkstra",
+    planner: Annotated[str, typer.Option(help="global planner: dijkstra, astar or a plugin's")] = "dijkstra",
     seed: Annotated[int, typer.Option(help="seed of the sensor noise")] = 1,
     out: Annotated[Path, typer.Option(help="output folder")] = Path("runs/navigate"),
+    plugin: Annotated[
+        list[str] | None, typer.Option("--plugin", help="a plugin registering planners etc. (file or module)")
+    ] = None,
 ) -> None:
     """Drive to goals on the scenario's known floor plan (pose from SLAM, obstacles from the live scan)."""
     import numpy as np
 
     from sarbot.core.atomic import atomic_write_json
+    from sarbot.core.plugins import PluginError, load_plugins
     from sarbot.mission.navigate import navigate_goals
     from sarbot.nav.navigator import NavParams
     from sarbot.nav.planner import planner_names
@@ -381,6 +385,10 @@ def navigate(
         except ValueError:
             _fail(f"--then {item!r}: expected X,Y (two numbers separated by a comma)")
         goals.append((gx, gy))
+    try:
+        load_plugins(plugin or [], entry_points=False)
+    except PluginError as exc:
+        _fail(f"--plugin: {exc}")
     if planner not in planner_names():
         _fail(f"--planner {planner!r}: choose one of {', '.join(planner_names())}")
     try:
