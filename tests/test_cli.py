@@ -206,6 +206,32 @@ def test_bad_plugin_and_plugin_listing(tmp_path: Path) -> None:
     assert res.returncode == 2 and "broken.py" in res.stderr and "Traceback" not in res.stderr
 
 
+def test_a_config_names_what_a_command_line_plugin_registers(tmp_path: Path) -> None:
+    detector = tmp_path / "no_fire_detector.py"
+    detector.write_text(
+        "from sarbot.perception.fire import register_fire_detector\n\n"
+        "class Never:\n"
+        "    def detect(self, rgb, stamp_s=0.0):\n"
+        "        return []\n\n"
+        "@register_fire_detector('never-test')\n"
+        "def make(params):\n"
+        "    return Never()\n"
+    )
+    cfg = tmp_path / "cfg.yaml"
+    cfg.write_text("perception: {fire_detector: never-test}\n")
+    path = tmp_path / "tiny.yaml"
+    path.write_text(yaml.safe_dump(GOOD))
+    args = ("run", "--scenario", str(path), "--config", str(cfg), "--max-time", "30", "--quiet")
+    res = sarbot(*args, "--out", str(tmp_path / "a"))
+    assert res.returncode == 2 and "unknown fire detector 'never-test'" in res.stderr
+    res = sarbot(*args, "--out", str(tmp_path / "b"), "--plugin", str(detector))
+    assert res.returncode == 0, res.stderr
+    report = json.loads((tmp_path / "b" / "report.json").read_text())
+    # the plugin detector ran the mission: a detector that never fires finds no fire
+    assert report["perception"]["fire_detector"] == "never-test"
+    assert report["hazard_summary"]["fire"]["found"] == 0
+
+
 def test_navigate_with_a_plugin_planner(tmp_path: Path) -> None:
     planner = tmp_path / "straight_planner.py"
     planner.write_text(

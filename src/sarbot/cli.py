@@ -65,7 +65,13 @@ def run(
     from sarbot.core.plugins import PluginError
     from sarbot.explore.strategies import strategy_names
     from sarbot.io.bag import BagError
-    from sarbot.mission.config import ConfigError, check_strategy_options, load_config, with_plugins
+    from sarbot.mission.config import (
+        ConfigError,
+        check_strategy_options,
+        load_config,
+        load_plugin_specs,
+        with_plugins,
+    )
     from sarbot.mission.output import default_run_dir
     from sarbot.perception.yolo import ModelError
     from sarbot.sim.camera import RenderError
@@ -76,7 +82,8 @@ def run(
         _fail("--max-time must be a positive number of seconds")
     try:
         scn = load_scenario(scenario)
-        cfg = with_plugins(load_config(config), plugin or [])
+        specs = load_plugin_specs(plugin or [])  # first: the config may name what they register
+        cfg = with_plugins(load_config(config), specs)
     except (ScenarioError, ConfigError) as exc:
         _fail(str(exc))
     except PluginError as exc:

@@ -232,10 +232,17 @@ def _relative_to(config_path: Path, spec: str) -> str:
     return str(q if q.is_absolute() else (config_path.parent / q).resolve())
 
 
-def with_plugins(cfg: MissionConfig, specs: list[str]) -> MissionConfig:
-    """``cfg`` with more plugins (loaded now; file paths made absolute): ``sarbot run --plugin``."""
+def load_plugin_specs(specs: list[str]) -> list[str]:
+    """Load plugins named on the command line (file paths made absolute, as they are recorded); load them before
+    the config file, which may name what they register."""
     specs = [str(Path(s).expanduser().resolve()) if is_path(s) else s for s in specs]
     load_plugins(specs)
+    return specs
+
+
+def with_plugins(cfg: MissionConfig, specs: list[str]) -> MissionConfig:
+    """``cfg`` with more plugins (``sarbot run --plugin``), loaded now and recorded in the config."""
+    specs = load_plugin_specs(specs)
     return cfg.model_copy(update={"plugins": [*cfg.plugins, *(s for s in specs if s not in cfg.plugins)]})
 
 
