@@ -48,11 +48,14 @@ def main() -> None:
     ap.add_argument("--config", type=Path, default=None, help="a sarbot run --config file for every mission")
     ap.add_argument("--strategy", default=None, help="exploration strategy (default: sarbot run's)")
     ap.add_argument("--keep", type=Path, default=None, help="keep each mission's output folder here (DIR/sN)")
+    ap.add_argument("--plugin", action="append", default=[], help="a plugin for every mission (sarbot run --plugin)")
     args = ap.parse_args()
     min_cov = 0.995 if args.scenario == "warehouse" else 0.99
     seeds = range(args.first_seed, args.first_seed + args.seeds)
     extra = ["--config", str(args.config.resolve())] if args.config is not None else []
     extra += ["--strategy", args.strategy] if args.strategy is not None else []
+    for spec in args.plugin:
+        extra += ["--plugin", str(Path(spec).resolve()) if spec.endswith(".py") else spec]
     with tempfile.TemporaryDirectory() as tmp, ThreadPoolExecutor(args.jobs) as pool:
         root = args.keep if args.keep is not None else Path(tmp)
         scenarios = dict.fromkeys(seeds, args.scenario)

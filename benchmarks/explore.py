@@ -3,9 +3,9 @@ coverage, time to 75 / 90 / 99 % coverage, path length, mission duration, goals 
 reference's figures and the limits of DESIGN.md section 4 for scale.
 
 Run: ``.venv/bin/python benchmarks/explore.py [--seeds 10] [--strategies gain largest nearest random]
-[--scenario warehouse] [--max-time 900] [--out runs/explore-bench] [--config F.yaml] [--jobs 2]`` (one mission
-takes 20-60 s of wall time; ``--config`` overrides settings as ``sarbot run --config`` does, e.g. the gain
-strategy's ``explore.gain_*``).
+[--scenario warehouse] [--max-time 900] [--out runs/explore-bench] [--config F.yaml] [--jobs 2] [--plugin F.py]``
+(one mission takes 20-60 s of wall time; ``--config`` overrides settings as ``sarbot run --config`` does, e.g. the
+gain strategy's ``explore.gain_*``; ``--plugin`` adds a strategy of one's own to compare, docs/extending.md).
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
-from sarbot.mission.config import MissionConfig, load_config
+from sarbot.mission.config import MissionConfig, load_config, load_plugin_specs, with_plugins
 from sarbot.mission.run import run_mission
 from sarbot.world.scenario import load_scenario
 
@@ -69,8 +69,10 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=Path("runs/explore-bench"))
     ap.add_argument("--config", type=Path, default=None, help="a mission config YAML (as sarbot run --config)")
     ap.add_argument("--jobs", type=int, default=1, help="missions at a time")
+    ap.add_argument("--plugin", action="append", default=[], help="a plugin (as sarbot run --plugin); repeatable")
     args = ap.parse_args()
-    cfg = load_config(args.config)
+    specs = load_plugin_specs(args.plugin)  # before the config, which may name what they register
+    cfg = with_plugins(load_config(args.config), specs)
     results: dict[str, list[dict[str, Any]]] = {}
     jobs = [(strategy, seed) for strategy in args.strategies for seed in range(1, args.seeds + 1)]
     with ProcessPoolExecutor(max(1, args.jobs)) as pool:
