@@ -4,11 +4,13 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from sarbot.core.transforms import Pose2D
 from sarbot.sim.backend import MujocoRobot
-from sarbot.sim.config import LidarConfig, SimConfig
-from sarbot.sim.lidar import measure
+from sarbot.sim.config import FaultsConfig, LidarConfig, SimConfig
+from sarbot.sim.lidar import inject_faults, measure
 from sarbot.world.geometry import cast_rays, scenario_shapes
 from sarbot.world.scenario import Scenario, load_scenario
 
@@ -94,3 +96,44 @@ def test_lidar_sees_through_smoke_but_not_fire() -> None:
     assert scan is not None
     assert scan.ranges_m[0] == pytest.approx(ref := analytic(hall, robot, pose)[0], abs=2e-3)
     assert ref == pytest.approx(8.5 - 0.3 - (6.5 - 0.064), abs=1e-6)
+
+
+def test_faults_off_change_nothing_and_draw_nothing() -> None:
+    ranges = np.array([0.5, 2.0, np.inf, -np.inf])
+    rng = np.random.default_rng(3)
+    state = rng.bit_generator.state
+    out = inject_faults(ranges, 0.12, 3.5, 0.0, 0.0, rng)
+    assert np.array_equal(out, ranges) and rng.bit_generator.state == state
+
+
+@given(st.floats(0.0, 1.0), st.floats(0.0, 1.0), st.integers(0, 2**32 - 1))
+@settings(max_examples=40, deadline=None)
+def test_faults_invalid_or_short_never_longer(dropout: float, spurious: float, seed: int) -> None:
+    true = np.random.default_rng(seed).uniform(0.2, 5.0, 400)
+    ranges = np.where(true > 3.5, np.inf, true)
+    out = inject_faults(ranges, 0.12, 3.5, dropout, spurious, np.random.default_rng(seed))
+    valid = ~np.isnan(out)
+    # a beam is unchanged, invalid, or a return nearer than its true range (and within the sensor's span)
+    changed = valid & (out != ranges)
+    assert np.all(out[changed] >= 0.12) and np.all(out[changed] <= np.minimum(ranges[changed], 3.5))
+    if dropout == 0.0:
+        assert valid.all()
+    if spurious == 0.0:
+        assert not changed.any()
+
+
+def test_fault_rates_and_dropped_scans(warehouse: Scenario) -> None:
+    many = np.full(20000, 2.0)
+    out = inject_faults(many, 0.12, 3.5, 0.2, 0.1, np.random.default_rng(0))
+    assert np.isnan(out).mean() == pytest.approx(0.2, abs=0.015)
+    short = ~np.isnan(out) & (out < 2.0)
+    assert short.mean() == pytest.approx(0.8 * 0.1, abs=0.01)
+    assert abs(float(np.mean(out[short])) - (0.12 + 2.0) / 2) < 0.05  # uniform between the minimum and the truth
+    cfg = SimConfig(faults=FaultsConfig(scan_drop_prob=0.5))
+    robot = MujocoRobot(warehouse, cfg, rng=np.random.default_rng(1))
+    stamps = set()
+    for _ in range(100):
+        robot.advance(0.2)
+        scan = robot.observe().scan
+        stamps.add(None if scan is None else scan.stamp_s)
+    assert 35 <= len(stamps) <= 65  # of 100 sweeps about half arrive; a dropped one leaves the last one standing

@@ -21,6 +21,7 @@ from sarbot.nav.navigator import NavParams
 from sarbot.perception.node import PerceptionParams
 from sarbot.sim.config import SimConfig
 from sarbot.slam.config import SlamConfig
+from sarbot.slam.scan_filter import SpeckleParams
 
 Pos = Annotated[float, Field(gt=0)]
 
@@ -175,12 +176,25 @@ class RatesConfig(_Model):
     map_refresh_s: Pos = 0.5
 
 
+class ScanFilterConfig(_Model):
+    """The speckle filter between the LiDAR and the stack (slam/scan_filter.py; ROS laser_filters' speckle filter):
+    a return stays when ``min_neighbours`` of the ``window`` beams on either side lie within
+    ``max_range_difference_m + range_difference_frac * range`` of it."""
+
+    speckle: bool = False
+    window: Annotated[int, Field(ge=1, le=10)] = 2
+    min_neighbours: Annotated[int, Field(ge=1, le=20)] = 1
+    max_range_difference_m: Annotated[float, Field(ge=0)] = 0.05
+    range_difference_frac: Annotated[float, Field(ge=0)] = 0.05
+
+
 class MissionConfig(_Model):
     # plugin modules (Python files or module names) that register strategies, planners, controllers or fire
     # detectors (core/plugins.py); a relative file path is relative to the config file
     plugins: list[str] = Field(default_factory=list)
     rates: RatesConfig = Field(default_factory=RatesConfig)
     sim: SimConfig = Field(default_factory=SimConfig)
+    scan_filter: ScanFilterConfig = Field(default_factory=ScanFilterConfig)
     slam: SlamConfig = Field(default_factory=SlamConfig)
     nav: NavConfig = Field(default_factory=NavConfig)
     explore: ExploreConfig = Field(default_factory=ExploreConfig)
@@ -258,6 +272,14 @@ def check_strategy_options(cfg: MissionConfig, strategy: str) -> None:
 
 def defaults_yaml() -> str:
     return yaml.safe_dump(MissionConfig().model_dump(mode="json"), sort_keys=False)
+
+
+def speckle_params(cfg: MissionConfig) -> SpeckleParams | None:
+    """The speckle filter's parameters, or None when it is off."""
+    f = cfg.scan_filter
+    if not f.speckle:
+        return None
+    return SpeckleParams(f.window, f.min_neighbours, f.max_range_difference_m, f.range_difference_frac)
 
 
 def slam_config(cfg: MissionConfig) -> SlamConfig:

@@ -13,7 +13,7 @@ import math
 import time
 from collections.abc import Callable
 from concurrent.futures import Future, ThreadPoolExecutor
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
@@ -21,11 +21,18 @@ import numpy as np
 from sarbot.core.grid import OccupancyGrid
 from sarbot.core.messages import Image, LaserScan, Odometry, PoseAnchor, Twist
 from sarbot.core.plugins import load_plugins
-from sarbot.core.robot import Robot
+from sarbot.core.robot import Observation, Robot
 from sarbot.core.transforms import Pose2D, pose2d_from_se3
 from sarbot.explore.explorer import Explorer
 from sarbot.mission.camera_gate import CameraGate
-from sarbot.mission.config import MissionConfig, explorer_params, nav_params, perception_params, slam_config
+from sarbot.mission.config import (
+    MissionConfig,
+    explorer_params,
+    nav_params,
+    perception_params,
+    slam_config,
+    speckle_params,
+)
 from sarbot.mission.inspect import CameraCoverage, Inspector
 from sarbot.mission.metrics import CoverageMeter
 from sarbot.nav.costmap import Costmap, build_costmap
@@ -33,6 +40,7 @@ from sarbot.nav.navigator import STALLED, GoalStatus, Navigator
 from sarbot.perception.node import DetectionEvent, FrameResult, PerceptionNode
 from sarbot.sim.backend import MujocoRobot, TruthSource
 from sarbot.slam.node import SlamNode
+from sarbot.slam.scan_filter import speckle_filter
 from sarbot.world.geometry import rasterize
 from sarbot.world.scenario import Scenario
 
@@ -120,6 +128,8 @@ class Mission:
         self.last_scan: tuple[LaserScan, Odometry] | None = None  # the scan SLAM processed last, with its odometry
         self._last_scan = -1.0
         self._scan_xy: np.ndarray | None = None
+        self._speckle = speckle_params(self.cfg)
+        self._filtered: LaserScan | None = None  # the latest sweep after the scan filter
 
     def _ready(self, stage: str) -> None:
         self.log.startup[stage] = {
@@ -131,9 +141,21 @@ class Mission:
     def ready(self) -> bool:
         return all(s in self.log.startup for s in STAGES)
 
+    def _observe(self) -> Observation:
+        """The robot's latest observation, its sweep through the scan filter (once per sweep) when one is set:
+        what every part of the stack sees (laser_filters between the driver and its consumers)."""
+        obs = self.robot.observe()
+        if self._speckle is None or obs.scan is None:
+            return obs
+        if self._filtered is None or self._filtered.stamp_s != obs.scan.stamp_s:
+            t0 = time.thread_time()
+            self._filtered = speckle_filter(obs.scan, self._speckle)
+            self.log.cpu_s["slam"] += time.thread_time() - t0
+        return replace(obs, scan=self._filtered)
+
     # --- one control period ---------------------------------------------------------------------------------
     def _sense(self) -> None:
-        obs = self.robot.observe()
+        obs = self._observe()
         if obs.scan is None or obs.scan_odometry is None:
             return
         if "robot" not in self.log.startup:
@@ -169,7 +191,7 @@ class Mission:
         assert self.perception is not None
         t0 = time.thread_time()
         self._integrate_pending()
-        obs = self.robot.observe()
+        obs = self._observe()
         pose = self.pose(obs)
         cam = self._camera_pose(pose)
         if self.gate is not None and not self.gate.should_look(
@@ -228,7 +250,7 @@ class Mission:
 
     def pose(self, obs: Any | None = None) -> Pose2D:
         """Map-frame pose now: the SLAM pose at the last scan plus the odometry since."""
-        obs = obs or self.robot.observe()
+        obs = obs or self._observe()
         if obs.scan_odometry is None:
             return self.slam.pose
         return self.slam.pose.compose(obs.scan_odometry.pose.between(obs.odometry.pose))

@@ -274,5 +274,12 @@ class MujocoRobot:
         rot = self.data.site_xmat[self._scan_site].reshape(3, 3)
         exact = lidar.cast(self.model, self.data, origin, rot, self._beam_dirs, lc.range_max_m * 2.0)
         ranges = lidar.measure(exact, lc.range_min_m, lc.range_max_m, lc.noise_sd_m, self._rng)
+        fc = self.config.faults
+        if fc.scan_drop_prob > 0 and self._rng.random() < fc.scan_drop_prob:
+            return  # this sweep never arrives: the last one stays the latest
+        if fc.lidar_dropout_frac > 0 or fc.lidar_spurious_frac > 0:
+            ranges = lidar.inject_faults(
+                ranges, lc.range_min_m, lc.range_max_m, fc.lidar_dropout_frac, fc.lidar_spurious_frac, self._rng
+            )
         self._scan = LaserScan(self.time_s, 0.0, 2.0 * math.pi / lc.beams, lc.range_min_m, lc.range_max_m, ranges)
         self._scan_odom = Odometry(self.time_s, self._odom_pose, self._odom_v, self._odom_w)

@@ -76,6 +76,16 @@ class CameraConfig(_Model):
     antialias_samples: Annotated[int, Field(ge=0, le=16)] = 0
 
 
+class FaultsConfig(_Model):
+    """Sensor faults injected on purpose (all off by default), to see how the stack copes: per LiDAR beam, the
+    chance of no valid reading (NaN) and of a spurious short return (dust, smoke); per scan, the chance that it never
+    arrives (the stack keeps the previous one). Drawn from the simulator's seeded generator."""
+
+    lidar_dropout_frac: Annotated[float, Field(ge=0, le=1)] = 0.0
+    lidar_spurious_frac: Annotated[float, Field(ge=0, le=1)] = 0.0
+    scan_drop_prob: Annotated[float, Field(ge=0, lt=1)] = 0.0
+
+
 class SimConfig(_Model):
     # 500 Hz: a drive of turns and arcs lands within 3 mm of the same drive at 1 and 2 kHz (the step's own
     # error; tests/sim/test_driving.py), at half the cost; at 250 Hz the wheel contact changes (24 cm off)
@@ -85,3 +95,4 @@ class SimConfig(_Model):
     lidar: LidarConfig = Field(default_factory=LidarConfig)
     odometry: OdometryConfig = Field(default_factory=OdometryConfig)
     camera: CameraConfig = Field(default_factory=CameraConfig)
+    faults: FaultsConfig = Field(default_factory=FaultsConfig)

@@ -2,6 +2,9 @@
 
 The ray kernel returns exact distances; :func:`measure` adds Gaussian range noise from the caller's generator and
 applies the REP 117 conventions: +inf past ``range_max_m`` (or no hit), -inf closer than ``range_min_m``.
+:func:`inject_faults` degrades a reading on purpose (``sim.faults``): beams with no valid reading (NaN, as REP 117
+marks an erroneous one: a dark or glossy surface, a dirty window) and spurious short returns (dust, smoke,
+spray: a hit somewhere between the sensor and the true surface).
 """
 
 from __future__ import annotations
@@ -69,3 +72,27 @@ def measure(
     out = np.where(true_ranges_m > range_max_m, np.inf, noisy)
     out = np.where(true_ranges_m < range_min_m, -np.inf, out)
     return np.asarray(out, dtype=np.float64)
+
+
+def inject_faults(
+    ranges_m: FloatArray,
+    range_min_m: float,
+    range_max_m: float,
+    dropout_frac: float,
+    spurious_frac: float,
+    rng: np.random.Generator,
+) -> FloatArray:
+    """A reading with faults: each beam independently invalid (NaN) with probability ``dropout_frac``, else a
+    spurious return uniform between ``range_min_m`` and its true range (capped at ``range_max_m``) with probability
+    ``spurious_frac``. No draw is made for a fault whose probability is 0, so a reading without faults leaves the
+    generator as it was."""
+    out = np.array(ranges_m, dtype=np.float64)
+    n = out.shape[0]
+    if spurious_frac > 0:
+        spurious = rng.random(n) < spurious_frac
+        far = np.where(np.isfinite(out) & (out > range_min_m), np.minimum(out, range_max_m), range_max_m)
+        short = range_min_m + rng.random(n) * (far - range_min_m)
+        out = np.where(spurious, short, out)
+    if dropout_frac > 0:
+        out[rng.random(n) < dropout_frac] = np.nan
+    return out
