@@ -8,7 +8,7 @@ import pytest
 
 SRC = Path(__file__).resolve().parents[1] / "src" / "sarbot"
 ALGORITHMS = ("core", "slam", "nav", "explore", "perception")
-FORBIDDEN = {"sim", "world", "mission", "io", "viz", "cli", "cli_detector"}
+FORBIDDEN = {"sim", "world", "mission", "io", "viz", "cli", "cli_detector", "cli_plugins"}
 
 
 def sarbot_imports(path: Path) -> set[str]:

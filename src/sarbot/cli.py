@@ -15,6 +15,7 @@ from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
 from sarbot.cli_detector import register as register_detector_commands
+from sarbot.cli_plugins import register as register_plugin_commands
 from sarbot.core.grid import MapFormatError
 from sarbot.world.scenario import ScenarioError, builtin_names, load_scenario
 
@@ -205,37 +206,6 @@ def reproduce(
     console.print(f"wrote {out / 'table.md'}, {out / 'results.json'} and figures in {out}")
 
 
-@app.command("plugins")
-def plugins_cmd(
-    plugin: Annotated[
-        list[str] | None, typer.Option("--plugin", help="also load this plugin (Python file or module); repeatable")
-    ] = None,
-) -> None:
-    """List what can be chosen by name: strategies, planners, controllers, fire detectors (built-in, from the
-    installed plugins and from --plugin; docs/extending.md)."""
-    from sarbot.core.plugins import PluginError, load_plugins, loaded_plugins
-
-    try:
-        load_plugins(plugin or [], entry_points=False)
-    except PluginError as exc:
-        _fail(f"--plugin: {exc}")
-    from sarbot.explore.strategies import strategy_names
-    from sarbot.nav.controllers import controller_names
-    from sarbot.nav.planner import planner_names
-    from sarbot.perception.fire import fire_detector_names
-
-    table = Table(title="sarbot registries")
-    table.add_column("kind")
-    table.add_column("names (choose with)")
-    table.add_row("exploration strategy", f"{', '.join(strategy_names())} (run --strategy)")
-    table.add_row("global planner", f"{', '.join(planner_names())} (config nav.planner)")
-    table.add_row("local planner", f"{', '.join(controller_names())} (config nav.controller)")
-    table.add_row("fire detector", f"{', '.join(fire_detector_names())} (config perception.fire_detector)")
-    console.print(table)
-    loaded = loaded_plugins()
-    console.print(f"plugins loaded: {', '.join(loaded) if loaded else 'none'}")
-
-
 @app.command("config")
 def config_cmd() -> None:
     """Print the default mission configuration as YAML (edit a copy and pass it to run --config)."""
@@ -337,6 +307,7 @@ def replay(
 ) -> None:
     """Replay a recorded ROS 2 bag through SLAM and perception; write the map, trajectory and report."""
     from sarbot.io.bag import BagError
+    from sarbot.mission.config import MissionConfig, speckle_params
     from sarbot.mission.replay import replay_bag
     from sarbot.perception.node import DetectionEvent, summary_lines
 
@@ -348,7 +319,13 @@ def replay(
 
     try:
         with console.status(f"replaying {bag}"):
-            report = replay_bag(bag, out_dir, perception=not no_camera, on_detection=on_detection)
+            report = replay_bag(
+                bag,
+                out_dir,
+                perception=not no_camera,
+                on_detection=on_detection,
+                speckle=speckle_params(MissionConfig()),  # the scan filter of a default mission, if any
+            )
     except BagError as exc:
         _fail(str(exc))
     s = report["slam"]
@@ -484,6 +461,7 @@ def make_scenario(
 
 
 register_detector_commands(app)
+register_plugin_commands(app)
 
 
 @app.callback()

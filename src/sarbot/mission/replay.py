@@ -30,6 +30,7 @@ from sarbot.mission.metrics import pose_errors
 from sarbot.perception.node import DetectionEvent, PerceptionNode, PerceptionParams
 from sarbot.slam.config import SlamConfig
 from sarbot.slam.node import SlamNode
+from sarbot.slam.scan_filter import SpeckleParams, speckle_filter
 from sarbot.viz.maps import draw_markers, draw_path, grid_image, save_png
 
 REQUIRED = {"/scan": "sensor_msgs/msg/LaserScan", "/odom": "nav_msgs/msg/Odometry"}
@@ -93,7 +94,10 @@ def replay_bag(
     perception: bool = True,
     on_detection: Callable[[DetectionEvent], None] | None = None,
     on_progress: Callable[[float], None] | None = None,
+    speckle: SpeckleParams | None = None,
 ) -> dict[str, Any]:
+    """``speckle``: the scan filter a mission puts before its stack (``sarbot replay`` passes the mission
+    default's), applied to the recorded sweeps (a bag holds the LiDAR's raw output)."""
     wall0 = time.perf_counter()
     topics, camera = _check_topics(bag)
     base_T_scan, base_T_cam = Pose2D.identity(), None
@@ -139,7 +143,8 @@ def replay_bag(
         elif topic == "/camera/camera_info":
             hfov = rosmsg.hfov_from_camera_info(msg)
         elif topic == "/scan":
-            st.pending.append(rosmsg.laserscan_from(msg))
+            sweep = rosmsg.laserscan_from(msg)
+            st.pending.append(sweep if speckle is None else speckle_filter(sweep, speckle))
         elif topic == camera and node is not None and st.slam is not None and st.odom is not None:
             assert st.scan_odom is not None
             image = rosmsg.image_from(msg, hfov)
