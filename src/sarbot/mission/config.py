@@ -223,7 +223,7 @@ def load_config(path: str | os.PathLike[str] | None) -> MissionConfig:
     plugins = data.get("plugins", [])
     if not isinstance(plugins, list) or not all(isinstance(x, str) for x in plugins):
         raise ConfigError(f"{p}: plugins: a list of Python files or module names")
-    data = {**data, "plugins": [_relative_to(p, x) for x in plugins]}
+    data = {**data, "plugins": [_absolute(x, p.parent) for x in plugins]}
     try:
         load_plugins(data["plugins"])
     except PluginError as exc:
@@ -238,18 +238,19 @@ def load_config(path: str | os.PathLike[str] | None) -> MissionConfig:
         raise ConfigError("; ".join(msgs)) from None
 
 
-def _relative_to(config_path: Path, spec: str) -> str:
-    """A plugin file named relative to its config file, made absolute (the saved config then works anywhere)."""
+def _absolute(spec: str, base: Path) -> str:
+    """A plugin file named relative to ``base`` (its config file's folder, or the working folder), made absolute
+    so that a saved config works anywhere; a module name as it is."""
     if not is_path(spec):
         return spec
     q = Path(spec).expanduser()
-    return str(q if q.is_absolute() else (config_path.parent / q).resolve())
+    return str(q if q.is_absolute() else (base / q).resolve())
 
 
 def load_plugin_specs(specs: list[str]) -> list[str]:
     """Load plugins named on the command line (file paths made absolute, as they are recorded); load them before
     the config file, which may name what they register."""
-    specs = [str(Path(s).expanduser().resolve()) if is_path(s) else s for s in specs]
+    specs = [_absolute(s, Path.cwd()) for s in specs]
     load_plugins(specs)
     return specs
 
