@@ -1,4 +1,4 @@
-"""Mission acceptance (issue 7): full default missions (camera and detector on) over seeds, one row per seed and
+"""Mission acceptance: full default missions (camera and detector on) over seeds, one row per seed and
 the criteria: coverage >= 99.5 % (>= 99 % outside the warehouse), every hazard found within 5 cm, no false
 reports, zero collisions, goal success >= 98 %, SLAM mean error <= 2 cm.
 
@@ -7,6 +7,8 @@ Run: ``.venv/bin/python benchmarks/acceptance.py [--scenario warehouse] [--seeds
 ``--scenario random``: seed N's mission runs in the random building ``sarbot make-scenario --seed N`` writes
 (``sarbot.world.generate``; offices or a hall with racks), with the criteria of the office and the hall.
 Missions run as separate processes (``--jobs`` at a time); wall-clock figures are only comparable with ``--jobs 1``.
+The table is printed and written to ``--results`` (default ``results/``) as ``acceptance-<scenario>[-<strategy>].md``
+and ``.csv``, the files the docs link.
 """
 
 from __future__ import annotations
@@ -48,6 +50,7 @@ def main() -> None:
     ap.add_argument("--config", type=Path, default=None, help="a sarbot run --config file for every mission")
     ap.add_argument("--strategy", default=None, help="exploration strategy (default: sarbot run's)")
     ap.add_argument("--keep", type=Path, default=None, help="keep each mission's output folder here (DIR/sN)")
+    ap.add_argument("--results", type=Path, default=Path("results"), help="folder of the table files ('' for none)")
     ap.add_argument("--plugin", action="append", default=[], help="a plugin for every mission (sarbot run --plugin)")
     args = ap.parse_args()
     min_cov = 0.995 if args.scenario == "warehouse" else 0.99
@@ -73,11 +76,11 @@ def main() -> None:
                 )
         futures = [pool.submit(mission, scenarios[s], s, root / f"s{s}", args.max_time, extra) for s in seeds]
         reports = [f.result() for f in futures]
-    print(
-        "| seed | coverage | hazards found / truth | worst error (cm) | false | collisions | goal success | "
-        "SLAM mean (cm) | mission (s) | end | wall (s) | pass |"
-    )
-    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    header = [
+        "seed", "coverage", "hazards found / truth", "worst error (cm)", "false", "collisions", "goal success",
+        "SLAM mean (cm)", "mission (s)", "end", "wall (s)", "pass",
+    ]  # fmt: skip
+    rows: list[list[str]] = []
     passed = 0
     for s, r in enumerate(reports, args.first_seed):
         hs = r["hazard_summary"]
@@ -98,14 +101,25 @@ def main() -> None:
             and r["slam"]["ate_mean_m"] <= 0.02
         )
         passed += ok
-        print(
-            f"| {s} | {r['coverage']:.4f} | {found} / {truth} | {'-' if worst is None else f'{100 * worst:.1f}'} | "
-            f"{hs['false_reports']} | {nav['collisions']} | {100 * nav['goal_success_rate']:.0f} % | "
-            f"{100 * r['slam']['ate_mean_m']:.1f} | {r['sim_time_s']:.0f} | {r['termination']} | "
-            f"{r['wall_time_s']:.0f} | "
-            f"{'yes' if ok else 'no'} |"
-        )
-    print(f"\n{passed} of {len(reports)} missions meet every criterion ({args.scenario}).")
+        rows.append(
+            [
+                str(s), f"{r['coverage']:.4f}", f"{found} / {truth}", "-" if worst is None else f"{100 * worst:.1f}",
+                str(hs["false_reports"]), str(nav["collisions"]), f"{100 * nav['goal_success_rate']:.0f} %",
+                f"{100 * r['slam']['ate_mean_m']:.1f}", f"{r['sim_time_s']:.0f}", r["termination"],
+                f"{r['wall_time_s']:.0f}", "yes" if ok else "no",
+            ]
+        )  # fmt: skip
+    verdict = f"{passed} of {len(reports)} missions meet every criterion ({args.scenario})."
+    md = "\n".join(
+        ["| " + " | ".join(header) + " |", "|" + " --- |" * len(header)] + ["| " + " | ".join(r) + " |" for r in rows]
+    )
+    print(md + "\n\n" + verdict)
+    if str(args.results):
+        name = f"acceptance-{args.scenario}" + (f"-{args.strategy}" if args.strategy else "")
+        command = "benchmarks/acceptance.py " + " ".join(sys.argv[1:])
+        atomic_write_text(args.results / f"{name}.md", f"# {name}\n\n`{command}`\n\n{md}\n\n{verdict}\n")
+        csv = "\n".join(",".join(x.replace(",", ";") for x in r) for r in [header, *rows]) + "\n"
+        atomic_write_text(args.results / f"{name}.csv", csv)
 
 
 if __name__ == "__main__":

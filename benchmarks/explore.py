@@ -1,4 +1,4 @@
-"""Exploration benchmark (issue 6): every strategy over seeds in a scenario, as a table of mean and SD: final
+"""Exploration benchmark: every strategy over seeds in a scenario, as a table of mean and SD: final
 coverage, time to 75 / 90 / 99 % coverage, path length, mission duration, goals sent and failed, with the
 reference's figures and the limits of DESIGN.md section 4 for scale.
 

@@ -1,4 +1,4 @@
-"""Limits of exploration (issue 6, DESIGN.md section 4), computed from the scenario's ground truth: how fast an
+"""Limits of exploration (DESIGN.md section 4), computed from the scenario's ground truth: how fast an
 explorer could cover a building at all, and how much of a mission's own time to X % is due to its route.
 
 - ``greedy``: the greedy explorer that already knows the map: from where it stands it drives the shortest path

@@ -1,4 +1,4 @@
-"""Mission benchmark (issue 7): wall time against sim time for a full warehouse mission with the camera and the
+"""Mission benchmark: wall time against sim time for a full warehouse mission with the camera and the
 YOLO detector on, and without the camera; peak RSS; CPU seconds of each component per mission second.
 
 Run: ``.venv/bin/python benchmarks/mission.py [--seed 1] [--scenario warehouse] [--modes yolo hsv none]``.
@@ -20,7 +20,7 @@ MODES = ("yolo", "hsv", "none")  # camera with YOLO, camera with the HSV fire ru
 
 def machine_index_s(repeats: int = 3) -> float:
     """Seconds for a fixed single-thread workload (a pure-Python loop and small numpy calls, the mix a mission's
-    stack is made of), best of ``repeats``: the development machine's speed has varied 1.6x between sessions
+    stack is made of), best of ``repeats``: the development machine's speed has varied 1.6x from day to day
     (and within one), so a table's real-time factors compare only beside the index they were measured with."""
     import time
 

@@ -1,4 +1,4 @@
-"""Navigation benchmark (issue 4): planning time on a 16 m and a 64 m map at 0.05 m (targets <= 50 ms and
+"""Navigation benchmark: planning time on a 16 m and a 64 m map at 0.05 m (targets <= 50 ms and
 <= 500 ms), DWA step time (target <= 5 ms), costmap update time; and, with ``--goals N``, N random reachable
 goal pairs per scenario on the known map: success rate (target >= 98 %), collisions (target 0) and driven path
 length against the shortest collision-free path (target within 10 %).
@@ -17,11 +17,11 @@ import numpy as np
 from sarbot.core.grid import OccupancyGrid
 from sarbot.core.trajectory import path_length_m
 from sarbot.core.transforms import Pose2D
-from sarbot.mission.navigate import navigate_goals
 from sarbot.nav.costmap import build_costmap
 from sarbot.nav.dwa import DwaParams, dwa_step
 from sarbot.nav.navigator import GoalStatus, NavParams
 from sarbot.nav.planner import PlanningError, plan
+from sarbot.runners.navigate import navigate_goals
 from sarbot.sim.backend import MujocoRobot
 from sarbot.world.geometry import rasterize
 from sarbot.world.scenario import load_scenario

@@ -1,4 +1,4 @@
-"""Perception benchmark (issue 5): per-frame cost of the detectors at 640 x 480, and localization error tables.
+"""Perception benchmark: per-frame cost of the detectors at 640 x 480, and localization error tables.
 
 1. Cost: HSV victims, HSV fire, YOLOv8n (ONNX Runtime at the model's input size, 1 and 2 threads) on rendered
    warehouse frames (target <= 40 ms on 2 cores).
@@ -9,7 +9,7 @@
    -20 / 0 / +20 degrees off-axis), the fire's centre from the front plus half the visible width against the
    square fitted to its faces (``perception.fire_box_fit``): mean / median / p90 / max error over whole views
    and over cut ones (some 3 minutes per scenario).
-4. ``--drives N``: the two scripted warehouse drives past both victims (``sarbot.mission.drive_check``: along the
+4. ``--drives N``: the two scripted warehouse drives past both victims (``sarbot.runners.drive_check``: along the
    walls and across the open middle) with robots 1..N (each its own sensor-noise and gyro-bias draw): each
    victim's error with the SLAM pose and with the true pose (some 15 s per drive).
 5. ``--smoke-scores SCENARIO...``: the detector's smoke boxes over a grid of camera poses (1 m apart, 8 headings)
@@ -34,11 +34,11 @@ from collections.abc import Iterator
 import numpy as np
 
 from sarbot.core.transforms import Pose2D, pose2d_from_se3
-from sarbot.mission.drive_check import WAREHOUSE_DRIVES, drive_with_perception
 from sarbot.perception.detectors import detect_fire_hsv, detect_victims, fire_mask
 from sarbot.perception.fusion import HazardTracker
 from sarbot.perception.node import PerceptionNode, PerceptionParams
 from sarbot.perception.yolo import YoloDetector
+from sarbot.runners.drive_check import WAREHOUSE_DRIVES, drive_with_perception
 from sarbot.sim.backend import MujocoRobot
 from sarbot.world.scenario import load_scenario
 

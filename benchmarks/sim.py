@@ -1,4 +1,4 @@
-"""Simulator benchmark (issue 2): physics steps per second, LiDAR scan time, camera frame time (RGB, depth), and
+"""Simulator benchmark: physics steps per second, LiDAR scan time, camera frame time (RGB, depth), and
 the real-time factor of the bare simulator with LiDAR at 5 Hz, and with the RGB-D camera at 5 Hz as well.
 
 Targets on 2 cores: LiDAR only >= 50x real time; LiDAR + RGB-D at 5 Hz >= 10x.

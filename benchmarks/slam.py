@@ -1,4 +1,4 @@
-"""SLAM benchmark (issue 3): per-keyframe cost of scan matching, graph update and map update; wall time of whole
+"""SLAM benchmark: per-keyframe cost of scan matching, graph update and map update; wall time of whole
 Carmen logs; accuracy on the real logs (synthetic odometry noise, seeded) and on the simulated warehouse loop.
 
 Run: ``.venv/bin/python benchmarks/slam.py [--logs intel freiburg-079] [--no-sim] [--seed 1]``.
@@ -20,8 +20,8 @@ import numpy as np
 from sarbot.core.messages import Odometry
 from sarbot.core.trajectory import path_length_m
 from sarbot.core.transforms import Pose2D, pose2d_from_se3
-from sarbot.mission.scripted import ScriptedDrive
-from sarbot.mission.slam_log import CARMEN_CONFIG
+from sarbot.runners.scripted import ScriptedDrive
+from sarbot.runners.slam_log import CARMEN_CONFIG
 from sarbot.sim.backend import MujocoRobot
 from sarbot.slam import node as node_module
 from sarbot.slam.carmen import OdometryNoise, read_carmen, synthesize_odometry

@@ -118,7 +118,7 @@ def test_visible_unknown_stops_at_walls() -> None:
 def test_behind_walls_is_the_unknown_space_past_a_seen_wall() -> None:
     """The unknown cells nearer to a wall than to free space: the far side of a seen wall, not the unknown part
     of the room ahead past the wall's end; and the gain map with the option counts none of them."""
-    from sarbot.explore.strategies import behind_walls
+    from sarbot.explore.gain_map import behind_walls
 
     data = np.full((100, 100), U, dtype=np.int8)
     data[:, :40] = F
@@ -247,7 +247,7 @@ def test_convolve_same_is_scipy_fftconvolve(h: int, w: int, r: int, seed: int) -
     """Oracle: the gain map's convolution equals scipy.signal.fftconvolve(..., "same") bit for bit."""
     from scipy import signal
 
-    from sarbot.explore.strategies import convolve_same
+    from sarbot.explore.gain_map import convolve_same
 
     image = (np.random.default_rng(seed).random((h, w)) < 0.4).astype(np.float32)
     yy, xx = np.mgrid[-r : r + 1, -r : r + 1]

@@ -1,4 +1,4 @@
-"""Recordings read back (issue 8): a short mission recorded as a ROS 2 bag (MCAP) and a GIF, checked with rosbags
+"""Recordings read back: a short mission recorded as a ROS 2 bag (MCAP) and a GIF, checked with rosbags
 and with the independent ``mcap`` reader; TF resolvable at any time; OccupancyGrid round trip; replay."""
 
 import math
@@ -14,8 +14,8 @@ from sarbot.core.transforms import Pose2D, pose2d_from_se3
 from sarbot.io import rosmsg
 from sarbot.io.bag import TOPICS, BagError, BagWriter, bag_topics, read_messages
 from sarbot.mission.config import MissionConfig
-from sarbot.mission.replay import replay_bag
 from sarbot.mission.run import Recording, run_mission
+from sarbot.runners.replay import replay_bag
 from sarbot.world.scenario import parse_scenario
 
 TINY = {

@@ -1,13 +1,13 @@
-"""Issue 5: the two warehouse victims are reported as two hazards over a scripted drive past both (SLAM pose,
+"""The two warehouse victims are reported as two hazards over a scripted drive past both (SLAM pose,
 camera at 2 Hz, the whole perception node), each close to its true centre.
 
 The same frames go to a second node placed with the true pose (the check's ground truth), which isolates the
-perception's own error from the SLAM's (``sarbot.mission.drive_check``)."""
+perception's own error from the SLAM's (``sarbot.runners.drive_check``)."""
 
 import numpy as np
 import pytest
 
-from sarbot.mission.drive_check import WAREHOUSE_DRIVES, drive_with_perception
+from sarbot.runners.drive_check import WAREHOUSE_DRIVES, drive_with_perception
 from sarbot.world.scenario import load_scenario
 
 VICTIMS = [(-5.0, 5.0), (3.0, -5.0)]

@@ -72,3 +72,55 @@ def test_evaluate_counts_false_alarms_and_lists_hard_examples(tmp_path: Path) ->
     assert (res.empty_frames, res.false_alarm_rate) == (2, 0.5)
     assert (res.fire_frames, res.fire_detection_rate) == (3, pytest.approx(2 / 3))
     assert [p.stem for p in res.hard_examples] == ["false_alarm", "missed", "stray"]
+
+
+def test_confusion_counts_pair_boxes_by_overlap_whatever_their_class() -> None:
+    from sarbot.perception.evaluate import confusion_counts
+
+    truth = np.array([[0, 0, 0, 10, 10], [1, 20, 20, 30, 30], [0, 50, 50, 60, 60]], dtype=float)
+    pred = np.array(
+        [
+            [0, 0.9, 0, 0, 10, 10],  # fire on the fire
+            [0, 0.8, 20, 20, 30, 31],  # fire on the smoke
+            [1, 0.7, 80, 80, 90, 90],  # smoke on nothing
+        ]
+    )
+    m = confusion_counts(pred, truth, [0, 1])
+    # rows predicted (fire, smoke, background), columns true
+    assert m.tolist() == [[1, 1, 0], [0, 0, 1], [1, 0, 0]]
+    assert confusion_counts(np.zeros((0, 6)), truth, [0, 1])[2].tolist() == [2, 1, 0]
+
+
+def test_evaluate_names_unreadable_images_and_keeps_the_rest(tmp_path: Path) -> None:
+    import cv2
+
+    from sarbot.perception.evaluate import evaluate, load_split
+
+    (tmp_path / "images" / "val").mkdir(parents=True)
+    (tmp_path / "labels" / "val").mkdir(parents=True)
+    cv2.imwrite(str(tmp_path / "images" / "val" / "ok.png"), np.full((32, 32, 3), 50, np.uint8))
+    (tmp_path / "labels" / "val" / "ok.txt").write_text("0 0.5 0.5 0.5 0.5\n")
+    _, jpg = cv2.imencode(".jpg", np.full((32, 32, 3), 50, np.uint8))
+    (tmp_path / "images" / "val" / "cut.jpg").write_bytes(jpg.tobytes()[:200])
+    (tmp_path / "images" / "val" / "junk.png").write_text("no image")
+    samples = load_split(tmp_path / "images" / "val")
+    assert [s.image.name for s in samples] == ["cut.jpg", "junk.png", "ok.png"]
+    res = evaluate(samples, lambda rgb: np.array([[0, 0.9, 8, 8, 24, 24]]), {0: "fire"}, conf_threshold=0.35)
+    assert res.images == 1 and sorted(p.name for p, _ in res.unreadable) == ["cut.jpg", "junk.png"]
+    assert res.classes[0].ap50 == 1.0 and res.confusion.tolist() == [[1, 0], [0, 0]]
+    rec, prec = res.pr_curves["fire"]
+    assert rec.tolist() == [1.0] and prec.tolist() == [1.0]
+
+
+def test_a_bad_label_in_a_split_names_its_file_and_line(tmp_path: Path) -> None:
+    import cv2
+
+    from sarbot.perception.datasets import DatasetError
+    from sarbot.perception.evaluate import load_split
+
+    (tmp_path / "images" / "val").mkdir(parents=True)
+    (tmp_path / "labels" / "val").mkdir(parents=True)
+    cv2.imwrite(str(tmp_path / "images" / "val" / "a.png"), np.zeros((8, 8, 3), np.uint8))
+    (tmp_path / "labels" / "val" / "a.txt").write_text("0 0.5 0.5 0.5 0.5\n0 0.5 0.5 -1 0.5\n")
+    with pytest.raises(DatasetError, match=r"a\.txt:2: box size"):
+        load_split(tmp_path / "images" / "val")

@@ -1,4 +1,4 @@
-"""Hazard localization in the simulator from known poses (issue 5): single views within 10 cm, fused views
+"""Hazard localization in the simulator from known poses: single views within 10 cm, fused views
 within 5 cm, for a victim and the fire at 1-3 m and up to 25 degrees off-axis."""
 
 import math
@@ -57,7 +57,7 @@ def test_single_and_fused_errors(
     assert max(errs) <= 0.10, errs
     fused = [h for h in tracker.hazards() if h.kind == kind]
     assert len(fused) == 1 and fused[0].views == 6
-    # measured fused errors (session 12): depth 0.15 / 0.13 / 0.02 cm (victims, fire); LiDAR 1.1 / 6.8 / 4.0 cm.
+    # measured fused errors: depth 0.15 / 0.13 / 0.02 cm (victims, fire); LiDAR 1.1 / 6.8 / 4.0 cm.
     # The reference's second victim stands with a quarter of its body inside the box at (4, -4): the LiDAR's beam
     # at the box's bearing hits the visible, off-centre part (the depth's circle fit does not care)
     partly_hidden = target == (3.0, -5.0)

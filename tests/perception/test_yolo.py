@@ -127,3 +127,36 @@ def test_smoke_has_its_own_score_threshold() -> None:
     assert smoke and any(d.kind == "fire" for d in plain)
     strict = YoloDetector(kind_conf={"smoke": max(smoke) + 1e-3}).detect(image.rgb)
     assert [d.kind for d in strict] == [d.kind for d in plain if d.kind == "fire"]
+
+
+def tiny_model(path: Path, out_shape: list[int], names: str = "{0: 'fire', 1: 'smoke'}") -> Path:
+    """An ONNX graph that is no detector: (1, 3, 32, 32) in, a Reshape of it out."""
+    onnx = pytest.importorskip("onnx")
+    from onnx import TensorProto, helper
+
+    shape = helper.make_tensor("shape", TensorProto.INT64, [len(out_shape)], out_shape)
+    graph = helper.make_graph(
+        [helper.make_node("Reshape", ["images", "shape"], ["out"])],
+        "tiny",
+        [helper.make_tensor_value_info("images", TensorProto.FLOAT, [1, 3, 32, 32])],
+        [helper.make_tensor_value_info("out", TensorProto.FLOAT, out_shape)],
+        [shape],
+    )
+    model = helper.make_model(graph, opset_imports=[helper.make_opsetid("", 13)])
+    model.ir_version = 8
+    helper.set_model_props(model, {"names": names, "imgsz": "[32, 32]"})
+    onnx.save(model, str(path))
+    return path
+
+
+def test_a_model_that_is_not_a_yolo_detector_is_refused(tmp_path: Path) -> None:
+    with pytest.raises(ModelError, match="not a YOLOv8 detector"):
+        YoloDetector(tiny_model(tmp_path / "img.onnx", [1, 3, 32, 32]))
+    with pytest.raises(ModelError, match=r"not a YOLOv8 detector: output \[1, 7, 512\]"):
+        YoloDetector(tiny_model(tmp_path / "seven.onnx", [1, 7, 512]))  # 3 classes' rows for 2 names
+    ok = YoloDetector(tiny_model(tmp_path / "six.onnx", [1, 6, 512]))  # the shape of a 2-class detector
+    assert ok.imgsz == 32 and ok.names == {0: "fire", 1: "smoke"}
+    with pytest.raises(ModelError, match="fixed 32 px input; --imgsz 64"):
+        YoloDetector(tmp_path / "six.onnx", imgsz=64)
+    with pytest.raises(ModelError, match="maps to fire or smoke"):
+        YoloDetector(tiny_model(tmp_path / "cats.onnx", [1, 6, 512], "{0: 'cat', 1: 'dog'}"))

@@ -1,4 +1,4 @@
-"""Driving the simulated Waffle: commanded twists, wheel odometry, collisions (issue 2's 'what must hold')."""
+"""Driving the simulated Waffle: commanded twists, wheel odometry, collisions."""
 
 import math
 

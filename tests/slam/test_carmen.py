@@ -70,7 +70,7 @@ def test_intel_prefix_beats_odometry(tmp_path: Path) -> None:
     if not path.exists():
         pytest.skip(f"real data not found at {path} (../shared/data/carmen)")
     from sarbot.core.messages import Odometry
-    from sarbot.mission.slam_log import CARMEN_CONFIG
+    from sarbot.runners.slam_log import CARMEN_CONFIG
     from sarbot.slam.node import SlamNode
 
     log = read_carmen(path)

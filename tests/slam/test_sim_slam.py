@@ -1,4 +1,4 @@
-"""SLAM in the simulator on a scripted loop (issue 3's 'what must hold', the short CI version).
+"""SLAM in the simulator on a scripted loop (the short CI version).
 
 The full warehouse loop and its figures: benchmarks/slam.py and docs/slam.md.
 """
@@ -9,7 +9,7 @@ from scipy import ndimage
 
 from sarbot.core.messages import PoseAnchor
 from sarbot.core.transforms import Pose2D, pose2d_from_se3
-from sarbot.mission.scripted import ScriptedDrive
+from sarbot.runners.scripted import ScriptedDrive
 from sarbot.sim.backend import MujocoRobot
 from sarbot.slam.node import SlamNode
 from sarbot.world.geometry import rasterize

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Protocol
+from typing import TYPE_CHECKING, Any, Protocol
 
 from sarbot.core.robot import Robot
 from sarbot.mission.config import MissionConfig, dump
@@ -17,6 +17,9 @@ from sarbot.perception.node import DetectionEvent
 from sarbot.sim.backend import MujocoRobot
 from sarbot.viz.maps import save_png
 from sarbot.world.scenario import Scenario
+
+if TYPE_CHECKING:
+    from sarbot.viz.video import VideoSink
 
 
 @dataclass(frozen=True, slots=True)
@@ -37,6 +40,25 @@ class _Tap(Protocol):
     def close(self) -> None: ...
 
 
+class _VideoTap:
+    """Feeds the GIF a snapshot of the mission when a frame is due (the video never sees the Mission)."""
+
+    def __init__(self, sink: VideoSink) -> None:
+        self.sink = sink
+
+    def __call__(self, mission: Mission, /) -> None:
+        if self.sink.due(mission.robot.time_s):
+            self.sink.add(mission.snapshot())
+
+    def finish(self, mission: Mission, /) -> None:
+        snap = mission.snapshot()
+        if snap.grid is not None:
+            self.sink.frames.append(self.sink.frame(snap))  # the final map
+
+    def close(self) -> None:
+        self.sink.close()
+
+
 def _open_taps(rec: Recording | None) -> list[_Tap]:
     if rec is None:
         return []
@@ -52,7 +74,7 @@ def _open_taps(rec: Recording | None) -> list[_Tap]:
         if rec.video is not None:
             from sarbot.viz.video import VideoSink
 
-            taps.append(VideoSink(rec.video))
+            taps.append(_VideoTap(VideoSink(rec.video)))
     except Exception:
         for s in sinks:
             s.close()

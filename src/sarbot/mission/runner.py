@@ -22,6 +22,7 @@ from sarbot.core.grid import OccupancyGrid
 from sarbot.core.messages import Image, LaserScan, Odometry, PoseAnchor, Twist
 from sarbot.core.plugins import load_plugins
 from sarbot.core.robot import Observation, Robot
+from sarbot.core.snapshot import MissionSnapshot
 from sarbot.core.transforms import Pose2D, pose2d_from_se3
 from sarbot.explore.explorer import Explorer
 from sarbot.mission.camera_gate import CameraGate
@@ -247,6 +248,19 @@ class Mission:
     def collisions(self) -> int | None:
         """Collision events so far (metrics: from the backend's truth; None without one)."""
         return self.truth.ground_truth().collisions if self.truth is not None else None
+
+    def snapshot(self) -> MissionSnapshot:
+        """The mission now, as data for figures and viewers."""
+        goal = self.nav.goal
+        return MissionSnapshot(
+            time_s=self.robot.time_s,
+            grid=self.grid,
+            pose=self.pose(),
+            path=self.log.estimate,
+            goal_xy=goal.goal_xy if goal is not None and not goal.done else None,
+            hazards=tuple(self.perception.hazards()) if self.perception is not None else (),
+            rgb=self.last_image.rgb if self.last_image is not None else None,
+        )
 
     def pose(self, obs: Any | None = None) -> Pose2D:
         """Map-frame pose now: the SLAM pose at the last scan plus the odometry since."""

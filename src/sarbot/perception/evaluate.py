@@ -14,13 +14,14 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import cv2
 import numpy as np
 import numpy.typing as npt
 
+from sarbot.perception.datasets import labels_for, read_image, read_label_file
+
 FloatArray = npt.NDArray[np.float64]
 IOU_THRESHOLDS = np.round(np.arange(0.5, 0.96, 0.05), 2)
-IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png", ".bmp")
+IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png", ".bmp", ".webp")
 
 
 @dataclass(frozen=True, slots=True)
@@ -41,42 +42,37 @@ def box_iou(a: FloatArray, b: FloatArray) -> FloatArray:
     return np.asarray(inter / np.maximum(area_a[:, None] + area_b[None, :] - inter, 1e-12), dtype=np.float64)
 
 
-def read_yolo_labels(path: Path, width_px: int, height_px: int) -> FloatArray:
-    """A YOLO label file as (M, 5) pixel boxes; a missing file is an image with no objects. Lines that are not
-    ``class cx cy w h`` raise ValueError naming the file and line."""
+def read_yolo_labels(path: Path, width_px: int, height_px: int, n_classes: int | None = None) -> FloatArray:
+    """A YOLO label file as (M, 5) pixel boxes; a missing file is an image with no objects. A line that is not
+    ``class cx cy w h`` with finite numbers and a positive size (and, given ``n_classes``, a known class) raises
+    :class:`~sarbot.perception.datasets.DatasetError` (a ValueError) naming the file and line."""
     if not path.is_file():
         return np.zeros((0, 5))
-    rows = []
-    for n, line in enumerate(path.read_text().splitlines(), 1):
-        if not line.strip():
-            continue
-        parts = line.split()
-        try:
-            c, cx, cy, w, h = (float(v) for v in parts[:5])
-        except ValueError:
-            raise ValueError(f"{path}:{n}: expected 'class cx cy w h', got {line!r}") from None
-        if len(parts) != 5:
-            raise ValueError(f"{path}:{n}: expected 5 fields, got {len(parts)}")
-        rows.append(
-            [c, (cx - w / 2) * width_px, (cy - h / 2) * height_px, (cx + w / 2) * width_px, (cy + h / 2) * height_px]
-        )
+    rows = [
+        [c, (cx - w / 2) * width_px, (cy - h / 2) * height_px, (cx + w / 2) * width_px, (cy + h / 2) * height_px]
+        for c, cx, cy, w, h in read_label_file(path, n_classes if n_classes is not None else 1_000_000)
+    ]
     return np.asarray(rows, dtype=np.float64).reshape(-1, 5)
 
 
-def load_split(images_dir: Path) -> list[Sample]:
-    """Images of a YOLO split (``.../images/<split>``) with their labels (``.../labels/<split>``)."""
+def load_split(images_dir: Path, n_classes: int | None = None) -> list[Sample]:
+    """Images of a YOLO split (``.../images/<split>``) with their labels (``.../labels/<split>``). The image size
+    comes from the file's header; an image whose header cannot be read still becomes a sample, and
+    :func:`evaluate` names it as unreadable."""
+    from PIL import Image, UnidentifiedImageError
+
     if not images_dir.is_dir():
         raise FileNotFoundError(f"{images_dir}: no such image folder")
-    labels_dir = Path(str(images_dir).replace(f"{Path('/images/')}", f"{Path('/labels/')}", 1))
-    if labels_dir == images_dir:
-        labels_dir = images_dir.parent.parent / "labels" / images_dir.name
+    labels_dir = labels_for(images_dir)
     out = []
     for img in sorted(p for p in images_dir.iterdir() if p.suffix.lower() in IMAGE_SUFFIXES):
-        head = cv2.imread(str(img), cv2.IMREAD_UNCHANGED)
-        if head is None:
+        try:
+            with Image.open(img) as im:
+                w, h = im.size
+        except (UnidentifiedImageError, OSError):
+            out.append(Sample(img, np.zeros((0, 5))))
             continue
-        h, w = head.shape[:2]
-        out.append(Sample(img, read_yolo_labels(labels_dir / f"{img.stem}.txt", w, h)))
+        out.append(Sample(img, read_yolo_labels(labels_dir / f"{img.stem}.txt", w, h, n_classes)))
     return out
 
 
@@ -134,22 +130,33 @@ class EvalResult:
     # images with a confident detection that matches no box (at IoU 0.5) or a visible fire left undetected: what
     # hard-example mining feeds back into training
     hard_examples: list[Path] = field(default_factory=list)
+    unreadable: list[tuple[Path, str]] = field(default_factory=list)  # images that could not be decoded, and why
+    # per class name: (recall, precision) over the detections by descending score, at IoU 0.5
+    pr_curves: dict[str, tuple[FloatArray, FloatArray]] = field(default_factory=dict)
+    # (C + 1, C + 1) counts at the confidence threshold and IoU 0.5: rows predicted class, columns true class;
+    # the last row and column are the background (a missed object; a box on nothing)
+    confusion: npt.NDArray[np.int64] = field(default_factory=lambda: np.zeros((1, 1), dtype=np.int64))
+
+    def _mean(self, attr: str) -> float:
+        """The mean over the classes that have objects in the split (as ultralytics averages)."""
+        present = [getattr(c, attr) for c in self.classes if c.instances > 0]
+        return float(np.mean(present)) if present else 0.0
 
     @property
     def map50(self) -> float:
-        return float(np.mean([c.ap50 for c in self.classes])) if self.classes else 0.0
+        return self._mean("ap50")
 
     @property
     def map50_95(self) -> float:
-        return float(np.mean([c.ap50_95 for c in self.classes])) if self.classes else 0.0
+        return self._mean("ap50_95")
 
     @property
     def precision(self) -> float:
-        return float(np.mean([c.precision for c in self.classes])) if self.classes else 0.0
+        return self._mean("precision")
 
     @property
     def recall(self) -> float:
-        return float(np.mean([c.recall for c in self.classes])) if self.classes else 0.0
+        return self._mean("recall")
 
 
 def evaluate(
@@ -169,12 +176,16 @@ def evaluate(
     truth_classes: list[float] = []
     fires_seen = fires_found = empty = false_alarm = 0
     hard_examples: list[Path] = []
+    unreadable: list[tuple[Path, str]] = []
+    ids = sorted(names)
+    confusion = np.zeros((len(ids) + 1, len(ids) + 1), dtype=np.int64)
     t_total = 0.0
     for k, s in enumerate(samples):
-        bgr = cv2.imread(str(s.image), cv2.IMREAD_COLOR)
-        if bgr is None:
-            raise ValueError(f"{s.image}: cannot read the image")
-        rgb = np.asarray(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), dtype=np.uint8)
+        try:
+            rgb = read_image(s.image)
+        except ValueError as exc:
+            unreadable.append((s.image, str(exc)))
+            continue
         t0 = time.perf_counter()
         pred = predict(rgb)
         t_total += time.perf_counter() - t0
@@ -183,6 +194,7 @@ def evaluate(
         truth_classes.extend(s.boxes[:, 0].tolist())
         sure = pred[:, 1] >= conf_threshold if len(pred) else np.zeros(0, dtype=bool)
         confident = pred[sure] if len(pred) else pred
+        confusion += confusion_counts(confident, s.boxes, ids)
         hard = bool(np.any(~tp[sure, 0])) if len(pred) else False
         if len(s.boxes) == 0:
             empty += 1
@@ -203,6 +215,7 @@ def evaluate(
     all_tp = np.concatenate([t for _, t in stats]) if stats else np.zeros((0, len(IOU_THRESHOLDS)), dtype=bool)
     tc = np.asarray(truth_classes)
     classes = []
+    curves: dict[str, tuple[FloatArray, FloatArray]] = {}
     for cid, name in sorted(names.items()):
         n_gt = int(np.sum(tc == cid))
         sel = all_pred[:, 0] == cid if len(all_pred) else np.zeros(0, dtype=bool)
@@ -219,6 +232,8 @@ def evaluate(
             rec = ctp[:, t] / n_gt if len(ctp) else np.zeros(0)
             prec = ctp[:, t] / np.maximum(ctp[:, t] + cfp[:, t], 1e-12) if len(ctp) else np.zeros(0)
             aps.append(average_precision(rec, prec))
+            if t == 0:
+                curves[name] = (rec, prec)
         at = scores >= conf_threshold
         n_tp = float(tps[at, 0].sum()) if len(tps) else 0.0
         n_det = float(at.sum())
@@ -226,12 +241,44 @@ def evaluate(
             ClassMetrics(name, n_gt, aps[0], float(np.mean(aps)), n_tp / n_det if n_det else 0.0, n_tp / n_gt)
         )
     return EvalResult(
-        len(samples),
+        len(samples) - len(unreadable),
         classes,
         fires_found / fires_seen if fires_seen else None,
         fires_seen,
         false_alarm / empty if empty else None,
         empty,
-        1000.0 * t_total / max(len(samples), 1),
+        1000.0 * t_total / max(len(samples) - len(unreadable), 1),
         hard_examples,
+        unreadable,
+        curves,
+        confusion,
     )
+
+
+def confusion_counts(
+    pred: FloatArray, truth: FloatArray, ids: Sequence[int], iou: float = 0.5
+) -> npt.NDArray[np.int64]:
+    """One image's confusion counts (as :attr:`EvalResult.confusion`): predictions (N, 6) and true boxes (M, 5)
+    paired greedily by IoU (>= ``iou``, whatever their classes), the highest IoU first."""
+    index = {c: k for k, c in enumerate(ids)}
+    bg = len(ids)
+    out = np.zeros((bg + 1, bg + 1), dtype=np.int64)
+    used_p: set[int] = set()
+    used_t: set[int] = set()
+    if len(pred) and len(truth):
+        m = box_iou(pred[:, 2:6], truth[:, 1:5])
+        for i, j in zip(*np.unravel_index(np.argsort(-m, axis=None, kind="stable"), m.shape), strict=True):
+            if m[i, j] < iou:
+                break
+            if i in used_p or j in used_t:
+                continue
+            used_p.add(int(i))
+            used_t.add(int(j))
+            out[index.get(int(pred[i, 0]), bg), index.get(int(truth[j, 0]), bg)] += 1
+    for i in range(len(pred)):
+        if i not in used_p:
+            out[index.get(int(pred[i, 0]), bg), bg] += 1
+    for j in range(len(truth)):
+        if j not in used_t:
+            out[bg, index.get(int(truth[j, 0]), bg)] += 1
+    return out

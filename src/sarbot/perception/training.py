@@ -48,6 +48,7 @@ class TrainSpec:
     patience: int = 30
     fraction: float = 1.0  # share of the train split to use (quick runs)
     close_mosaic: int = 10  # the last N epochs train without mosaic (ultralytics default)
+    pretrained: str | None = None  # a checkpoint whose matching tensors initialise ``model`` (pretrained.py)
 
 
 def reference_augmentations() -> dict[str, float]:
@@ -84,7 +85,7 @@ def train_args(spec: TrainSpec) -> dict[str, Any]:
         "name": spec.name,
         "exist_ok": True,
         # ultralytics loads a .pt model's weights only with pretrained=True: fine-tuning starts from them
-        "pretrained": spec.model.endswith(".pt"),
+        "pretrained": spec.pretrained or spec.model.endswith(".pt"),
         "plots": False,
         "verbose": False,
         **reference_augmentations(),

@@ -137,6 +137,7 @@ class YoloDetector:
         threads: int = 1,
         require_hazard_classes: bool = True,
         kind_conf: Mapping[HazardKind, float] | None = None,
+        imgsz: int | None = None,
     ) -> None:
         import onnxruntime as ort
 
@@ -155,13 +156,30 @@ class YoloDetector:
         self.names = _metadata_names(meta, str(path))
         inp = self.session.get_inputs()[0]
         self.input_name = inp.name
-        self.imgsz = _metadata_imgsz(meta, list(inp.shape))
+        shape = list(inp.shape)
+        if len(shape) != 4 or (isinstance(shape[1], int) and shape[1] != 3):
+            raise ModelError(f"{path}: not an image detector (input {inp.name} has shape {shape}, not N x 3 x H x W)")
+        outputs = self.session.get_outputs()
+        out_shape = list(outputs[0].shape) if outputs else []
+        if len(out_shape) != 3 or (isinstance(out_shape[1], int) and out_shape[1] != 4 + len(self.names)):
+            raise ModelError(
+                f"{path}: not a YOLOv8 detector: output {out_shape} is not (1, 4 + {len(self.names)} classes, N)"
+            )
+        self.imgsz = _metadata_imgsz(meta, shape)
+        static = isinstance(shape[-1], int) and shape[-1] > 0
+        if imgsz is not None and imgsz != self.imgsz:
+            if static:
+                raise ModelError(
+                    f"{path}: the model takes a fixed {shape[-1]} px input; --imgsz {imgsz} cannot be used"
+                )
+            self.imgsz = imgsz
         cmap = dict(DEFAULT_CLASS_MAP if class_map is None else class_map)
         self.kind_of: dict[int, HazardKind] = {k: cmap[n] for k, n in self.names.items() if n in cmap}
         if not self.kind_of and require_hazard_classes:
+            some = sorted(self.names.values())
+            listed = ", ".join(some[:8]) + (f", ... ({len(some)} in all)" if len(some) > 8 else "")
             raise ModelError(
-                f"{path}: none of the model's classes {sorted(self.names.values())} maps to fire or smoke; "
-                "set perception.yolo.class_map"
+                f"{path}: none of the model's classes ({listed}) maps to fire or smoke; set perception.yolo.class_map"
             )
         self.conf_threshold, self.iou_threshold = conf_threshold, iou_threshold
         self.kind_conf = dict(kind_conf or {})

@@ -81,7 +81,7 @@ class SlamConfig(BaseModel):
     loop_window_theta_rad: Pos = 0.35
     loop_min_score: Annotated[float, Field(ge=0, le=1)] = 0.65
     loop_min_points: Annotated[int, Field(ge=3)] = 120  # a closure needs a scan with this many returns
-    # a closure that leaves a translation this uncertain carries no fix, only risk (0.04 until session 12: a random
+    # a closure that leaves a translation this uncertain carries no fix, only risk (0.04 let through, in a random
     # office's corridor closure, 3.6 cm SD along the corridor, moved the map 4.5 cm the wrong way)
     loop_max_sigma_xy_m: Pos = 0.03
     loop_neighbours: Annotated[int, Field(ge=0)] = 6  # keyframes either side of the candidate in its local map

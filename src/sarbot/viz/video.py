@@ -9,17 +9,14 @@ from __future__ import annotations
 
 import os
 from pathlib import Path
-from typing import TYPE_CHECKING
 
 import cv2
 import numpy as np
 import numpy.typing as npt
 
+from sarbot.core.snapshot import MissionSnapshot
 from sarbot.explore.frontier import frontier_cells
 from sarbot.viz.maps import draw_markers, draw_path, draw_robot, grid_image
-
-if TYPE_CHECKING:
-    from sarbot.mission.runner import Mission
 
 Image = npt.NDArray[np.uint8]
 HAZARD_RGB = {"fire": (255, 100, 0), "smoke": (120, 120, 120), "victim": (40, 60, 255)}
@@ -44,38 +41,36 @@ class VideoSink:
         self.frames: list[Image] = []
         self._next = 0.0
 
-    def __call__(self, mission: Mission) -> None:
-        t = mission.robot.time_s
-        if mission.grid is None or t < self._next - 1e-9:
-            return
-        self._next = t + self.period_s
-        self.frames.append(self.frame(mission))
+    def due(self, time_s: float) -> bool:
+        """Whether a frame is due at sim time ``time_s`` (one every ``period_s``)."""
+        return time_s >= self._next - 1e-9
 
-    def frame(self, mission: Mission) -> Image:
-        grid = mission.grid
+    def add(self, snap: MissionSnapshot) -> None:
+        """Draw ``snap`` as the next frame (nothing before the first map)."""
+        if snap.grid is None:
+            return
+        self._next = snap.time_s + self.period_s
+        self.frames.append(self.frame(snap))
+
+    def frame(self, snap: MissionSnapshot) -> Image:
+        grid = snap.grid
         assert grid is not None
         img = grid_image(grid, 2)
         fr = np.flipud(frontier_cells(grid.data))  # grid_image draws row 0 at the bottom
         img[np.kron(fr, np.ones((2, 2), dtype=bool))] = (0, 200, 220)
-        draw_path(img, grid, 2, [(p.x, p.y) for _, p in mission.log.estimate], (200, 40, 40), 1)
-        goal = mission.nav.goal
-        if goal is not None and not goal.done:
-            draw_markers(img, grid, 2, [goal.goal_xy], (230, 0, 230))
-        if mission.perception is not None:
-            for h in mission.perception.hazards():
-                draw_markers(img, grid, 2, [(h.x_m, h.y_m)], HAZARD_RGB.get(h.kind, (0, 0, 0)))
-        p = mission.pose()
+        draw_path(img, grid, 2, [(p.x, p.y) for _, p in snap.path], (200, 40, 40), 1)
+        if snap.goal_xy is not None:
+            draw_markers(img, grid, 2, [snap.goal_xy], (230, 0, 230))
+        for h in snap.hazards:
+            draw_markers(img, grid, 2, [(h.x_m, h.y_m)], HAZARD_RGB.get(h.kind, (0, 0, 0)))
+        p = snap.pose
         draw_robot(img, grid, 2, p.x, p.y, p.theta, (200, 40, 40))
         left = fit(img, self.h, self.h)
-        cam = mission.last_image.rgb if mission.last_image is not None else np.zeros((480, 640, 3), np.uint8)
+        cam = snap.rgb if snap.rgb is not None else np.zeros((480, 640, 3), np.uint8)
         right = fit(cam, round(self.h * 4 / 3), self.h)
         frame = np.hstack([left, right])
-        cv2.putText(frame, f"t = {mission.robot.time_s:5.0f} s", (8, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1)
+        cv2.putText(frame, f"t = {snap.time_s:5.0f} s", (8, 20), cv2.FONT_HERSHEY_SIMPLEX, 0.5, (0, 0, 0), 1)
         return frame
-
-    def finish(self, mission: Mission) -> None:
-        if mission.grid is not None:
-            self.frames.append(self.frame(mission))  # the final map
 
     def close(self) -> None:
         import imageio.v3 as iio

@@ -6,17 +6,9 @@ from __future__ import annotations
 from typing import Annotated
 
 import typer
-from rich.console import Console
-from rich.markup import escape
 from rich.table import Table
 
-console = Console()
-err_console = Console(stderr=True)
-
-
-def _fail(message: str) -> None:
-    err_console.print(f"[bold red]error:[/] {escape(message)}", highlight=False, soft_wrap=True)
-    raise typer.Exit(2)
+from sarbot.cli.common import console, fail
 
 
 def plugins_cmd(
@@ -31,7 +23,7 @@ def plugins_cmd(
     try:
         load_plugins(plugin or [], entry_points=False)
     except PluginError as exc:
-        _fail(f"--plugin: {exc}")
+        fail(f"--plugin: {exc}")
     from sarbot.explore.strategies import strategy_names
     from sarbot.nav.controllers import controller_names
     from sarbot.nav.planner import planner_names

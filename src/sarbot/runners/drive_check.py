@@ -1,4 +1,4 @@
-"""Hazard placement over a scripted drive (issue 5): SLAM, the camera and the whole perception node, no explorer.
+"""Hazard placement over a scripted drive: SLAM, the camera and the whole perception node, no explorer.
 
 The robot follows fixed waypoints on its SLAM pose (``ScriptedDrive``); every camera frame goes to two perception
 nodes, one placed with the SLAM pose (what the mission reports) and one with the simulator's true pose. The
@@ -20,8 +20,8 @@ import numpy as np
 
 from sarbot.core.messages import Hazard
 from sarbot.core.transforms import Pose2D, pose2d_from_se3
-from sarbot.mission.scripted import ScriptedDrive
 from sarbot.perception.node import PerceptionNode, PerceptionParams
+from sarbot.runners.scripted import ScriptedDrive
 from sarbot.sim.backend import MujocoRobot
 from sarbot.slam.node import SlamNode
 from sarbot.world.scenario import Scenario

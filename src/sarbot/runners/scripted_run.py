@@ -15,7 +15,7 @@ from sarbot.core.atomic import atomic_write_text
 from sarbot.core.transforms import Pose2D, pose2d_from_se3
 from sarbot.mission.metrics import CoverageMeter
 from sarbot.mission.report import write_outputs
-from sarbot.mission.scripted import ScriptedDrive, route_for
+from sarbot.runners.scripted import ScriptedDrive, route_for
 from sarbot.sim.backend import MujocoRobot
 from sarbot.sim.config import SimConfig
 from sarbot.slam.config import SlamConfig

@@ -1,5 +1,5 @@
-"""Detector commands of the ``sarbot`` CLI: ``make-dataset``, ``train-detector`` (optional ``train`` extra) and
-``eval-detector``. Registered on the main app by :func:`register`."""
+"""Detector commands of the ``sarbot`` CLI: ``make-dataset``, ``train-detector`` (optional ``train`` extra),
+``eval-detector`` and ``detect`` (photos and videos). Registered on the main app by :func:`register`."""
 
 from __future__ import annotations
 
@@ -7,28 +7,10 @@ from pathlib import Path
 from typing import Annotated
 
 import typer
-from rich.console import Console
 from rich.markup import escape
-from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-console = Console()
-err_console = Console(stderr=True)
-
-
-def _fail(message: str) -> None:
-    err_console.print(f"[bold red]error:[/] {escape(message)}", highlight=False, soft_wrap=True)
-    raise typer.Exit(2)
-
-
-def _bar() -> Progress:
-    return Progress(
-        TextColumn("[progress.description]{task.description}"),
-        BarColumn(),
-        MofNCompleteColumn(),
-        TimeElapsedColumn(),
-        console=console,
-    )
+from sarbot.cli.common import console, fail, progress_bar
 
 
 def make_dataset_cmd(
@@ -45,14 +27,14 @@ def make_dataset_cmd(
     from sarbot.sim.dataset import DatasetSpec, make_dataset
 
     if (out / "data.yaml").exists():
-        _fail(f"{out}: already holds a dataset (data.yaml); choose another --out")
+        fail(f"{out}: already holds a dataset (data.yaml); choose another --out")
     spec = DatasetSpec(images=images, images_per_scene=per_scene, val_fraction=val_fraction)
-    with _bar() as bar:
+    with progress_bar() as bar:
         task = bar.add_task("rendering", total=images)
         try:
             counts = make_dataset(out, spec, np.random.default_rng(seed), lambda k, n: bar.update(task, completed=k))
         except RenderError as exc:
-            _fail(str(exc))
+            fail(str(exc))
     console.print(
         f"train {counts['train_images']} images ({counts['train_fire']} fire, {counts['train_smoke']} smoke boxes), "
         f"val {counts['val_images']} ({counts['val_fire']} fire, {counts['val_smoke']} smoke) -> {out / 'data.yaml'}"
@@ -79,9 +61,9 @@ def train_detector_cmd(
     from sarbot.perception.training import TrainingUnavailableError, TrainSpec, export_onnx, train
 
     if not data.is_file():
-        _fail(f"{data}: data.yaml not found")
+        fail(f"{data}: data.yaml not found")
     if imgsz % 32:
-        _fail(f"--imgsz {imgsz}: must be a multiple of 32")
+        fail(f"--imgsz {imgsz}: must be a multiple of 32")
     spec = TrainSpec(data, out, name, model, epochs, imgsz, batch, device=device, seed=seed, close_mosaic=close_mosaic)
     try:
         best = train(spec, resume=not fresh)
@@ -89,7 +71,7 @@ def train_detector_cmd(
         if export is not None:
             console.print(f"exported {export_onnx(best, export, imgsz)}")
     except TrainingUnavailableError as exc:
-        _fail(str(exc))
+        fail(str(exc))
 
 
 def eval_detector_cmd(
@@ -109,6 +91,9 @@ def eval_detector_cmd(
             "a YOLO image list for training)",
         ),
     ] = None,
+    plots: Annotated[
+        Path | None, typer.Option(help="write pr_curve.png and confusion_matrix.png into this folder")
+    ] = None,
 ) -> None:
     """mAP50, mAP50-95, precision and recall of an ONNX detector on a labelled split, plus the fire detection
     rate (visible fires >= 20 px) and the false-alarm rate on frames without fire or smoke."""
@@ -122,7 +107,7 @@ def eval_detector_cmd(
         det = YoloDetector(model, conf_threshold=0.001, threads=2, require_hazard_classes=False)
         samples = load_split(images)
     except (ModelError, FileNotFoundError, ValueError) as exc:
-        _fail(str(exc))
+        fail(str(exc))
     names = det.names
     if class_map:
         # relabel the dataset's class ids onto the model's ids by name
@@ -133,7 +118,7 @@ def eval_detector_cmd(
                 ds_id, model_name = item.split("=")
                 remap[int(ds_id)] = by_name[model_name.strip()]
             except (ValueError, KeyError):
-                _fail(f"--class-map {item!r}: expected ID=NAME with NAME one of {sorted(by_name)}")
+                fail(f"--class-map {item!r}: expected ID=NAME with NAME one of {sorted(by_name)}")
         samples = [
             Sample(s.image, np.column_stack([[remap.get(int(c), -1) for c in s.boxes[:, 0]], s.boxes[:, 1:]]))
             if len(s.boxes)
@@ -142,15 +127,20 @@ def eval_detector_cmd(
         ]
     if limit:
         samples = samples[:limit]
+    for p, what in ((json_out, "--json"), (hard_examples, "--hard-examples")):
+        if p is not None and (p.is_dir() or (p.parent.exists() and not p.parent.is_dir())):
+            fail(f"{what} {p}: not a file path")
+    if plots is not None and plots.exists() and not plots.is_dir():
+        fail(f"--plots {plots}: exists and is not a folder")
     if not samples:
-        _fail(f"{images}: no images")
+        fail(f"{images}: no images")
 
     def predict(rgb: np.ndarray) -> np.ndarray:
         r = det.raw(rgb)
         return np.array([[d.class_id, d.score, *d.box_px] for d in r], dtype=np.float64).reshape(-1, 6)
 
     fire_id = next((k for k, n in names.items() if n == "fire"), 0)
-    with _bar() as bar:
+    with progress_bar() as bar:
         task = bar.add_task(f"evaluating {det.path.name}", total=len(samples))
         res = evaluate(
             samples, predict, names, conf, fire_class=fire_id, progress=lambda k, n: bar.update(task, completed=k)
@@ -177,6 +167,22 @@ def eval_detector_cmd(
         f"fires >= 20 px detected: {rate} of {res.fire_frames}; false-alarm frames: {fa} of {res.empty_frames}; "
         f"inference {res.ms_per_image:.1f} ms/image (conf {conf})"
     )
+    for path, why in res.unreadable:
+        console.print(f"[yellow]unreadable:[/] {escape(str(path))}: {escape(why)}", highlight=False)
+    if res.unreadable:
+        console.print(f"{len(res.unreadable)} unreadable images left out of the figures")
+    if plots is not None:
+        from sarbot.viz.detector_plots import save_confusion, save_pr_curves
+
+        try:
+            plots.mkdir(parents=True, exist_ok=True)
+            save_pr_curves(plots / "pr_curve.png", res.pr_curves, f"{det.path.name} on {images.name}")
+            save_confusion(
+                plots / "confusion_matrix.png", res.confusion, [n for _, n in sorted(names.items())], f"conf {conf}"
+            )
+        except OSError as exc:
+            fail(f"--plots {plots}: cannot write: {exc}")
+        console.print(f"wrote {plots / 'pr_curve.png'} and {plots / 'confusion_matrix.png'}")
     if hard_examples is not None:
         from sarbot.core.atomic import atomic_write_text
 
@@ -214,7 +220,58 @@ def eval_detector_cmd(
         console.print(f"wrote {json_out}")
 
 
+def detect_cmd(
+    paths: Annotated[list[Path], typer.Argument(help="images, folders of images and videos, videos")],
+    model: Annotated[Path | None, typer.Option(help="ONNX model (default: the shipped one)")] = None,
+    conf: Annotated[float, typer.Option(min=0.0, max=1.0, help="confidence threshold")] = 0.25,
+    imgsz: Annotated[int | None, typer.Option(min=32, help="input size, for a model with a dynamic input")] = None,
+    out: Annotated[Path, typer.Option(help="output folder: annotated images, detections.jsonl")] = Path("runs/detect"),
+    no_save: Annotated[bool, typer.Option("--no-save", help="write detections.jsonl only")] = False,
+    video_stride: Annotated[int, typer.Option("--video-stride", min=1, help="analyse every Nth video frame")] = 1,
+) -> None:
+    """Detect fire and smoke in photos and videos: annotated images or frames and one JSON Lines file of boxes
+    (file, frame, class, confidence, box in pixels)."""
+    from sarbot.perception.yolo import ModelError, YoloDetector
+    from sarbot.runners.detect import InputError, collect_inputs, detect_files
+
+    try:
+        files = collect_inputs(paths)
+        det = YoloDetector(model, conf_threshold=conf, threads=2, imgsz=imgsz)
+    except (InputError, ModelError) as exc:
+        fail(str(exc))
+    if out.exists() and not out.is_dir():
+        fail(f"--out {out}: exists and is not a folder")
+    with progress_bar() as bar:
+        task = bar.add_task(f"detecting ({det.path.name}, {det.imgsz} px)", total=len(files))
+        try:
+            s = detect_files(
+                det,
+                files,
+                out,
+                save_images=not no_save,
+                video_stride=video_stride,
+                progress=lambda k, n, name: bar.update(task, completed=k),
+            )
+        except OSError as exc:
+            fail(f"--out {out}: cannot write: {exc}")
+    table = Table(title=f"{det.path.name} on {len(files)} file(s), confidence >= {conf}")
+    table.add_column("figure")
+    table.add_column("value", justify="right")
+    table.add_row("images / video frames analysed", f"{s.images} / {s.frames}")
+    table.add_row("with a detection", str(s.files_with_detections))
+    for name in sorted(det.names.values()):
+        table.add_row(f"{name} boxes", str(s.detections.get(name, 0)))
+    table.add_row("unreadable", str(len(s.unreadable)))
+    console.print(table)
+    for path, why in s.unreadable:
+        console.print(f"[yellow]unreadable:[/] {escape(path)}: {escape(why)}", highlight=False)
+    console.print(f"wrote {out / 'detections.jsonl'}" + ("" if no_save else f" and {len(s.written)} annotated images"))
+    if s.unreadable and not s.images and not s.frames:
+        raise typer.Exit(2)
+
+
 def register(app: typer.Typer) -> None:
     app.command("make-dataset")(make_dataset_cmd)
     app.command("train-detector")(train_detector_cmd)
     app.command("eval-detector")(eval_detector_cmd)
+    app.command("detect")(detect_cmd)

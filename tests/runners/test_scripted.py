@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from sarbot.core.transforms import Pose2D
-from sarbot.mission.scripted import ScriptedDrive, goto_twist, route_for
+from sarbot.runners.scripted import ScriptedDrive, goto_twist, route_for
 from sarbot.sim.backend import MujocoRobot
 from sarbot.world.scenario import load_scenario
 

@@ -3,7 +3,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sarbot.mission.reproduce import angle_experiment, reproduce, view_experiment
+from sarbot.runners.reproduce import angle_experiment, reproduce, view_experiment
 from sarbot.sim.backend import MujocoRobot
 from sarbot.world.scenario import load_scenario
 

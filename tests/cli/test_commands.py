@@ -81,6 +81,21 @@ def test_run_writes_outputs(tmp_path: Path) -> None:
     ):
         assert (out / name).stat().st_size > 0, name
     assert not list(out.glob(".*.tmp"))
+    # the console: a line per new hazard, no DETECTION SUMMARY blocks, the final table
+    assert "new victim at" in res.stdout and "DETECTION SUMMARY" not in res.stdout
+    assert "victims found / truth" in res.stdout and len(res.stdout.splitlines()) <= 80
+
+
+def test_paper_detections_print_the_reference_blocks(tmp_path: Path) -> None:
+    path = tmp_path / "tiny.yaml"
+    path.write_text(yaml.safe_dump(GOOD))
+    args = ("run", "--scenario", str(path), "--max-time", "200", "--seed", "4", "--out")
+    res = sarbot(*args, str(tmp_path / "r"), "--detections", "loud")
+    assert res.returncode == 2 and "--detections 'loud'" in res.stderr and "Traceback" not in res.stderr
+    assert not (tmp_path / "r").exists()
+    res = sarbot(*args, str(tmp_path / "p"), "--detections", "paper")
+    assert res.returncode == 0, res.stderr
+    assert "===== DETECTION SUMMARY =====" in res.stdout and "*** VICTIM DETECTED! ***" in res.stdout
 
 
 def test_render_and_scenarios(tmp_path: Path) -> None:
@@ -167,7 +182,7 @@ def test_make_scenario_writes_a_building_that_loads(tmp_path: Path) -> None:
     assert res.returncode == 2 and "--layout: 'castle'" in res.stderr and "Traceback" not in res.stderr
 
 
-EXAMPLE_PLUGIN = Path(__file__).resolve().parents[1] / "examples" / "plugins" / "closest_frontier.py"
+EXAMPLE_PLUGIN = Path(__file__).resolve().parents[2] / "examples" / "plugins" / "closest_frontier.py"
 
 
 def test_run_with_the_example_plugin_strategy(tmp_path: Path) -> None:
@@ -249,3 +264,27 @@ def test_navigate_with_a_plugin_planner(tmp_path: Path) -> None:
     res = sarbot(*args, "--plugin", str(planner))
     assert res.returncode == 0, res.stderr
     assert json.loads((tmp_path / "nav" / "navigate.json").read_text())["goals"][0]["status"] == "succeeded"
+
+
+def test_detect_on_photos_and_its_bad_input(tmp_path: Path) -> None:
+    import cv2
+    import numpy as np
+
+    img = np.full((120, 160, 3), 100, np.uint8)
+    img[30:90, 50:110] = (20, 120, 250)
+    cv2.imwrite(str(tmp_path / "p.jpg"), img)
+    (tmp_path / "cut.jpg").write_bytes((tmp_path / "p.jpg").read_bytes()[:400])
+    out = tmp_path / "det"
+    res = sarbot("detect", str(tmp_path / "p.jpg"), str(tmp_path / "cut.jpg"), "--out", str(out), "--conf", "0.01")
+    assert res.returncode == 0, res.stderr
+    assert "unreadable" in res.stdout and "cut.jpg" in res.stdout and (out / "p.jpg").is_file()
+    assert all(json.loads(ln)["file"].endswith("p.jpg") for ln in (out / "detections.jsonl").read_text().splitlines())
+    for args, needle in (
+        ((str(tmp_path / "none.jpg"),), "none.jpg: no such file or folder"),
+        ((str(tmp_path / "p.jpg"), "--model", str(tmp_path / "p.jpg")), "not a readable ONNX model"),
+        ((str(tmp_path / "p.jpg"), "--imgsz", "640"), "fixed 320 px input"),
+        ((str(tmp_path / "cut.jpg"), "--out", str(tmp_path / "d2")), "unreadable"),
+    ):
+        res = sarbot("detect", *args)
+        assert res.returncode == 2, (args, res.stdout, res.stderr)
+        assert needle in res.stdout + res.stderr and "Traceback" not in res.stdout + res.stderr

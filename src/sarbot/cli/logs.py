@@ -1,0 +1,105 @@
+"""Recorded-data commands: ``slam-log`` (SLAM on a Carmen log) and ``replay`` (a ROS 2 bag through SLAM and
+perception)."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from sarbot.cli.common import console, fail
+
+
+def slam_log(
+    file: Annotated[Path, typer.Argument(help="Carmen log (FLASER lines), plain or .gz")],
+    out: Annotated[Path | None, typer.Option(help="output folder (default runs/slam-<name>/)")] = None,
+    seed: Annotated[int, typer.Option(help="seed of the synthetic odometry noise")] = 1,
+) -> None:
+    """SLAM on a recorded Carmen log: trajectory (TUM), map (PGM/YAML/PNG), pose graph (g2o), metrics.json."""
+    from sarbot.runners.slam_log import run_carmen
+    from sarbot.slam.carmen import CarmenFormatError
+
+    if not file.is_file():
+        fail(f"{file}: file not found")
+    out_dir = out or Path("runs") / f"slam-{file.name.split('.')[0]}"
+    with Progress(
+        TextColumn("[progress.description]{task.description}"),
+        BarColumn(),
+        TextColumn("{task.completed}/{task.total} scans"),
+        TimeElapsedColumn(),
+        console=console,
+    ) as bar:
+        task = bar.add_task(f"SLAM {file.name}", total=None)
+        try:
+            m = run_carmen(file, out_dir, seed, on_progress=lambda k, n: bar.update(task, completed=k, total=n))
+        except CarmenFormatError as exc:
+            fail(str(exc))
+    table = Table(title=f"{m['log']}: {m['scans']} scans, {m['keyframes']} keyframes, seed {seed}")
+    for col in ("", "RPE trans (m)", "RPE rot (deg)", "ATE aligned (m)"):
+        table.add_column(col, justify="right")
+    for name in ("slam", "odometry"):
+        r = m[name]
+        table.add_row(
+            name,
+            f"{r['rpe_trans_m']['mean']:.4f} +- {r['rpe_trans_m']['std']:.4f}",
+            f"{r['rpe_rot_deg']['mean']:.3f} +- {r['rpe_rot_deg']['std']:.3f}",
+            f"{r['ate_aligned_m']['mean']:.3f} (max {r['ate_aligned_m']['max']:.3f})",
+        )
+    console.print(table)
+    console.print(
+        f"loop closures {m['loop_closures']}, malformed lines skipped {m['malformed_lines']}, "
+        f"wall time {m['wall_time_s']} s -> {out_dir / 'metrics.json'}"
+    )
+
+
+def replay(
+    bag: Annotated[Path, typer.Argument(help="a rosbag2 folder (MCAP or SQLite) with /scan and /odom")],
+    out: Annotated[Path | None, typer.Option(help="output folder (default runs/replay-<name>/)")] = None,
+    no_camera: Annotated[bool, typer.Option("--no-camera", help="skip the camera topic")] = False,
+    detections: Annotated[
+        str, typer.Option(help="hazards (the hazards at the end), paper (a DETECTION SUMMARY block per detection)")
+    ] = "hazards",
+    quiet: Annotated[bool, typer.Option("--quiet", help="no detection blocks")] = False,
+) -> None:
+    """Replay a recorded ROS 2 bag through SLAM and perception; write the map, trajectory and report."""
+    from sarbot.io.bag import BagError
+    from sarbot.mission.config import MissionConfig, speckle_params
+    from sarbot.perception.node import DetectionEvent, summary_lines
+    from sarbot.runners.replay import replay_bag
+
+    if detections not in ("hazards", "paper"):
+        fail(f"--detections {detections!r}: choose one of hazards, paper")
+    out_dir = out or Path("runs") / f"replay-{bag.name}"
+
+    def on_detection(e: DetectionEvent) -> None:
+        if detections == "paper" and not quiet:
+            console.print("\n".join(summary_lines(e)), highlight=False)
+
+    try:
+        with console.status(f"replaying {bag}"):
+            report = replay_bag(
+                bag,
+                out_dir,
+                perception=not no_camera,
+                on_detection=on_detection,
+                speckle=speckle_params(MissionConfig()),  # the scan filter of a default mission, if any
+            )
+    except BagError as exc:
+        fail(str(exc))
+    s = report["slam"]
+    console.print(
+        f"{report['scans']} scans, {report['camera_frames']} camera frames, {s['keyframes']} keyframes, "
+        f"{s['loop_closures']} loop closures, SLAM error mean/max {s['ate_mean_m']}/{s['ate_max_m']} m, "
+        f"{len(report['hazards'])} hazards, {report['wall_time_s']} s -> {out_dir / 'report.json'}"
+    )
+    if detections == "hazards" and not quiet:
+        for h in report["hazards"]:
+            console.print(f"{h['kind']:6s} at ({h['x']:6.2f}, {h['y']:6.2f}) m, {h['views']} views", highlight=False)
+
+
+def register(app: typer.Typer) -> None:
+    app.command("slam-log")(slam_log)
+    app.command("replay")(replay)

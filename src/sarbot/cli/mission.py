@@ -1,0 +1,209 @@
+"""Mission commands: ``run`` (one mission; DESIGN.md section 3), ``reproduce`` (the reference's experiments) and
+``config`` (every tunable as YAML)."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
+from rich.table import Table
+
+from sarbot.cli.common import ScenarioOpt, console, fail
+from sarbot.cli.console import DETECTION_MODES, HazardLog
+from sarbot.world.scenario import ScenarioError, load_scenario
+
+
+def run(
+    scenario: ScenarioOpt = "warehouse",
+    strategy: Annotated[
+        str, typer.Option(help="exploration: gain, tour (sarbot), largest (reference), nearest, random, scripted")
+    ] = "gain",
+    seed: Annotated[int, typer.Option(help="seed of every random draw")] = 1,
+    max_time: Annotated[float, typer.Option("--max-time", help="sim-time limit (s)")] = 900.0,
+    out: Annotated[Path | None, typer.Option(help="output folder (default runs/<timestamp>/)")] = None,
+    config: Annotated[
+        Path | None, typer.Option(help="YAML overriding any part of the defaults (sarbot config)")
+    ] = None,
+    no_camera: Annotated[bool, typer.Option("--no-camera", help="skip camera frames")] = False,
+    record: Annotated[bool, typer.Option("--record", help="also record a ROS 2 bag (MCAP) into OUT/bag")] = False,
+    live: Annotated[bool, typer.Option("--live", help="serve a live Foxglove view (ws://127.0.0.1:PORT)")] = False,
+    live_port: Annotated[int, typer.Option("--live-port", min=0, max=65535, help="port of the live view")] = 8765,
+    video: Annotated[bool, typer.Option("--video", help="also write OUT/mission.gif")] = False,
+    detections: Annotated[
+        str,
+        typer.Option(
+            help="what to print while running: hazards (a line per new or moved hazard), paper (the reference's "
+            "DETECTION SUMMARY block per detection), none"
+        ),
+    ] = "hazards",
+    quiet: Annotated[bool, typer.Option("--quiet", help="print no detection lines (--detections none)")] = False,
+    plugin: Annotated[
+        list[str] | None,
+        typer.Option("--plugin", help="a plugin (Python file or module) registering strategies etc.; repeatable"),
+    ] = None,
+) -> None:
+    """Run one mission in the simulator (explore, map, report) and write its output folder."""
+    from sarbot.core.plugins import PluginError
+    from sarbot.explore.strategies import strategy_names
+    from sarbot.io.bag import BagError
+    from sarbot.mission.config import (
+        ConfigError,
+        check_strategy_options,
+        load_config,
+        load_plugin_specs,
+        with_plugins,
+    )
+    from sarbot.mission.output import default_run_dir
+    from sarbot.perception.yolo import ModelError
+    from sarbot.sim.camera import RenderError
+
+    if detections not in DETECTION_MODES:
+        fail(f"--detections {detections!r}: choose one of {', '.join(DETECTION_MODES)}")
+    mode = "none" if quiet else detections
+    if strategy == "scripted" and (record or live or video):
+        fail("--record, --live and --video need an autonomous strategy (not scripted)")
+    if not (max_time > 0 and math.isfinite(max_time)):
+        fail("--max-time must be a positive number of seconds")
+    try:
+        scn = load_scenario(scenario)
+        specs = load_plugin_specs(plugin or [])  # first: the config may name what they register
+        cfg = with_plugins(load_config(config), specs)
+    except (ScenarioError, ConfigError) as exc:
+        fail(str(exc))
+    except PluginError as exc:
+        fail(f"--plugin: {exc}")
+    # the strategies known now: the built-in ones and those the plugins registered
+    if strategy not in [*strategy_names(), "scripted"]:
+        fail(f"--strategy {strategy!r}: choose one of {', '.join([*strategy_names(), 'scripted'])}")
+    if strategy != "scripted":
+        try:
+            check_strategy_options(cfg, strategy)
+        except ConfigError as exc:
+            fail(f"{config}: {exc}" if config else str(exc))
+    out_dir = out or default_run_dir()
+    console.print(f"[bold]sarbot run[/] scenario={scn.name} strategy={strategy} seed={seed} -> {out_dir}")
+    with Progress(
+        TextColumn("[progress.description]{task.description}"),
+        BarColumn(),
+        TextColumn("{task.fields[info]}"),
+        TimeElapsedColumn(),
+        console=console,
+        transient=False,
+    ) as progress:
+        task = progress.add_task("sim time", total=max_time, info="")
+        try:
+            if strategy == "scripted":
+                from sarbot.runners.scripted_run import run_scripted
+
+                def on_scripted(t: float, info: dict[str, Any]) -> None:
+                    progress.update(
+                        task,
+                        completed=t,
+                        info=f"t={t:6.1f} s  waypoint {info['waypoint']}/"
+                        f"{info['waypoints']}  coverage {100 * info['coverage']:5.1f} %",
+                    )
+
+                report = run_scripted(scn, seed, max_time, out_dir, cfg.sim, cfg.slam, not no_camera, on_scripted)
+            else:
+                from sarbot.mission.run import run_mission
+                from sarbot.mission.runner import Mission
+
+                hazard_log = HazardLog()
+
+                def on_tick(m: Mission) -> None:
+                    t = m.robot.time_s
+                    if int(t * 10) % 10:
+                        return
+                    cov = m.log.coverage[-1][1] if m.log.coverage else 0.0
+                    hz = m.perception.hazards() if m.perception is not None else []
+                    if mode == "hazards":
+                        for line in hazard_log.update(t, hz):
+                            progress.console.print(line, highlight=False)
+                    found = "  ".join(f"{k} {sum(h.kind == k for h in hz)}" for k in ("fire", "smoke", "victim"))
+                    progress.update(
+                        task,
+                        completed=t,
+                        info=f"t={t:6.1f} s  coverage {100 * cov:5.1f} %  hazards: {found}  "
+                        f"goals {m.nav.stats.goals_sent}  collisions {m.collisions()}",
+                    )
+
+                from sarbot.perception.node import DetectionEvent, summary_lines
+
+                def on_detection(e: DetectionEvent) -> None:
+                    if mode == "paper":
+                        progress.console.print("\n".join(summary_lines(e)), highlight=False)
+
+                from sarbot.mission.run import Recording
+
+                rec = Recording(
+                    bag=out_dir / "bag" if record else None,
+                    live_port=live_port if live else None,
+                    video=out_dir / "mission.gif" if video else None,
+                )
+                if live:
+                    progress.console.print(f"live view: open Foxglove on ws://127.0.0.1:{live_port}")
+                report = run_mission(
+                    scn, strategy, seed, max_time, out_dir, cfg, not no_camera, on_tick, on_detection, rec
+                )
+        except RenderError as exc:
+            fail(str(exc))
+        except (BagError, ModelError, OSError) as exc:
+            fail(str(exc))
+        progress.update(task, completed=max_time)
+    table = Table(title=f"mission {scn.name} ({strategy}, seed {seed})")
+    table.add_column("figure")
+    table.add_column("value", justify="right")
+    for key in ("termination", "sim_time_s", "wall_time_s", "path_length_m"):
+        table.add_row(key, str(report[key]))
+    table.add_row("coverage", f"{report['coverage']:.4f}")
+    table.add_row(
+        "time to 75 % / 90 % / 99 % (s)",
+        f"{report['time_to_75_s']} / {report['time_to_90_s']} / {report.get('time_to_99_s')}",
+    )
+    nav = report["navigation"]
+    table.add_row("goals sent / succeeded", f"{nav['goals_sent']} / {nav['goals_succeeded']}")
+    table.add_row("collisions / recoveries", f"{nav['collisions']} / {nav['recovery_events']}")
+    slam = report["slam"]
+    table.add_row("SLAM error mean / max (m)", f"{slam['ate_mean_m']} / {slam['ate_max_m']}")
+    table.add_row("loop closures", str(slam["loop_closures"]))
+    hs = report["hazard_summary"]
+    for kind in ("fire", "victim", "smoke"):
+        k = hs.get(kind)
+        if k is None or (kind == "smoke" and not k["truth"] and not k["found"]):
+            continue
+        table.add_row(f"{kind}s found / truth (mean error m)", f"{k['found']} / {k['truth']} ({k['mean_error_m']})")
+    table.add_row("false reports", str(hs["false_reports"]))
+    table.add_row("real-time factor", f"{report['sim_time_s'] / max(report['wall_time_s'], 1e-9):.1f}x")
+    console.print(table)
+    console.print(f"report: {out_dir / 'report.json'}")
+
+
+def reproduce(
+    seeds: Annotated[int, typer.Option(help="seeds per strategy")] = 3,
+    out: Annotated[Path, typer.Option(help="output folder")] = Path("runs/reproduce"),
+    max_time: Annotated[float, typer.Option("--max-time", help="sim-time limit per mission (s)")] = 600.0,
+) -> None:
+    """The reference's experiments: strategies x seeds, localization vs views, detection vs angle; table + figures."""
+    from sarbot.runners.reproduce import reproduce as run_reproduce
+
+    if seeds < 1:
+        fail("--seeds must be at least 1")
+    run_reproduce(out, seeds, max_time, on_progress=lambda m: console.print(m))
+    console.print((out / "table.md").read_text())
+    console.print(f"wrote {out / 'table.md'}, {out / 'results.json'} and figures in {out}")
+
+
+def config_cmd() -> None:
+    """Print the default mission configuration as YAML (edit a copy and pass it to run --config)."""
+    from sarbot.mission.config import defaults_yaml
+
+    typer.echo(defaults_yaml(), nl=False)
+
+
+def register(app: typer.Typer) -> None:
+    app.command("run")(run)
+    app.command("reproduce")(reproduce)
+    app.command("config")(config_cmd)

@@ -1,0 +1,97 @@
+"""The pretrained start: int8 convolutions dequantized and unfolded into conv + identity batch norm."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from sarbot.perception.pretrained import (
+    BN_EPS,
+    FusedConv,
+    PretrainedFormatError,
+    dequantize,
+    fused_convolutions,
+    unfold_into,
+)
+
+COCO_INT8 = Path(__file__).resolve().parents[3] / "shared" / "data" / "weights" / "yolov8n_coco_int8.onnx"
+
+
+@given(st.integers(0, 2**31 - 1), st.booleans())
+@settings(max_examples=30, deadline=None)
+def test_dequantize_is_onnx_dequantize_linear(seed: int, per_channel: bool) -> None:
+    rng = np.random.default_rng(seed)
+    q = rng.integers(-128, 128, size=(4, 3, 3, 3)).astype(np.int8)
+    scale = rng.uniform(1e-3, 0.1, size=4 if per_channel else ()).astype(np.float32)
+    zp = rng.integers(-5, 5, size=4 if per_channel else ()).astype(np.int8)
+    out = dequantize(q, scale, zp)
+    for o in range(4):  # the definition, one output channel at a time
+        s, z = (scale[o], zp[o]) if per_channel else (scale, zp)
+        np.testing.assert_allclose(out[o], (q[o].astype(np.float32) - np.float32(z)) * np.float32(s), rtol=1e-6)
+
+
+def test_dequantize_rejects_scales_that_do_not_fit() -> None:
+    with pytest.raises(PretrainedFormatError, match="3 scales"):
+        dequantize(np.zeros((4, 1, 1, 1), np.int8), np.ones(3, np.float32), np.zeros(3, np.int8))
+
+
+def bn_conv_1x1(x: np.ndarray, state: dict[str, np.ndarray], name: str) -> np.ndarray:
+    """What ultralytics' Conv computes for a 1x1 kernel: batch norm (eval) of the convolution."""
+    w = state[f"{name}.conv.weight"][:, :, 0, 0]
+    y = np.einsum("oc,c...->o...", w, x)
+    g, b = state[f"{name}.bn.weight"], state[f"{name}.bn.bias"]
+    m, v = state[f"{name}.bn.running_mean"], state[f"{name}.bn.running_var"]
+    return g[:, None] * (y - m[:, None]) / np.sqrt(v[:, None] + BN_EPS) + b[:, None]
+
+
+def test_unfolded_layers_compute_the_folded_convolution() -> None:
+    rng = np.random.default_rng(1)
+    w, b = rng.normal(size=(5, 3, 1, 1)).astype(np.float32), rng.normal(size=5).astype(np.float32)
+    head_w, head_b = rng.normal(size=(2, 5, 1, 1)).astype(np.float32), rng.normal(size=2).astype(np.float32)
+    state = {
+        "model.0.conv.weight": np.zeros((5, 3, 1, 1), np.float32),
+        **{f"model.0.bn.{k}": rng.normal(size=5).astype(np.float32) for k in ("weight", "bias", "running_mean")},
+        "model.0.bn.running_var": np.ones(5, np.float32) * 3,
+        "model.22.cv3.0.2.weight": np.zeros((2, 5, 1, 1), np.float32),  # a plain conv with a bias
+        "model.22.cv3.0.2.bias": np.zeros(2, np.float32),
+    }
+    convs = [
+        FusedConv("model.0.conv", w, b),
+        FusedConv("model.22.cv3.0.2", head_w, head_b),
+        FusedConv("model.22.cv3.1.2", head_w, head_b),  # not in the model: left out
+    ]
+    written, skipped = unfold_into(state, convs)
+    assert skipped == ["model.22.cv3.1.2"] and written == 1 + 1 + 3 + 2  # weight, beta, identity norm; head
+    x = rng.normal(size=(3, 7)).astype(np.float32)
+    np.testing.assert_allclose(
+        bn_conv_1x1(x, state, "model.0"), np.einsum("oc,cn->on", w[:, :, 0, 0], x) + b[:, None], rtol=1e-5, atol=1e-5
+    )
+    np.testing.assert_array_equal(state["model.22.cv3.0.2.bias"], head_b)
+
+
+def test_a_class_layer_of_another_size_is_left_alone() -> None:
+    state = {"model.22.cv3.0.2.weight": np.zeros((2, 5, 1, 1), np.float32), "model.22.cv3.0.2.bias": np.zeros(2)}
+    written, skipped = unfold_into(state, [FusedConv("model.22.cv3.0.2", np.ones((80, 5, 1, 1), np.float32), None)])
+    assert written == 0 and skipped == ["model.22.cv3.0.2"] and not state["model.22.cv3.0.2.weight"].any()
+
+
+def test_a_file_that_is_not_a_model(tmp_path: Path) -> None:
+    pytest.importorskip("onnx")
+    bad = tmp_path / "x.onnx"
+    bad.write_bytes(b"not a model")
+    with pytest.raises(PretrainedFormatError, match=r"x\.onnx"):
+        fused_convolutions(bad)
+
+
+def test_the_coco_int8_export_reads_back_as_yolov8n_layers() -> None:
+    pytest.importorskip("onnx")
+    if not COCO_INT8.is_file():
+        pytest.skip(f"{COCO_INT8} not found (../shared/data is beside the repository in CI)")
+    convs = fused_convolutions(COCO_INT8)
+    by_name = {c.name: c for c in convs}
+    assert len(convs) == 64 and by_name["model.0.conv"].weight.shape == (16, 3, 3, 3)
+    assert by_name["model.22.cv3.0.2"].weight.shape == (80, 80, 1, 1)  # the 80 COCO classes
+    assert all(np.isfinite(c.weight).all() and c.weight.std() > 0 for c in convs)
+    assert by_name["model.0.conv"].bias is not None  # batch norm folded: every conv has a bias
