@@ -30,3 +30,25 @@ def test_atomic_write_keeps_old_file_on_failure(tmp_path: Path, monkeypatch: pyt
         atomic_write_text(target, "new")
     assert target.read_text() == "old"
     assert [p.name for p in tmp_path.iterdir()] == ["r.json"]  # no temporary file left behind
+
+
+def test_json_is_strict_and_files_get_the_umask_mode(tmp_path: Path) -> None:
+    import json
+    import os
+
+    import numpy as np
+
+    from sarbot.core.atomic import atomic_write_json
+
+    f = atomic_write_json(
+        tmp_path / "r.json",
+        {"a": float("nan"), "b": [1.0, float("inf")], "c": np.float64(-np.inf), "d": (2, np.int64(3))},
+    )
+    assert json.loads(f.read_text()) == {"a": None, "b": [1.0, None], "c": None, "d": [2, 3]}
+    assert "NaN" not in f.read_text() and "Infinity" not in f.read_text()
+    old = os.umask(0o027)
+    try:
+        g = atomic_write_json(tmp_path / "g.json", {})
+    finally:
+        os.umask(old)
+    assert g.stat().st_mode & 0o777 == 0o640

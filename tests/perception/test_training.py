@@ -22,3 +22,20 @@ def test_an_architecture_yaml_trains_from_scratch() -> None:
 
 def test_close_mosaic_defaults_to_ultralytics_own() -> None:
     assert train_args(TrainSpec(Path("d.yaml"), Path("r")))["close_mosaic"] == 10
+
+
+def test_compute_adds_up_over_resumed_calls(tmp_path: Path) -> None:
+    import json
+
+    from sarbot.perception.training import cpu_seconds, record_compute
+
+    assert cpu_seconds() > 0
+    record_compute(tmp_path, 10.0, 15.5, "cpu")
+    doc = record_compute(tmp_path, 5.0, 4.5, "0")
+    assert doc == {"calls": 2, "wall_s": 15.0, "cpu_s": 20.0, "devices": ["0", "cpu"]}
+    assert json.loads((tmp_path / "compute.json").read_text()) == doc
+
+
+def test_a_pretrained_checkpoint_is_passed_on() -> None:
+    args = train_args(TrainSpec(Path("d.yaml"), Path("r"), pretrained="coco.pt"))
+    assert args["pretrained"] == "coco.pt"  # ultralytics transfers the matching tensors from this file

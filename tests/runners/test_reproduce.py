@@ -28,7 +28,26 @@ def test_reproduce_writes_table_and_figures(tmp_path: Path) -> None:
     table = (tmp_path / "table.md").read_text()
     assert "time to 75 % (s), largest" in table and "victim error, 6 views (m)" in table
     results = json.loads((tmp_path / "results.json").read_text())
-    assert set(results["missions"]) == {"gain", "tour", "largest", "nearest", "random"}
-    assert "| sarbot (tour) |" in table
-    for name in ("coverage_vs_time.png", "path_efficiency.png", "error_vs_views.png", "detection_vs_angle.png"):
+    assert set(results["missions"]) == {
+        "paper:largest", "paper:nearest", "paper:random", "sarbot_map:largest", "sarbot_map:nearest",
+        "sarbot_map:random", "cell:largest", "sarbot:gain", "sarbot:tour",
+    }  # fmt: skip
+    assert "| reference's stack here (paper mode) |" in table and "| sarbot (tour) |" in table
+    # paper mode: the first map is empty (nothing within 3.5 m of the start), so every rule stops at once
+    for strategy in ("largest", "nearest", "random"):
+        (paper,) = results["missions"][f"paper:{strategy}"]
+        assert paper["coverage"] == 0.0 and paper["termination"] == "no_frontiers", strategy
+    for name in (
+        "coverage_vs_time.png", "path_efficiency.png", "error_vs_views.png", "detection_vs_angle.png", "first_maps.png",
+    ):  # fmt: skip
         assert (tmp_path / name).stat().st_size > 5000
+
+
+def test_the_first_map_under_each_grid_semantics() -> None:
+    from sarbot.runners.reproduce import first_maps
+
+    info = first_maps(Path("/dev/null"))
+    # SLAM Toolbox's grid skips beams without a return: nothing is within 3.5 m of the start, nothing is mapped
+    assert info["ignore"] == {"free_cells": 0, "occupied_cells": 0, "frontier_clusters": 0}
+    # sarbot's clears a disc whose largest frontier is the ring around the robot: its centroid is the robot
+    assert info["clear"]["free_cells"] > 10_000 and info["clear"]["centroid_from_robot_m"] < 0.1

@@ -1,6 +1,7 @@
 import math
 
 import numpy as np
+import pytest
 
 from sarbot.core.grid import FREE, OCCUPIED, UNKNOWN
 from sarbot.core.transforms import Pose2D
@@ -101,3 +102,37 @@ def test_beam_cells_are_the_per_beam_samples() -> None:
     want = _beam_cells_by_loop(origin, angles, ranges, hit, 0.05, grid_origin)
     for g, w in zip(got, want, strict=True):
         assert g.tolist() == w
+
+
+def test_beam_lengths_follow_each_semantics_on_a_hand_made_sweep() -> None:
+    from sarbot.slam.grid_map import beam_lengths
+
+    r = np.array([1.0, np.inf, np.nan, 5.0, -np.inf, 3.5])
+    free, hit = beam_lengths(r, max_range_m=3.5, free_range_m=2.0, no_return="clear")
+    # a hit; no return clears to free_range; NaN and too-close skipped; a far return is a miss to free_range
+    assert free.tolist() == [1.0, 2.0, 0.0, 2.0, 0.0, 3.5] and hit.tolist() == [1, 0, 0, 0, 0, 1]
+    free, hit = beam_lengths(r, max_range_m=3.5, free_range_m=2.0, no_return="ignore")
+    # Karto: no return and NaN skipped; a reading past the threshold traced to it without an end point; a reading
+    # at the threshold is no end point either (isEndPointValid = range < threshold)
+    assert free.tolist() == [1.0, 0.0, 0.0, 3.5, 0.0, 3.5] and hit.tolist() == [1, 0, 0, 0, 0, 0]
+
+
+def test_the_first_map_in_an_open_room_is_a_disc_or_a_set_of_rays() -> None:
+    """Nothing in range but one wall ahead: sarbot's semantics clear a disc around the robot, SLAM Toolbox's
+    trace only the beams that hit the wall."""
+    angles = np.linspace(-np.pi, np.pi, 360, endpoint=False)
+    ranges = np.where(np.abs(angles) < 0.3, 2.0 / np.cos(angles), np.inf)  # a wall 2 m ahead, nothing elsewhere
+    known = {}
+    for mode in ("clear", "ignore"):
+        m = LogOddsMap(0.05)
+        m.integrate(Pose2D(0.0, 0.0, 0.0), angles, ranges, 3.5, 3.5, mode)
+        known[mode] = m.to_grid()
+    clear, ignore = known["clear"], known["ignore"]
+    i, j = clear.world_to_cell(-2.0, 0.0)
+    assert clear.data[j, i] == FREE  # 2 m behind the robot: cleared by beams with no return
+    i, j = ignore.world_to_cell(-2.0, 0.0)
+    assert ignore.data[j, i] == UNKNOWN  # never traced
+    assert (clear.data == 0).sum() > 8 * (ignore.data == 0).sum()  # a disc of 3.5 m against a fan of rays
+    assert (clear.data == 100).sum() == (ignore.data == 100).sum() > 0  # the wall is the same
+    with pytest.raises(ValueError, match="no_return"):
+        LogOddsMap(0.05).integrate(Pose2D(0.0, 0.0, 0.0), angles, ranges, 3.5, 3.5, "sometimes")

@@ -7,9 +7,14 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
 import numpy as np
+import typer
+from rich.table import Table
 
+from sarbot.cli.common import INTERRUPTED_EXIT, err_console
 from sarbot.core.messages import Hazard
 
 DETECTION_MODES = ("hazards", "paper", "none")
@@ -70,3 +75,51 @@ class HazardLog:
                 )
                 p.x_m, p.y_m = h.x_m, h.y_m
         return lines
+
+
+def mission_table(report: dict[str, Any], title: str) -> Table:
+    """The final table of a mission's figures."""
+    table = Table(title=title)
+    table.add_column("figure")
+    table.add_column("value", justify="right")
+    for key in ("termination", "sim_time_s", "wall_time_s", "path_length_m"):
+        table.add_row(key, str(report[key]))
+    table.add_row("coverage", f"{report['coverage']:.4f}")
+    table.add_row(
+        "time to 75 % / 90 % / 99 % (s)",
+        f"{report['time_to_75_s']} / {report['time_to_90_s']} / {report.get('time_to_99_s')}",
+    )
+    nav = report["navigation"]
+    table.add_row("goals sent / succeeded", f"{nav['goals_sent']} / {nav['goals_succeeded']}")
+    table.add_row("collisions / recoveries", f"{nav['collisions']} / {nav['recovery_events']}")
+    slam = report["slam"]
+    table.add_row("SLAM error mean / max (m)", f"{slam['ate_mean_m']} / {slam['ate_max_m']}")
+    table.add_row("loop closures", str(slam["loop_closures"]))
+    hs = report["hazard_summary"]
+    for kind in ("fire", "victim", "smoke"):
+        k = hs.get(kind)
+        if k is None or (kind == "smoke" and not k["truth"] and not k["found"]):
+            continue
+        table.add_row(f"{kind}s found / truth (mean error m)", f"{k['found']} / {k['truth']} ({k['mean_error_m']})")
+    table.add_row("false reports", str(hs["false_reports"]))
+    table.add_row("real-time factor", f"{report['sim_time_s'] / max(report['wall_time_s'], 1e-9):.1f}x")
+    return table
+
+
+def end_of_mission(report: dict[str, Any], out_dir: Path) -> None:
+    """Exit codes after the report is written: 130 for an interrupted mission (its report is partial), 1 for a
+    mission ended by an error (naming the plugin whose code raised it), 0 otherwise."""
+    if report["termination"] == "interrupted":
+        err_console.print(
+            f"interrupted at {report['sim_time_s']} s of sim time: the report is partial", highlight=False
+        )
+        raise typer.Exit(INTERRUPTED_EXIT)
+    if report["termination"] == "error":
+        e = report.get("error") or {}
+        who = f"plugin {e['plugin']}" if e.get("plugin") else "sarbot"
+        err_console.print(
+            f"[bold red]error:[/] the mission ended on an error in {who}: {e.get('type')}: {e.get('message')} "
+            f"(traceback in {out_dir / 'error.txt'}; the report is partial)",
+            highlight=False,
+        )
+        raise typer.Exit(1)

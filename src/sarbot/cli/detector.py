@@ -10,7 +10,7 @@ import typer
 from rich.markup import escape
 from rich.table import Table
 
-from sarbot.cli.common import console, fail, progress_bar
+from sarbot.cli.common import console, fail, output_file, output_folder, progress_bar
 
 
 def make_dataset_cmd(
@@ -18,7 +18,7 @@ def make_dataset_cmd(
     images: Annotated[int, typer.Option(min=1, help="number of images")] = 2000,
     per_scene: Annotated[int, typer.Option("--per-scene", min=1, help="images per scene")] = 50,
     val_fraction: Annotated[float, typer.Option(min=0.0, max=0.9, help="share of scenes held back")] = 0.2,
-    seed: Annotated[int, typer.Option(help="seed of scenes, poses, lighting and noise")] = 2026,
+    seed: Annotated[int, typer.Option(min=0, max=2**63 - 1, help="seed of scenes, poses, lighting and noise")] = 2026,
 ) -> None:
     """Render labelled fire/smoke images from the simulator in YOLO format (boxes from the segmentation)."""
     import numpy as np
@@ -28,6 +28,7 @@ def make_dataset_cmd(
 
     if (out / "data.yaml").exists():
         fail(f"{out}: already holds a dataset (data.yaml); choose another --out")
+    output_folder(out)
     spec = DatasetSpec(images=images, images_per_scene=per_scene, val_fraction=val_fraction)
     with progress_bar() as bar:
         task = bar.add_task("rendering", total=images)
@@ -42,7 +43,10 @@ def make_dataset_cmd(
 
 
 def train_detector_cmd(
-    data: Annotated[Path, typer.Option(help="YOLO data.yaml (ours from make-dataset, D-Fire, your own)")],
+    data: Annotated[
+        list[Path],
+        typer.Option(help="YOLO data.yaml (make-dataset's, your own); repeat it to train on several sets merged"),
+    ],
     out: Annotated[Path, typer.Option(help="training runs folder (weights, logs)")] = Path("runs/detector"),
     name: Annotated[str, typer.Option(help="run name: re-running the same name resumes it")] = "fire",
     epochs: Annotated[int, typer.Option(min=1)] = 100,
@@ -52,19 +56,54 @@ def train_detector_cmd(
         "yolov8n.yaml"
     ),
     device: Annotated[str, typer.Option(help="cpu, or a CUDA device index")] = "cpu",
-    seed: Annotated[int, typer.Option()] = 0,
+    seed: Annotated[int, typer.Option(min=0, max=2**63 - 1)] = 0,
     export: Annotated[Path | None, typer.Option(help="also export the best weights to this ONNX file")] = None,
     fresh: Annotated[bool, typer.Option("--fresh", help="start over instead of resuming")] = False,
     close_mosaic: Annotated[int, typer.Option("--close-mosaic", min=0, help="last N epochs without mosaic")] = 10,
+    pretrained: Annotated[
+        Path | None,
+        typer.Option(help="initial weights: an ultralytics .pt, or a YOLOv8 ONNX export (int8 or float) to rebuild"),
+    ] = None,
 ) -> None:
-    """Train YOLOv8 with the reference's augmentations and optimiser (needs the optional 'train' extra)."""
+    """Train YOLOv8 with the reference's augmentations and optimiser (needs the optional 'train' extra). Several
+    --data sets are checked and merged into OUT/NAME/dataset first; re-running the same name resumes."""
+    from sarbot.perception.datasets import DatasetError, merge_datasets
+    from sarbot.perception.pretrained import PretrainedFormatError, save_checkpoint
     from sarbot.perception.training import TrainingUnavailableError, TrainSpec, export_onnx, train
 
-    if not data.is_file():
-        fail(f"{data}: data.yaml not found")
+    for d in data:
+        if not d.is_file():
+            fail(f"{d}: data.yaml not found")
     if imgsz % 32:
         fail(f"--imgsz {imgsz}: must be a multiple of 32")
-    spec = TrainSpec(data, out, name, model, epochs, imgsz, batch, device=device, seed=seed, close_mosaic=close_mosaic)
+    if pretrained is not None and not pretrained.is_file():
+        fail(f"--pretrained {pretrained}: file not found")
+    output_folder(out)
+    run_dir = out / name
+    data_yaml = data[0]
+    try:
+        if len(data) > 1:
+            merged = run_dir / "dataset"
+            if not (merged / "data.yaml").is_file() or fresh:
+                with progress_bar() as bar:
+                    task = bar.add_task("merging data sets", total=None)
+                    counts = merge_datasets(data, merged, progress=lambda k, n: bar.update(task, completed=k, total=n))
+                console.print(", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
+            data_yaml = merged / "data.yaml"
+        start = str(pretrained) if pretrained is not None else None
+        if pretrained is not None and pretrained.suffix.lower() == ".onnx":
+            start = str(run_dir / "pretrained.pt")
+            if not Path(start).is_file() or fresh:
+                info = save_checkpoint(pretrained, start)
+                console.print(f"rebuilt {info['convolutions']} convolutions of {pretrained.name} -> {start}")
+    except (DatasetError, PretrainedFormatError) as exc:
+        fail(str(exc))
+    except TrainingUnavailableError as exc:
+        fail(str(exc))
+    spec = TrainSpec(
+        data_yaml, out, name, model, epochs, imgsz, batch, device=device, seed=seed, close_mosaic=close_mosaic,
+        pretrained=start,
+    )  # fmt: skip
     try:
         best = train(spec, resume=not fresh)
         console.print(f"best weights: {best}")
@@ -128,10 +167,10 @@ def eval_detector_cmd(
     if limit:
         samples = samples[:limit]
     for p, what in ((json_out, "--json"), (hard_examples, "--hard-examples")):
-        if p is not None and (p.is_dir() or (p.parent.exists() and not p.parent.is_dir())):
-            fail(f"{what} {p}: not a file path")
-    if plots is not None and plots.exists() and not plots.is_dir():
-        fail(f"--plots {plots}: exists and is not a folder")
+        if p is not None:
+            output_file(p, what)
+    if plots is not None:
+        output_folder(plots, "--plots")
     if not samples:
         fail(f"{images}: no images")
 
@@ -239,8 +278,7 @@ def detect_cmd(
         det = YoloDetector(model, conf_threshold=conf, threads=2, imgsz=imgsz)
     except (InputError, ModelError) as exc:
         fail(str(exc))
-    if out.exists() and not out.is_dir():
-        fail(f"--out {out}: exists and is not a folder")
+    output_folder(out)
     with progress_bar() as bar:
         task = bar.add_task(f"detecting ({det.path.name}, {det.imgsz} px)", total=len(files))
         try:

@@ -10,13 +10,13 @@ import typer
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 from rich.table import Table
 
-from sarbot.cli.common import console, fail
+from sarbot.cli.common import console, fail, output_folder
 
 
 def slam_log(
     file: Annotated[Path, typer.Argument(help="Carmen log (FLASER lines), plain or .gz")],
     out: Annotated[Path | None, typer.Option(help="output folder (default runs/slam-<name>/)")] = None,
-    seed: Annotated[int, typer.Option(help="seed of the synthetic odometry noise")] = 1,
+    seed: Annotated[int, typer.Option(min=0, max=2**63 - 1, help="seed of the synthetic odometry noise")] = 1,
 ) -> None:
     """SLAM on a recorded Carmen log: trajectory (TUM), map (PGM/YAML/PNG), pose graph (g2o), metrics.json."""
     from sarbot.runners.slam_log import run_carmen
@@ -24,7 +24,7 @@ def slam_log(
 
     if not file.is_file():
         fail(f"{file}: file not found")
-    out_dir = out or Path("runs") / f"slam-{file.name.split('.')[0]}"
+    out_dir = output_folder(out or Path("runs") / f"slam-{file.name.split('.')[0]}")
     with Progress(
         TextColumn("[progress.description]{task.description}"),
         BarColumn(),
@@ -72,7 +72,9 @@ def replay(
 
     if detections not in ("hazards", "paper"):
         fail(f"--detections {detections!r}: choose one of hazards, paper")
-    out_dir = out or Path("runs") / f"replay-{bag.name}"
+    if not bag.exists():
+        fail(f"{bag}: no such bag folder or file")
+    out_dir = output_folder(out or Path("runs") / f"replay-{bag.name}")
 
     def on_detection(e: DetectionEvent) -> None:
         if detections == "paper" and not quiet:

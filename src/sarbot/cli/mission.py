@@ -9,10 +9,17 @@ from typing import Annotated, Any
 
 import typer
 from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-from rich.table import Table
 
-from sarbot.cli.common import ScenarioOpt, console, fail
-from sarbot.cli.console import DETECTION_MODES, HazardLog
+from sarbot.cli.common import (
+    INTERRUPTED_EXIT,
+    ScenarioOpt,
+    console,
+    err_console,
+    fail,
+    graceful_interrupts,
+    output_folder,
+)
+from sarbot.cli.console import DETECTION_MODES, HazardLog, end_of_mission, mission_table
 from sarbot.world.scenario import ScenarioError, load_scenario
 
 
@@ -21,7 +28,7 @@ def run(
     strategy: Annotated[
         str, typer.Option(help="exploration: gain, tour (sarbot), largest (reference), nearest, random, scripted")
     ] = "gain",
-    seed: Annotated[int, typer.Option(help="seed of every random draw")] = 1,
+    seed: Annotated[int, typer.Option(min=0, max=2**63 - 1, help="seed of every random draw")] = 1,
     max_time: Annotated[float, typer.Option("--max-time", help="sim-time limit (s)")] = 900.0,
     out: Annotated[Path | None, typer.Option(help="output folder (default runs/<timestamp>/)")] = None,
     config: Annotated[
@@ -83,16 +90,19 @@ def run(
             check_strategy_options(cfg, strategy)
         except ConfigError as exc:
             fail(f"{config}: {exc}" if config else str(exc))
-    out_dir = out or default_run_dir()
+    out_dir = output_folder(out or default_run_dir())
     console.print(f"[bold]sarbot run[/] scenario={scn.name} strategy={strategy} seed={seed} -> {out_dir}")
-    with Progress(
-        TextColumn("[progress.description]{task.description}"),
-        BarColumn(),
-        TextColumn("{task.fields[info]}"),
-        TimeElapsedColumn(),
-        console=console,
-        transient=False,
-    ) as progress:
+    with (
+        graceful_interrupts(),
+        Progress(
+            TextColumn("[progress.description]{task.description}"),
+            BarColumn(),
+            TextColumn("{task.fields[info]}"),
+            TimeElapsedColumn(),
+            console=console,
+            transient=False,
+        ) as progress,
+    ):
         task = progress.add_task("sim time", total=max_time, info="")
         try:
             if strategy == "scripted":
@@ -152,46 +162,37 @@ def run(
             fail(str(exc))
         except (BagError, ModelError, OSError) as exc:
             fail(str(exc))
+        except KeyboardInterrupt:  # before the mission's loop ran, or after it: nothing to report
+            err_console.print(f"interrupted: no report written ({out_dir})", highlight=False)
+            raise typer.Exit(INTERRUPTED_EXIT) from None
         progress.update(task, completed=max_time)
-    table = Table(title=f"mission {scn.name} ({strategy}, seed {seed})")
-    table.add_column("figure")
-    table.add_column("value", justify="right")
-    for key in ("termination", "sim_time_s", "wall_time_s", "path_length_m"):
-        table.add_row(key, str(report[key]))
-    table.add_row("coverage", f"{report['coverage']:.4f}")
-    table.add_row(
-        "time to 75 % / 90 % / 99 % (s)",
-        f"{report['time_to_75_s']} / {report['time_to_90_s']} / {report.get('time_to_99_s')}",
-    )
-    nav = report["navigation"]
-    table.add_row("goals sent / succeeded", f"{nav['goals_sent']} / {nav['goals_succeeded']}")
-    table.add_row("collisions / recoveries", f"{nav['collisions']} / {nav['recovery_events']}")
-    slam = report["slam"]
-    table.add_row("SLAM error mean / max (m)", f"{slam['ate_mean_m']} / {slam['ate_max_m']}")
-    table.add_row("loop closures", str(slam["loop_closures"]))
-    hs = report["hazard_summary"]
-    for kind in ("fire", "victim", "smoke"):
-        k = hs.get(kind)
-        if k is None or (kind == "smoke" and not k["truth"] and not k["found"]):
-            continue
-        table.add_row(f"{kind}s found / truth (mean error m)", f"{k['found']} / {k['truth']} ({k['mean_error_m']})")
-    table.add_row("false reports", str(hs["false_reports"]))
-    table.add_row("real-time factor", f"{report['sim_time_s'] / max(report['wall_time_s'], 1e-9):.1f}x")
-    console.print(table)
+    console.print(mission_table(report, f"mission {scn.name} ({strategy}, seed {seed})"))
     console.print(f"report: {out_dir / 'report.json'}")
+    end_of_mission(report, out_dir)
 
 
 def reproduce(
     seeds: Annotated[int, typer.Option(help="seeds per strategy")] = 3,
     out: Annotated[Path, typer.Option(help="output folder")] = Path("runs/reproduce"),
     max_time: Annotated[float, typer.Option("--max-time", help="sim-time limit per mission (s)")] = 600.0,
+    jobs: Annotated[int, typer.Option(min=1, help="missions run at once (worker processes)")] = 1,
+    keep_missions: Annotated[
+        bool, typer.Option("--keep-missions/--no-keep-missions", help="keep each mission's run folder in OUT/missions")
+    ] = True,
 ) -> None:
-    """The reference's experiments: strategies x seeds, localization vs views, detection vs angle; table + figures."""
+    """The reference's experiments: strategies x seeds, localization vs views, detection vs angle; table + figures.
+    The reference's stack runs as its paper describes it (paper mode) beside sarbot's (docs/reproduce.md)."""
     from sarbot.runners.reproduce import reproduce as run_reproduce
 
     if seeds < 1:
         fail("--seeds must be at least 1")
-    run_reproduce(out, seeds, max_time, on_progress=lambda m: console.print(m))
+    if not (max_time > 0 and math.isfinite(max_time)):
+        fail("--max-time must be a positive number of seconds")
+    output_folder(out)
+    try:
+        run_reproduce(out, seeds, max_time, lambda m: console.print(m), jobs=jobs, keep_missions=keep_missions)
+    except OSError as exc:
+        fail(f"--out {out}: cannot write: {exc}")
     console.print((out / "table.md").read_text())
     console.print(f"wrote {out / 'table.md'}, {out / 'results.json'} and figures in {out}")
 

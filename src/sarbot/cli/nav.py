@@ -8,7 +8,7 @@ from typing import Annotated
 import typer
 from rich.table import Table
 
-from sarbot.cli.common import ScenarioOpt, console, fail
+from sarbot.cli.common import ScenarioOpt, console, fail, output_folder
 from sarbot.world.scenario import ScenarioError, load_scenario
 
 
@@ -19,7 +19,7 @@ def navigate(
     ] = None,
     scenario: ScenarioOpt = "warehouse",
     planner: Annotated[str, typer.Option(help="global planner: dijkstra, astar or a plugin's")] = "dijkstra",
-    seed: Annotated[int, typer.Option(help="seed of the sensor noise")] = 1,
+    seed: Annotated[int, typer.Option(min=0, max=2**63 - 1, help="seed of the sensor noise")] = 1,
     out: Annotated[Path, typer.Option(help="output folder")] = Path("runs/navigate"),
     plugin: Annotated[
         list[str] | None, typer.Option("--plugin", help="a plugin registering planners etc. (file or module)")
@@ -69,7 +69,7 @@ def navigate(
         f"sim {robot.time_s:.1f} s, wall {run.wall_s:.1f} s, collisions {gt.collisions}, "
         f"recoveries {st.recovery_events}, plans {st.plans}"
     )
-    out.mkdir(parents=True, exist_ok=True)
+    output_folder(out)
     img = grid_image(grid, 2)
     for p in run.planned:
         draw_path(img, grid, 2, p, (120, 120, 255), 1)

@@ -9,7 +9,7 @@ from typing import Annotated
 
 import typer
 
-from sarbot.cli.common import ScenarioOpt, console, fail
+from sarbot.cli.common import ScenarioOpt, console, fail, output_file, output_folder
 from sarbot.world.scenario import ScenarioError, builtin_names, load_scenario
 
 
@@ -25,7 +25,7 @@ def scenarios() -> None:
 
 def make_scenario(
     out: Annotated[Path, typer.Option(help="scenario YAML to write")],
-    seed: Annotated[int, typer.Option(help="seed of the random building")] = 1,
+    seed: Annotated[int, typer.Option(min=0, max=2**63 - 1, help="seed of the random building")] = 1,
     layout: Annotated[str, typer.Option(help="offices (rooms off a corridor), hall (racks), or random")] = "random",
 ) -> None:
     """Write a random building (offices or a hall with racks; clutter, fires, smoke, victims) as a scenario YAML
@@ -38,6 +38,7 @@ def make_scenario(
 
     if layout not in (*LAYOUTS, "random"):
         fail(f"--layout: '{layout}' is not one of {', '.join(LAYOUTS)}, random")
+    output_file(out, "--out")
     scn = random_building(np.random.default_rng(seed), out.stem, None if layout == "random" else layout)
     try:
         atomic_write_text(out, scenario_yaml(scn, f"sarbot make-scenario --seed {seed} --layout {layout}"))
@@ -82,6 +83,7 @@ def render(
     vis = np.zeros(d.shape, dtype=np.uint8)
     if finite.any():
         vis[finite] = (255 * (1 - np.clip(d[finite] / 8.0, 0, 1))).astype(np.uint8)
+    output_folder(out)
     save_png(out / "topdown.png", top)
     save_png(out / "camera.png", rgb.rgb)
     save_png(out / "depth.png", np.repeat(vis[..., None], 3, axis=2))

@@ -88,5 +88,30 @@ def _import(spec: str) -> None:
             raise
     except PluginError:
         raise
+    except SystemExit as exc:  # a plugin may not end sarbot, silently or with a code of its own
+        raise PluginError(f"plugin {spec}: called sys.exit({exc.code!r}) while loading") from None
     except Exception as exc:
         raise PluginError(f"plugin {spec}: {type(exc).__name__}: {exc}") from None
+
+
+def plugin_in_traceback(exc: BaseException) -> str | None:
+    """The loaded plugin (as it was named when loaded) whose code raised ``exc``: the innermost frame of the
+    traceback that lies in a plugin's file or module; None when no plugin's code is on it."""
+    import traceback
+
+    files: dict[str, str] = {}
+    for spec in _loaded:
+        if is_path(spec):
+            files[str(Path(spec).expanduser().resolve())] = spec
+            continue
+        mod = sys.modules.get(spec.split(":")[-1]) or sys.modules.get(spec)
+        path = getattr(mod, "__file__", None)
+        if path:
+            base = Path(path).resolve()
+            files[str(base.parent if base.name == "__init__.py" else base)] = spec
+    for frame in reversed(traceback.extract_tb(exc.__traceback__)):
+        f = Path(frame.filename).resolve()
+        for known, spec in files.items():
+            if str(f) == known or str(f).startswith(known + "/"):
+                return spec
+    return None

@@ -183,17 +183,27 @@ def make_strategy(name: str, options: Mapping[str, float | bool] | None = None) 
 
 @register_strategy("largest")
 class LargestFrontier(StrategyBase):
-    """The reference: centroid of the largest cluster after the safety filter (d_safe = 10 cells)."""
+    """The reference (Algorithm 2): the centroid of the largest cluster after the safety filter (d_safe = 10
+    cells), clusters taken largest first.
+
+    Two settings make the variants the reproduction compares (docs/reproduce.md):
+    - ``min_goal_distance_m`` (1.0; 0 is the reference's rule): skip a centroid the robot already stands on. On a
+      map whose beams without a return clear a disc, the first frontier is a ring centred on the robot, whose
+      centroid is the robot's own position: the goal would be reached at once, forever.
+    - ``goal_at_cell`` (false: the reference's centroid): the cluster's cell nearest its centroid instead, which
+      lies on the frontier whatever the cluster's shape (a ring's, an L's centroid lies off it)."""
 
     d_safe_cells = 10
-    min_goal_distance_m = 1.0  # deviation: skip a centroid the robot already stands on (see the docstring)
+    min_goal_distance_m = 1.0
+    goal_at_cell = False
 
     def choose(self, ctx: Context) -> Goal | None:
-        """The reference's goal, with one guard it needs here: with nothing in LiDAR range the first map is a
-        disc whose frontier is a ring centred on the robot, so the largest cluster's centroid is the robot's own
-        position and the goal would be reached at once, forever. Such centroids are skipped."""
         for c in find_frontiers(ctx.grid, self.d_safe_cells):
-            xy = to_world(ctx.grid, *c.centroid_ij)
+            ci, cj = c.centroid_ij
+            if self.goal_at_cell:
+                k = int(np.argmin((c.cells_ij[:, 0] - ci) ** 2 + (c.cells_ij[:, 1] - cj) ** 2))
+                ci, cj = float(c.cells_ij[k, 0]), float(c.cells_ij[k, 1])
+            xy = to_world(ctx.grid, ci, cj)
             if math.hypot(xy[0] - ctx.pose.x, xy[1] - ctx.pose.y) < self.min_goal_distance_m:
                 continue
             if not ctx.blacklisted(xy):

@@ -66,13 +66,19 @@ class BagWriter:
         self._writer.write(self._conns[topic], stamp_ns(t_s), cdr)
         self.counts[topic] += 1
 
-    def close(self) -> None:
+    def close(self, complete: bool = True) -> Path:
+        """Finish the bag and return where it lies: ``path``, or ``<path>.partial`` when the recording did not
+        complete (the mission that wrote it crashed), so that a crashed recording is never taken for a whole one."""
+        dest = self.path if complete else self.path.with_name(self.path.name + ".partial")
         if self._closed:
-            return
+            return dest
         self._closed = True
         self._writer.close()
-        self._partial.replace(self.path)
+        if dest.exists():
+            shutil.rmtree(dest)
+        self._partial.replace(dest)
         self._tmpdir.rmdir()
+        return dest
 
     def __enter__(self) -> BagWriter:
         return self

@@ -32,5 +32,5 @@ class LiveServer:
         cdr = TYPESTORE.serialize_cdr(msg, self._types[topic])
         self._channels[topic].log(bytes(cdr), log_time=stamp_ns(t_s))
 
-    def close(self) -> None:
+    def close(self, complete: bool = True) -> None:
         self.server.stop()

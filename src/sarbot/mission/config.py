@@ -14,6 +14,7 @@ from typing import Annotated, Any, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, ValidationInfo, field_validator
 
+from sarbot.core.documents import DocumentError, format_errors, read_yaml, validate_strict
 from sarbot.core.plugins import PluginError, is_path, load_plugins
 from sarbot.explore.explorer import ExplorerParams
 from sarbot.nav.dwa import DwaParams
@@ -27,7 +28,7 @@ Pos = Annotated[float, Field(gt=0)]
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class DwaConfig(_Model):
@@ -206,15 +207,16 @@ class ConfigError(ValueError):
 
 
 def load_config(path: str | os.PathLike[str] | None) -> MissionConfig:
+    """The mission configuration: the defaults, overridden by the YAML file at ``path`` (strictly validated:
+    core.documents). Errors name the file and the field."""
     if path is None:
         return MissionConfig()
     p = Path(path)
     try:
-        data = yaml.safe_load(p.read_text()) or {}
-    except OSError as exc:
-        raise ConfigError(f"{p}: cannot read: {exc}") from None
-    except yaml.YAMLError as exc:
-        raise ConfigError(f"{p}: not valid YAML: {exc}".replace("\n", " ")) from None
+        data = read_yaml(p)
+    except DocumentError as exc:
+        raise ConfigError(str(exc)) from None
+    data = {} if data is None else data
     if not isinstance(data, dict):
         raise ConfigError(f"{p}: a configuration must be a YAML mapping")
     if set(data) == {"mission"} and isinstance(data["mission"], dict):
@@ -229,13 +231,11 @@ def load_config(path: str | os.PathLike[str] | None) -> MissionConfig:
     except PluginError as exc:
         raise ConfigError(f"{p}: plugins: {exc}") from None
     try:
-        return MissionConfig.model_validate(data)
+        return validate_strict(MissionConfig, data)
     except ValidationError as exc:
-        msgs = []
-        for e in exc.errors():
-            loc = ".".join(str(x) for x in e["loc"])
-            msgs.append(f"{p}: {loc}: {'unknown key' if e['type'] == 'extra_forbidden' else e['msg']}")
-        raise ConfigError("; ".join(msgs)) from None
+        raise ConfigError("; ".join(format_errors(str(p), exc))) from None
+    except DocumentError as exc:
+        raise ConfigError(f"{p}: {exc}") from None
 
 
 def _absolute(spec: str, base: Path) -> str:

@@ -24,7 +24,7 @@ if TYPE_CHECKING:
 class Sink(Protocol):
     def emit(self, topic: str, t_s: float, msg: Any) -> None: ...
 
-    def close(self) -> None: ...
+    def close(self, complete: bool = True) -> None: ...
 
 
 class BagSink:
@@ -38,8 +38,8 @@ class BagSink:
     def emit(self, topic: str, t_s: float, msg: Any) -> None:
         self.writer.write(topic, t_s, msg)
 
-    def close(self) -> None:
-        self.writer.close()
+    def close(self, complete: bool = True) -> None:
+        self.where = self.writer.close(complete)
 
 
 class MissionTap:
@@ -120,6 +120,6 @@ class MissionTap:
         self._next_map = 0.0
         self(mission)
 
-    def close(self) -> None:
+    def close(self, complete: bool = True) -> None:
         for s in self.sinks:
-            s.close()
+            s.close(complete)

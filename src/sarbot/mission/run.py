@@ -37,7 +37,7 @@ class _Tap(Protocol):
 
     def finish(self, mission: Mission, /) -> None: ...
 
-    def close(self) -> None: ...
+    def close(self, complete: bool = True, /) -> None: ...
 
 
 class _VideoTap:
@@ -55,7 +55,7 @@ class _VideoTap:
         if snap.grid is not None:
             self.sink.frames.append(self.sink.frame(snap))  # the final map
 
-    def close(self) -> None:
+    def close(self, complete: bool = True, /) -> None:
         self.sink.close()
 
 
@@ -110,13 +110,15 @@ def run_mission(
         for h in hooks:
             h(m)
 
+    complete = False
     try:
         log = mission.run(max_time_s, tick)
         for t in taps:
             t.finish(mission)  # the final state: the last scan, the final map and hazards
+        complete = log.termination != "error"
     finally:
         for t in taps:
-            t.close()
+            t.close(complete)  # a crashed mission's bag is kept as <bag>.partial
     robot, nav = mission.robot, mission.nav
     if camera:
         save_png(out_dir / "camera_end.png", robot.capture()[0].rgb)
@@ -145,7 +147,19 @@ def run_mission(
         + [("smoke", sm.center[0], sm.center[1]) for sm in scenario.smoke]
     )
     errors, summary, false_reports = match_hazards([(h.kind, h.x_m, h.y_m) for h in hazards], truth)
+    recording_info = {}
+    if recording is not None and recording.bag is not None:
+        bag = recording.bag if complete else recording.bag.with_name(recording.bag.name + ".partial")
+        recording_info = {"recording": {"bag": bag.name, "complete": complete}}
+    error_info: dict[str, Any] = {}
+    if log.error is not None:
+        from sarbot.core.atomic import atomic_write_text
+
+        atomic_write_text(out_dir / "error.txt", log.error["traceback"])
+        error_info = {"error": {k: v for k, v in log.error.items() if k != "traceback"} | {"details": "error.txt"}}
     extra = {
+        **recording_info,
+        **error_info,
         "hazards": [
             {
                 "kind": h.kind,

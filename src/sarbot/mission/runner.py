@@ -61,6 +61,23 @@ class MissionLog:
     )
     termination: str = "time_limit"
     wall_s: float = 0.0
+    # termination "error": what raised (type, message, the plugin whose code raised it, the traceback)
+    error: dict[str, Any] | None = None
+
+
+def describe_error(exc: BaseException) -> dict[str, Any]:
+    """What ended a mission: the exception's type and message, the plugin whose code raised it (None: sarbot's
+    own code), and the traceback as text (written to the run folder as ``error.txt``)."""
+    import traceback
+
+    from sarbot.core.plugins import plugin_in_traceback
+
+    return {
+        "type": type(exc).__name__,
+        "message": str(exc),
+        "plugin": plugin_in_traceback(exc),
+        "traceback": "".join(traceback.format_exception(exc)),
+    }
 
 
 class Mission:
@@ -304,6 +321,9 @@ class Mission:
                     on_tick(self)
         except KeyboardInterrupt:
             self.log.termination = "interrupted"
+        except Exception as exc:  # a failing plugin (or a bug) ends the mission; the report says what happened
+            self.log.termination = "error"
+            self.log.error = describe_error(exc)
         finally:
             if self.perception is not None:
                 self._integrate_pending()

@@ -96,8 +96,48 @@ def last_weights(spec: TrainSpec) -> Path:
     return spec.out / spec.name / "weights" / "last.pt"
 
 
+def cpu_seconds() -> float:
+    """CPU time of this process and its finished children (the data loader's workers), in seconds."""
+    import resource
+
+    own, kids = resource.getrusage(resource.RUSAGE_SELF), resource.getrusage(resource.RUSAGE_CHILDREN)
+    return own.ru_utime + own.ru_stime + kids.ru_utime + kids.ru_stime
+
+
+def record_compute(run_dir: Path, wall_s: float, cpu_s: float, device: str) -> dict[str, Any]:
+    """Add one training call's wall and CPU seconds to ``run_dir/compute.json`` (summed over resumed calls)."""
+    import contextlib
+    import json
+
+    from sarbot.core.atomic import atomic_write_json
+
+    path = run_dir / "compute.json"
+    doc: dict[str, Any] = {"calls": 0, "wall_s": 0.0, "cpu_s": 0.0, "devices": []}
+    if path.is_file():
+        with contextlib.suppress(ValueError):  # a damaged record starts over rather than stopping the training
+            doc |= json.loads(path.read_text())
+    doc["calls"] += 1
+    doc["wall_s"] = round(doc["wall_s"] + wall_s, 1)
+    doc["cpu_s"] = round(doc["cpu_s"] + cpu_s, 1)
+    doc["devices"] = sorted(set(doc["devices"]) | {device})
+    atomic_write_json(path, doc)
+    return doc
+
+
 def train(spec: TrainSpec, resume: bool = True) -> Path:
-    """Train (resuming an interrupted run of the same name) and return the best weights' path."""
+    """Train (resuming an interrupted run of the same name) and return the best weights' path. The wall and CPU
+    time of each call add up in ``out/name/compute.json``."""
+    import time
+
+    t0, c0 = time.perf_counter(), cpu_seconds()
+    try:
+        return _train(spec, resume)
+    finally:
+        if (spec.out / spec.name).is_dir():
+            record_compute(spec.out / spec.name, time.perf_counter() - t0, cpu_seconds() - c0, spec.device)
+
+
+def _train(spec: TrainSpec, resume: bool) -> Path:
     ul = _ultralytics()
     last = last_weights(spec)
     if resume and last.is_file():

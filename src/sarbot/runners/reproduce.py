@@ -1,6 +1,14 @@
 """``sarbot reproduce``: the reference's experiments, sarbot beside the paper.
 
-1. Exploration: every strategy over N seeds in the warehouse (coverage curve, times to 75 %, path, duration).
+1. Exploration over N seeds in the warehouse (coverage curve, times to 75 %, path, duration), in columns:
+   - *paper mode*: the reference's stack as the paper describes it: SLAM Toolbox's grid (beams without a return
+     skipped, ``slam.no_return: ignore``), the reference's rules as written (the largest cluster's centroid, no
+     guard), the constant 2 m range for localization;
+   - *its rules on sarbot's map*: the same rules on sarbot's grid, whose beams without a return clear space;
+   - *the nearest cluster cell*: the smallest change that makes the largest-frontier rule work (the cluster's cell
+     nearest its centroid as the goal), on sarbot's map;
+   - sarbot's own strategies, ``gain`` and ``tour``.
+   ``first_maps.png`` shows the first map under both grid semantics, with its frontier and the rule's goal.
 2. Localization error against the number of views (1..6), for the fire and a victim, in the reference's
    "paper mode" (constant 2 m range, mean fusion) and in sarbot's default (depth range, robust fusion).
 3. Detection rate and victim pixel area against the viewing angle (-30..30 degrees).
@@ -23,6 +31,7 @@ import numpy as np
 
 from sarbot.core.atomic import atomic_write_json, atomic_write_text
 from sarbot.core.transforms import Pose2D, pose2d_from_se3
+from sarbot.mission.config import MissionConfig
 from sarbot.mission.run import run_mission
 from sarbot.perception.detectors import detect_victims
 from sarbot.perception.fusion import HazardTracker
@@ -38,6 +47,27 @@ REFERENCE: dict[str, dict[str, float]] = {
     "fire_error_m": {"1 view": 0.190, "6 views": 0.115},
     "victim_error_m": {"1 view": 0.219, "6 views": 0.139},
     "victim_area_px": {"0 deg": 61847, "30 deg": 15342},
+}
+# (column, strategy) -> config overrides; the columns of table.md in this order
+PAPER = {"slam": {"no_return": "ignore"}}
+AS_WRITTEN = {"explore": {"strategy_options": {"min_goal_distance_m": 0.0}}}
+RUNS: dict[tuple[str, str], dict[str, Any]] = {
+    ("paper", "largest"): PAPER | AS_WRITTEN,
+    ("paper", "nearest"): PAPER,
+    ("paper", "random"): PAPER,
+    ("sarbot_map", "largest"): AS_WRITTEN,
+    ("sarbot_map", "nearest"): {},
+    ("sarbot_map", "random"): {},
+    ("cell", "largest"): {"explore": {"strategy_options": {"min_goal_distance_m": 0.0, "goal_at_cell": True}}},
+    ("sarbot", "gain"): {},
+    ("sarbot", "tour"): {},
+}
+COLUMNS = {
+    "paper": "reference's stack here (paper mode)",
+    "sarbot_map": "its rules on sarbot's map",
+    "cell": "+ nearest cluster cell",
+    "sarbot:gain": "sarbot (gain)",
+    "sarbot:tour": "sarbot (tour)",
 }
 VIEW_PLAN = ((1.6, 0.0), (1.8, 0.6), (2.4, -0.8), (3.0, 1.0), (2.0, -0.4), (2.6, -1.0))
 TARGETS: dict[str, tuple[tuple[float, float], float, float]] = {
@@ -101,25 +131,64 @@ def angle_experiment(robot: MujocoRobot) -> dict[str, list[float]]:
     return {"angle_deg": [float(a) for a in angles], "detection_rate": rate, "victim_area_px": area}
 
 
+def _mission(
+    job: tuple[str, str, dict[str, Any], int, Path, float],
+) -> tuple[dict[str, Any], list[tuple[float, float]]]:
+    """One exploration mission without camera (a worker process's task): its report and coverage curve."""
+    _, strategy, overrides, seed, d, max_time_s = job
+    r = run_mission(
+        load_scenario("warehouse"), strategy, seed, max_time_s, d, MissionConfig.model_validate(overrides), camera=False
+    )
+    cov = [(float(t), float(c)) for t, c in (ln.split(",") for ln in (d / "coverage.csv").read_text().splitlines()[1:])]
+    return r, cov
+
+
 def reproduce(
-    out_dir: Path, seeds: int, max_time_s: float, on_progress: Callable[[str], None] | None = None
+    out_dir: Path,
+    seeds: int,
+    max_time_s: float,
+    on_progress: Callable[[str], None] | None = None,
+    jobs: int = 1,
+    keep_missions: bool = True,
+) -> dict[str, Any]:
+    """Run the experiments and write ``table.md``, ``results.json`` and the figures into ``out_dir`` (each
+    mission's run folder under ``out_dir/missions`` with ``keep_missions``, else in a temporary folder)."""
+    import tempfile
+
+    with tempfile.TemporaryDirectory() as tmp:
+        return _reproduce(out_dir, seeds, max_time_s, on_progress, jobs, out_dir if keep_missions else Path(tmp))
+
+
+def _reproduce(
+    out_dir: Path,
+    seeds: int,
+    max_time_s: float,
+    on_progress: Callable[[str], None] | None,
+    jobs: int,
+    missions_root: Path,
 ) -> dict[str, Any]:
     out_dir.mkdir(parents=True, exist_ok=True)
     say = on_progress or (lambda _: None)
     scn = load_scenario("warehouse")
     missions: dict[str, list[dict[str, Any]]] = {}
     curves: dict[str, list[list[tuple[float, float]]]] = {}
-    for strategy in ("gain", "tour", "largest", "nearest", "random"):
-        for seed in range(1, seeds + 1):
-            d = out_dir / "missions" / f"{strategy}-{seed}"
-            r = run_mission(scn, strategy, seed, max_time_s, d, camera=False)
-            missions.setdefault(strategy, []).append(r)
-            cov = [
-                (float(t), float(c))
-                for t, c in (line.split(",") for line in (d / "coverage.csv").read_text().splitlines()[1:])
-            ]
-            curves.setdefault(strategy, []).append(cov)
-            say(f"{strategy} seed {seed}: coverage {r['coverage']:.3f}, path {r['path_length_m']:.1f} m")
+    jobs_list = [
+        (column, strategy, overrides, seed, missions_root / "missions" / f"{column}-{strategy}-{seed}", max_time_s)
+        for (column, strategy), overrides in RUNS.items()
+        for seed in range(1, seeds + 1)
+    ]
+    if jobs > 1:
+        from concurrent.futures import ProcessPoolExecutor
+
+        with ProcessPoolExecutor(jobs) as pool:
+            done = list(pool.map(_mission, jobs_list))
+    else:
+        done = [_mission(j) for j in jobs_list]
+    for (column, strategy, _, seed, _, _), (r, cov) in zip(jobs_list, done, strict=True):
+        key = f"{column}:{strategy}"
+        missions.setdefault(key, []).append(r)
+        curves.setdefault(key, []).append(cov)
+        say(f"{key} seed {seed}: coverage {r['coverage']:.3f}, path {r['path_length_m']:.1f} m, {r['termination']}")
     robot = MujocoRobot(scn, rng=np.random.default_rng(1))
     views = view_experiment(robot)
     say("localization vs views done")
@@ -127,11 +196,11 @@ def reproduce(
     say("detection vs angle done")
     robot.close()
 
-    def mean(strategy: str, key: str) -> float | None:
-        vals = [r[key] for r in missions[strategy] if r.get(key) is not None]
+    def mean(run: str, key: str) -> float | None:
+        vals = [r[key] for r in missions.get(run, []) if r.get(key) is not None]
         return statistics.fmean(vals) if vals else None
 
-    rows = []
+    rows: list[tuple[str, float | None, list[float | None]]] = []
     for key, label in (
         ("coverage", "final coverage"),
         ("time_to_75_s", "time to 75 % (s)"),
@@ -143,30 +212,38 @@ def reproduce(
             ref = REFERENCE[ref_key].get(strategy)
             if ref is None:
                 continue
-            rows.append((f"{label}, {strategy}", ref, mean(strategy, key), mean("gain", key), mean("tour", key)))
+            cells = [mean(f"{c}:{strategy}", key) for c in ("paper", "sarbot_map", "cell")]
+            rows.append((f"{label}, {strategy}", ref, [*cells, mean("sarbot:gain", key), mean("sarbot:tour", key)]))
     for kind in ("fire", "victim"):
         for n, label in ((0, "1 view"), (5, "6 views")):
             ref = REFERENCE[f"{kind}_error_m"][label]
-            rows.append((f"{kind} error, {label} (m)", ref, views["paper"][kind][n], views["sarbot"][kind][n], None))
+            rows.append(
+                (
+                    f"{kind} error, {label} (m)",
+                    ref,
+                    [views["paper"][kind][n], None, None, views["sarbot"][kind][n], None],
+                )
+            )
     zero = angles["angle_deg"].index(0.0)
-    rows.append(
-        ("victim area head-on (px)", REFERENCE["victim_area_px"]["0 deg"], None, angles["victim_area_px"][zero], None)
-    )
-    rows.append(
-        ("victim area at 30 deg (px)", REFERENCE["victim_area_px"]["30 deg"], None, angles["victim_area_px"][-1], None)
-    )
+    for label, ref_key, k in (("head-on", "0 deg", zero), ("at 30 deg", "30 deg", -1)):
+        area = angles["victim_area_px"][k]
+        rows.append((f"victim area {label} (px)", REFERENCE["victim_area_px"][ref_key], [None, None, None, area, None]))
 
     def f(v: float | None) -> str:
         return "n/a" if v is None else (f"{v:.3f}" if abs(v) < 10 else f"{v:.1f}")
 
     table = [
-        "| figure | reference (paper) | reference algorithm here | sarbot (gain, depth) | sarbot (tour) |",
-        "|---|---|---|---|---|",
+        "| figure | reference (paper) | " + " | ".join(COLUMNS.values()) + " |",
+        "|---|---|" + "---|" * len(COLUMNS),
     ]
-    table += [f"| {a} | {f(b)} | {f(c)} | {f(d)} | {f(e)} |" for a, b, c, d, e in rows]
+    table += [f"| {a} | {f(b)} | " + " | ".join(f(v) for v in c) + " |" for a, b, c in rows]
     text = (
-        f"Warehouse, {seeds} seed(s) per strategy; 'reference algorithm here' is the reference's strategy or "
-        f"paper-mode localization run in sarbot.\n\n" + "\n".join(table) + "\n"
+        f"Warehouse, {seeds} seed(s) per run, no camera. Paper mode is the reference's stack as its paper describes "
+        "it: SLAM Toolbox's grid (beams without a return skipped), the reference's rules as written, the constant "
+        "2 m range for localization. 'Its rules on sarbot's map': the same rules on sarbot's grid, whose beams "
+        "without a return clear space. '+ nearest cluster cell': the largest-frontier rule with the cluster's cell "
+        "nearest its centroid as the goal (the smallest change that makes it work). sarbot's columns are its own "
+        "strategies and localization (depth range).\n\n" + "\n".join(table) + "\n"
     )
     atomic_write_text(out_dir / "table.md", text)
     results = {
@@ -191,10 +268,11 @@ def reproduce(
         },
         "views": views,
         "angles": angles,
-        "table": [list(r) for r in rows],
+        "table": [[a, b, *c] for a, b, c in rows],
     }
     atomic_write_json(out_dir / "results.json", results)
     _figures(out_dir, curves, missions, views, angles)
+    first_maps(out_dir / "first_maps.png")
     return results
 
 
@@ -238,3 +316,57 @@ def _figures(
     ax2.set_ylabel("area at 2 m (px)")
     fig.savefig(out / "detection_vs_angle.png", dpi=120, bbox_inches="tight")
     plt.close(fig)
+
+
+def first_maps(path: Path, seed: int = 1) -> dict[str, dict[str, Any]]:
+    """The warehouse's first scan mapped with both grid semantics (``slam.no_return``), each with its frontier,
+    the largest cluster's centroid (the reference's goal) and the cluster's cell nearest it; drawn to ``path``.
+    Returns per semantics: free and occupied cells, frontier cells, the centroid's distance from the robot."""
+    from sarbot.explore.frontier import find_frontiers, to_world
+    from sarbot.slam.grid_map import LogOddsMap
+
+    robot = MujocoRobot(load_scenario("warehouse"), rng=np.random.default_rng(seed))
+    scan = robot.observe().scan
+    assert scan is not None
+    mount = pose2d_from_se3(robot.base_T_scan)
+    start = robot.ground_truth().pose  # the figure's frame (the stack's map frame starts here too)
+    robot.close()
+    sensor = start.compose(Pose2D(mount.x, mount.y, 0.0))
+    angles = np.asarray(scan.angle_min_rad + scan.angle_increment_rad * np.arange(len(scan.ranges_m)), np.float64)
+    fig, axes = plt.subplots(1, 2, figsize=(10, 5))
+    out: dict[str, dict[str, Any]] = {}
+    for ax, mode in zip(axes, ("ignore", "clear"), strict=True):
+        m = LogOddsMap(0.05)
+        m.integrate(sensor, angles, scan.ranges_m.astype(np.float64), 3.5, 3.5, mode)
+        grid = m.to_grid()
+        shade = np.where(grid.data == 0, 1.0, np.where(grid.data == 100, 0.0, 0.6))
+        x0, y0 = grid.origin_x_m, grid.origin_y_m
+        extent = (x0, x0 + grid.data.shape[1] * 0.05, y0, y0 + grid.data.shape[0] * 0.05)
+        ax.imshow(shade, origin="lower", cmap="gray", vmin=0, vmax=1, extent=extent)
+        found = find_frontiers(grid, 10)
+        info: dict[str, Any] = {
+            "free_cells": int((grid.data == 0).sum()),
+            "occupied_cells": int((grid.data == 100).sum()),
+            "frontier_clusters": len(found),
+        }
+        if found:
+            c = found[0]
+            wx, wy = zip(*(to_world(grid, float(i), float(j)) for i, j in c.cells_ij), strict=True)
+            ax.scatter(wx, wy, s=1, color="C1", label=f"largest frontier ({c.size} cells)")
+            gx, gy = to_world(grid, *c.centroid_ij)
+            k = int(np.argmin((c.cells_ij[:, 0] - c.centroid_ij[0]) ** 2 + (c.cells_ij[:, 1] - c.centroid_ij[1]) ** 2))
+            nx, ny = to_world(grid, float(c.cells_ij[k, 0]), float(c.cells_ij[k, 1]))
+            ax.plot(gx, gy, "x", color="C3", ms=10, mew=2, label="its centroid (the reference's goal)")
+            ax.plot(nx, ny, "o", color="C2", ms=8, label="its nearest cell")
+            info["centroid_from_robot_m"] = round(math.hypot(gx - start.x, gy - start.y), 3)
+        ax.plot(start.x, start.y, "^", color="C0", ms=9, label="robot")
+        note = "no frontier: nothing within 3.5 m, nothing mapped" if not found else ""
+        who = "SLAM Toolbox" if mode == "ignore" else "sarbot"
+        ax.set(title=f"no_return: {mode} ({who})\n{note}", xlabel="x (m)", ylabel="y (m)")
+        ax.set(xlim=(start.x - 4.5, start.x + 4.5), ylim=(start.y - 4.5, start.y + 4.5))
+        ax.set_aspect("equal")
+        ax.legend(loc="lower left", fontsize=7)
+        out[mode] = info
+    fig.savefig(path, dpi=110, bbox_inches="tight")
+    plt.close(fig)
+    return out

@@ -9,6 +9,7 @@ with extra seeded noise. The LiDAR fires at its own rate on the sim clock. Groun
 
 from __future__ import annotations
 
+import logging
 import math
 from dataclasses import dataclass
 from typing import Protocol, runtime_checkable
@@ -37,6 +38,16 @@ from sarbot.sim.mjcf import (
 from sarbot.world.scenario import Scenario
 
 # Optical frame (x right, y down, z forward) in base_footprint orientation: columns are the optical axes.
+_log = logging.getLogger("sarbot.sim")
+
+
+def _mujoco_warning(message: str) -> None:
+    """MuJoCo's warnings go to Python's logging, not to MUJOCO_LOG.TXT in the user's working folder."""
+    _log.warning("MuJoCo: %s", message.strip())
+
+
+mujoco.set_mju_user_warning(_mujoco_warning)
+
 _BASE_R_OPTICAL = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
 
 

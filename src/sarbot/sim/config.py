@@ -5,13 +5,13 @@ from __future__ import annotations
 
 from typing import Annotated, Literal
 
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, model_validator
 
 Pos = Annotated[float, Field(gt=0)]
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class WaffleConfig(_Model):
@@ -34,6 +34,15 @@ class WaffleConfig(_Model):
     lidar_mount_m: tuple[float, float, float] = (-0.064, 0.0, 0.122)
     camera_mount_m: tuple[float, float, float] = (0.069, -0.047, 0.107)
 
+    @model_validator(mode="after")
+    def _footprint(self) -> WaffleConfig:
+        rear, front = self.footprint_x_m
+        if rear >= front:
+            raise ValueError(f"footprint_x_m: the rear edge ({rear:g}) must lie behind the front edge ({front:g})")
+        if self.wheel_width_m >= self.wheel_separation_m or self.tread_width_m > self.wheel_width_m:
+            raise ValueError("the wheels (wheel_width_m, tread_width_m) must fit their separation and each other")
+        return self
+
 
 class LidarConfig(_Model):
     """LDS-01: 360 samples per turn, 0.12-3.5 m, 5 Hz, Gaussian range noise."""
@@ -41,8 +50,14 @@ class LidarConfig(_Model):
     rate_hz: Pos = 5.0
     beams: Annotated[int, Field(ge=4, le=4096)] = 360
     range_min_m: Pos = 0.12
-    range_max_m: Pos = 3.5
+    range_max_m: Annotated[float, Field(gt=0, le=100)] = 3.5
     noise_sd_m: Annotated[float, Field(ge=0)] = 0.01
+
+    @model_validator(mode="after")
+    def _range_order(self) -> LidarConfig:
+        if self.range_min_m >= self.range_max_m:
+            raise ValueError(f"range_min_m ({self.range_min_m:g}) must be below range_max_m ({self.range_max_m:g})")
+        return self
 
 
 class OdometryConfig(_Model):
@@ -67,13 +82,19 @@ class CameraConfig(_Model):
     height_px: Annotated[int, Field(ge=16, le=4096)] = 480
     hfov_deg: Annotated[float, Field(gt=1, lt=179)] = 62.0
     near_m: Pos = 0.05
-    far_m: Pos = 20.0
+    far_m: Annotated[float, Field(gt=0, le=1000)] = 20.0
     shadows: bool = False
     reflections: bool = False
     # multisample anti-aliasing of the camera's offscreen buffer (MuJoCo's vis.quality.offsamples, its default 4).
     # Off: a software renderer draws a frame in half the time, the images differ along edges only, and depth is
     # the pixel centre's, as the back-projection assumes (docs/simulator.md); the top-down overview always has 4
     antialias_samples: Annotated[int, Field(ge=0, le=16)] = 0
+
+    @model_validator(mode="after")
+    def _clip_order(self) -> CameraConfig:
+        if self.near_m >= self.far_m:
+            raise ValueError(f"near_m ({self.near_m:g}) must be below far_m ({self.far_m:g})")
+        return self
 
 
 class FaultsConfig(_Model):

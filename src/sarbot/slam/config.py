@@ -3,7 +3,7 @@ runner overrides the range-dependent ones for 50-80 m SICK logs."""
 
 from __future__ import annotations
 
-from typing import Annotated
+from typing import Annotated, Literal
 
 from pydantic import BaseModel, ConfigDict, Field
 
@@ -11,15 +11,18 @@ Pos = Annotated[float, Field(gt=0)]
 
 
 class SlamConfig(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
-    resolution_m: Pos = 0.05
+    resolution_m: Annotated[float, Field(ge=0.01, le=0.5)] = 0.05
     # keyframes: a new node once the robot moved this far or turned this much since the last one
     keyframe_distance_m: Pos = 0.2
     keyframe_angle_rad: Pos = 0.2
     # mapping
     max_range_m: Pos = 3.5  # returns beyond are treated as misses
     free_range_m: Pos = 3.5  # how far a beam with no return clears space
+    # what a beam without a return does to the map: "clear" (sarbot: clears up to free_range_m) or "ignore"
+    # (SLAM Toolbox / Karto: skipped; finite readings past max_range_m traced free to it, no end point)
+    no_return: Literal["clear", "ignore"] = "clear"
     # heading-rate bias of the odometry (a gyro's residual bias): estimated from the matched keyframes' headings
     # (slam/heading_bias.py) and taken off each odometry increment; prior SD of the bias, SD of one residual
     heading_bias_estimation: bool = True

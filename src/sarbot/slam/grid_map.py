@@ -1,7 +1,14 @@
 """Log-odds occupancy grid mapping (Thrun, Burgard, Fox, Probabilistic Robotics, ch. 9, inverse sensor model).
 
 Each beam lowers the log-odds of the cells it passes through (free) and raises the cell at its end point
-(occupied). Beams with no return (+inf) clear space only up to ``free_range_m``, the stretch the caller trusts.
+(occupied). What a beam without a return does is a choice (``no_return``):
+
+- ``clear`` (sarbot's): a beam with no return (+inf) clears space up to ``free_range_m``, the stretch the caller
+  trusts (nothing within the LiDAR's range along it);
+- ``ignore`` (SLAM Toolbox's, Karto's ``OccupancyGrid::AddScan``): readings with no return, at or beyond the
+  sensor's maximum range, below its minimum or NaN are skipped altogether; finite readings at or beyond the range
+  threshold (``max_range_m``) are clipped to it and traced free without an end point.
+
 Within one scan a cell is updated once (as free or as occupied, occupied winning), so that grazing beams do not
 erase walls. The map grows as needed; its export uses the ROS values 100 / 0 / -1.
 """
@@ -64,6 +71,23 @@ def beam_cells(
     return fi, fj, oi, oj
 
 
+def beam_lengths(
+    ranges_m: FloatArray, max_range_m: float, free_range_m: float, no_return: str = "clear"
+) -> tuple[FloatArray, npt.NDArray[np.bool_]]:
+    """Per beam: how far it is traced free (0: not at all) and whether its end point is a hit (the kernel of
+    the two semantics in the module docstring)."""
+    r = np.asarray(ranges_m, dtype=np.float64)
+    if no_return == "ignore":
+        usable = np.isfinite(r) & (r > 0)
+        hit = usable & (r < max_range_m)
+        return np.where(hit, r, np.where(usable, max_range_m, 0.0)), hit
+    if no_return != "clear":
+        raise ValueError(f"no_return: {no_return!r} is not 'clear' or 'ignore'")
+    usable = ~np.isnan(r) & (r != -np.inf)
+    hit = usable & np.isfinite(r) & (r <= max_range_m)
+    return np.where(hit, r, np.where(usable, free_range_m, 0.0)), hit
+
+
 def _cells(direction: FloatArray, t: FloatArray, start_m: float, origin_m: float, resolution_m: float) -> IntArray:
     """floor((start + t * direction - origin) / resolution) per sample, computed in ``direction``'s buffer."""
     np.multiply(direction, t, out=direction)
@@ -119,19 +143,21 @@ class LogOddsMap:
         ranges_m: FloatArray,
         max_range_m: float,
         free_range_m: float,
+        no_return: str = "clear",
     ) -> None:
         """Update with one scan taken from ``sensor_pose`` (world frame); beam angles relative to the sensor.
-        Returns beyond ``max_range_m`` or +inf count as misses cleared up to ``free_range_m``; -inf/nan are skipped."""
+        ``clear``: returns beyond ``max_range_m`` or +inf count as misses cleared up to ``free_range_m``; -inf/nan
+        are skipped. ``ignore``: only finite readings count; those at or beyond ``max_range_m`` are traced free up
+        to it, without an end point (see the module docstring)."""
         r = np.asarray(ranges_m, dtype=np.float64)
         a = np.asarray(angles_rad, dtype=np.float64) + sensor_pose.theta
-        usable = ~np.isnan(r) & (r != -np.inf)
-        hit = usable & np.isfinite(r) & (r <= max_range_m)
-        free_len = np.where(hit, r, np.where(usable, free_range_m, 0.0))
-        if not np.any(free_len > 0):
-            return
-        reach = float(np.max(free_len)) + self.resolution_m
+        free_len, hit = beam_lengths(r, max_range_m, free_range_m, no_return)
         res = self.resolution_m
         ci, cj = math.floor(sensor_pose.x / res), math.floor(sensor_pose.y / res)
+        if not np.any(free_len > 0):
+            self._ensure(ci, cj, ci, cj)  # a scan that sees nothing still puts the robot's surroundings on the map
+            return
+        reach = float(np.max(free_len)) + self.resolution_m
         rc = math.ceil(reach / res)
         self._ensure(ci - rc, cj - rc, ci + rc, cj + rc)
         fi, fj, oi, oj = beam_cells((sensor_pose.x, sensor_pose.y), a, free_len, hit, res, self.origin_xy)
@@ -152,6 +178,8 @@ class LogOddsMap:
     def to_grid(self) -> OccupancyGrid:
         """Export with ROS values: 100 above ``occupied_above``, 0 below ``free_below``, -1 otherwise/unseen."""
         p = self.params
+        if self.logodds.size == 0:  # nothing integrated yet: one unknown cell at the origin, never an empty array
+            return OccupancyGrid(np.full((1, 1), UNKNOWN, dtype=np.int8), self.resolution_m, 0.0, 0.0)
         data = np.full(self.logodds.shape, UNKNOWN, dtype=np.int8)
         data[self.observed & (self.logodds < p.free_below)] = FREE
         data[self.observed & (self.logodds > p.occupied_above)] = OCCUPIED

@@ -410,7 +410,12 @@ class SlamNode:
         cfg = self.config
         kf = self.keyframes[k]
         self._map.integrate(
-            self._sensor_pose(k), kf.angles_rad, kf.ranges_m.astype(np.float64), cfg.max_range_m, cfg.free_range_m
+            self._sensor_pose(k),
+            kf.angles_rad,
+            kf.ranges_m.astype(np.float64),
+            cfg.max_range_m,
+            cfg.free_range_m,
+            cfg.no_return,
         )
 
     def _sensor_pose(self, k: int) -> Pose2D:
@@ -421,7 +426,8 @@ class SlamNode:
         cfg = self.config
         out = LogOddsMap(cfg.resolution_m)
         for sensor, kf in zip(sensors, keyframes, strict=True):
-            out.integrate(sensor, kf.angles_rad, kf.ranges_m.astype(np.float64), cfg.max_range_m, cfg.free_range_m)
+            ranges = kf.ranges_m.astype(np.float64)
+            out.integrate(sensor, kf.angles_rad, ranges, cfg.max_range_m, cfg.free_range_m, cfg.no_return)
         return out
 
     def _snapshot(self) -> tuple[list[Pose2D], list[Keyframe]]:

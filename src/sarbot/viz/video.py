@@ -2,7 +2,7 @@
 path, the frontier cells, the current goal and the hazards found, and the latest camera frame beside it.
 
 One frame every ``period_s`` of sim time; frames are drawn on a fixed canvas (the map is letterboxed into it) and
-written as an animated GIF with imageio (Pillow) when the mission ends, first to a temporary file, then renamed.
+written as an animated GIF with imageio (Pillow) when the mission ends, atomically.
 """
 
 from __future__ import annotations
@@ -73,11 +73,12 @@ class VideoSink:
         return frame
 
     def close(self) -> None:
+        """Write the GIF (encoded in memory, then written atomically: never a half-written or stray file)."""
         import imageio.v3 as iio
+
+        from sarbot.core.atomic import atomic_write_bytes
 
         if not self.frames:
             return
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        tmp = self.path.with_name(self.path.name + ".tmp.gif")
-        iio.imwrite(tmp, np.stack(self.frames), extension=".gif", duration=200, loop=0)
-        tmp.replace(self.path)
+        data = iio.imwrite("<bytes>", np.stack(self.frames), extension=".gif", duration=200, loop=0)
+        atomic_write_bytes(self.path, data)

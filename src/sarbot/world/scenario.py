@@ -14,7 +14,9 @@ from pathlib import Path
 from typing import Annotated, Literal
 
 import yaml
-from pydantic import BaseModel, ConfigDict, Field, ValidationError
+from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
+
+from sarbot.core.documents import DocumentError, parse_yaml, read_yaml, validate_strict
 
 Vec2 = tuple[float, float]
 PositiveFloat = Annotated[float, Field(gt=0)]
@@ -25,7 +27,7 @@ class ScenarioError(ValueError):
 
 
 class _Model(BaseModel):
-    model_config = ConfigDict(extra="forbid", frozen=True)
+    model_config = ConfigDict(extra="forbid", frozen=True, allow_inf_nan=False)
 
 
 class Wall(_Model):
@@ -35,6 +37,12 @@ class Wall(_Model):
     end: Vec2
     thickness: PositiveFloat = 0.1
     height: PositiveFloat | None = None  # default: the scenario's wall_height
+
+    @model_validator(mode="after")
+    def _has_length(self) -> Wall:
+        if math.hypot(self.end[0] - self.start[0], self.end[1] - self.start[1]) < 1e-3:
+            raise ValueError("start and end are the same point (a wall needs a length)")
+        return self
 
 
 class BoxObstacle(_Model):
@@ -84,9 +92,14 @@ class RobotSpec(_Model):
     start: tuple[float, float, float] = (0.0, 0.0, 0.0)  # x (m), y (m), yaw (rad)
 
 
+MAX_SIDE_M = 150.0  # the top-down camera's orthographic view must stay below MuJoCo's 180 (length units)
+MAX_OBJECTS = 2000  # walls, obstacles, fires, smoke and victims together: beyond, a simulator of its own
+MAX_HEIGHT_M = 20.0
+
+
 class Scenario(_Model):
     name: str
-    size: tuple[PositiveFloat, PositiveFloat]
+    size: tuple[Annotated[float, Field(gt=0, le=MAX_SIDE_M)], Annotated[float, Field(gt=0, le=MAX_SIDE_M)]]
     wall_thickness: PositiveFloat = 0.2
     wall_height: PositiveFloat = 1.0
     walls: list[Wall] = Field(default_factory=list)
@@ -95,6 +108,19 @@ class Scenario(_Model):
     smoke: list[Smoke] = Field(default_factory=list)
     victims: list[Victim] = Field(default_factory=list)
     robot: RobotSpec = Field(default_factory=RobotSpec)
+
+    @model_validator(mode="after")
+    def _consistent(self) -> Scenario:
+        """Rules across fields: walls that fit the building, a building the robot fits in, a bounded size."""
+        if self.wall_thickness * 2 + 0.5 > min(self.size):
+            raise ValueError(f"wall_thickness ({self.wall_thickness:g} m) leaves no room inside size {self.size}")
+        n = len(self.walls) + len(self.obstacles) + len(self.fires) + len(self.smoke) + len(self.victims)
+        if n > MAX_OBJECTS:
+            raise ValueError(f"{n} objects: at most {MAX_OBJECTS} (walls, obstacles, fires, smoke, victims)")
+        heights = [self.wall_height, *(w.height or 0.0 for w in self.walls), *(o.height for o in self.obstacles)]
+        if max(heights) > MAX_HEIGHT_M:
+            raise ValueError(f"heights up to {MAX_HEIGHT_M:g} m (a building's storey), got {max(heights):g}")
+        return self
 
     @property
     def inner_half_extent(self) -> Vec2:
@@ -126,9 +152,11 @@ def parse_scenario(data: object, source: str = "<scenario>") -> Scenario:
     if not isinstance(data, dict):
         raise ScenarioError(f"{source}: a scenario must be a YAML mapping, got {type(data).__name__}")
     try:
-        scenario = Scenario.model_validate(data)
+        scenario = validate_strict(Scenario, data)
     except ValidationError as exc:
         raise ScenarioError(_format_validation(source, exc)) from None
+    except DocumentError as exc:
+        raise ScenarioError(f"{source}: {exc}") from None
     problems = check_geometry(scenario)
     if problems:
         raise ScenarioError("; ".join(f"{source}: {p}" for p in problems))
@@ -149,17 +177,15 @@ def load_scenario(name_or_path: str | os.PathLike[str]) -> Scenario:
         if not path.is_file():
             raise ScenarioError(f"{path}: scenario file not found")
         try:
-            data = yaml.safe_load(path.read_text())
-        except yaml.YAMLError as exc:
-            raise ScenarioError(f"{path}: not valid YAML: {exc}".replace("\n", " ")) from None
-        except (OSError, UnicodeDecodeError) as exc:
-            raise ScenarioError(f"{path}: cannot read: {exc}") from None
+            data = read_yaml(path)
+        except DocumentError as exc:
+            raise ScenarioError(str(exc)) from None
         return parse_scenario(data, path.name)
     names = builtin_names()
     if text_name not in names:
         raise ScenarioError(f"unknown scenario '{text_name}': built-in ones are {', '.join(names)}, or give a path")
     res = resources.files("sarbot.world") / BUILTIN_DIR / f"{text_name}.yaml"
-    return parse_scenario(yaml.safe_load(res.read_text()), f"{text_name}.yaml")
+    return parse_scenario(parse_yaml(res.read_text(), f"{text_name}.yaml"), f"{text_name}.yaml")
 
 
 def check_geometry(scenario: Scenario) -> list[str]:
