@@ -94,5 +94,5 @@ def test_not_a_mapping_and_bad_yaml(tmp_path: Path) -> None:
         parse_scenario([1, 2], "x.yaml")
     p = tmp_path / "b.yaml"
     p.write_text("name: [unclosed\n")
-    with pytest.raises(ScenarioError, match=r"b\.yaml: not valid YAML"):
+    with pytest.raises(ScenarioError, match=r"b\.yaml: line 2: not valid YAML"):
         load_scenario(p)

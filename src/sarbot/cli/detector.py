@@ -26,9 +26,9 @@ def make_dataset_cmd(
     from sarbot.sim.camera import RenderError
     from sarbot.sim.dataset import DatasetSpec, make_dataset
 
+    output_folder(out)
     if (out / "data.yaml").exists():
         fail(f"{out}: already holds a dataset (data.yaml); choose another --out")
-    output_folder(out)
     spec = DatasetSpec(images=images, images_per_scene=per_scene, val_fraction=val_fraction)
     with progress_bar() as bar:
         task = bar.add_task("rendering", total=images)
@@ -155,7 +155,10 @@ def eval_detector_cmd(
         for item in class_map.split(","):
             try:
                 ds_id, model_name = item.split("=")
-                remap[int(ds_id)] = by_name[model_name.strip()]
+                key = int(ds_id)
+                if key in remap:
+                    fail(f"--class-map: dataset id {key} is mapped twice")
+                remap[key] = by_name[model_name.strip()]
             except (ValueError, KeyError):
                 fail(f"--class-map {item!r}: expected ID=NAME with NAME one of {sorted(by_name)}")
         samples = [

@@ -21,6 +21,7 @@ def slam_log(
     """SLAM on a recorded Carmen log: trajectory (TUM), map (PGM/YAML/PNG), pose graph (g2o), metrics.json."""
     from sarbot.runners.slam_log import run_carmen
     from sarbot.slam.carmen import CarmenFormatError
+    from sarbot.slam.grid_map import MapExtentError
 
     if not file.is_file():
         fail(f"{file}: file not found")
@@ -35,8 +36,10 @@ def slam_log(
         task = bar.add_task(f"SLAM {file.name}", total=None)
         try:
             m = run_carmen(file, out_dir, seed, on_progress=lambda k, n: bar.update(task, completed=k, total=n))
-        except CarmenFormatError as exc:
-            fail(str(exc))
+        except (CarmenFormatError, MapExtentError) as exc:
+            fail(f"{file}: {exc}" if isinstance(exc, MapExtentError) else str(exc))
+        except OSError as exc:
+            fail(f"--out {out_dir}: cannot write: {exc}")
     table = Table(title=f"{m['log']}: {m['scans']} scans, {m['keyframes']} keyframes, seed {seed}")
     for col in ("", "RPE trans (m)", "RPE rot (deg)", "ATE aligned (m)"):
         table.add_column(col, justify="right")

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Annotated
 
@@ -44,6 +45,9 @@ def navigate(
         except ValueError:
             fail(f"--then {item!r}: expected X,Y (two numbers separated by a comma)")
         goals.append((gx, gy))
+    for gx, gy in goals:
+        if not (math.isfinite(gx) and math.isfinite(gy)):
+            fail(f"--goal/--then ({gx}, {gy}): coordinates must be finite numbers (m)")
     try:
         load_plugins(plugin or [], entry_points=False)
     except PluginError as exc:

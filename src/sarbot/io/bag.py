@@ -106,7 +106,14 @@ def read_messages(path: str | Path, topics: Iterable[str] | None = None) -> Iter
         want = set(topics) if topics is not None else None
         conns = [c for c in reader.connections if want is None or c.topic in want]
         for conn, t_ns, raw in reader.messages(connections=conns):
-            yield conn.topic, t_ns * 1e-9, TYPESTORE.deserialize_cdr(raw, conn.msgtype)
+            try:
+                msg = TYPESTORE.deserialize_cdr(raw, conn.msgtype)
+            except Exception as exc:  # rosbags raises several types (SerdeError, struct.error, Overflow...)
+                raise BagError(
+                    f"{path}: {conn.topic} message at {t_ns * 1e-9:.3f} s cannot be decoded as {conn.msgtype}: "
+                    f"{type(exc).__name__}: {exc}"
+                ) from None
+            yield conn.topic, t_ns * 1e-9, msg
     finally:
         reader.close()
 

@@ -76,9 +76,16 @@ def transform_msg(t_s: float, parent: str, child: str, T44: FloatArray) -> Any:
     )
 
 
+def _check_quaternion(q: Any) -> None:
+    n = math.sqrt(q.x * q.x + q.y * q.y + q.z * q.z + q.w * q.w)
+    if not math.isfinite(n) or n < 1e-6:
+        raise ValueError(f"orientation quaternion ({q.x:g}, {q.y:g}, {q.z:g}, {q.w:g}) is not a rotation")
+
+
 def matrix_of(tf: Any) -> FloatArray:
-    """4x4 parent_T_child of a geometry_msgs/Transform."""
+    """4x4 parent_T_child of a geometry_msgs/Transform (ValueError for a zero or non-finite quaternion)."""
     r = tf.rotation
+    _check_quaternion(r)
     M = np.eye(4)
     M[:3, :3] = Rotation.from_quat([r.x, r.y, r.z, r.w]).as_matrix()
     M[:3, 3] = (tf.translation.x, tf.translation.y, tf.translation.z)
@@ -114,6 +121,13 @@ def laserscan_msg(scan: LaserScan) -> Any:
 
 
 def laserscan_from(msg: Any) -> LaserScan:
+    """A sensor_msgs/LaserScan as a :class:`LaserScan`; ValueError for one no sensor could produce (an
+    increment that is zero or not finite, range limits out of order)."""
+    inc, lo, hi = float(msg.angle_increment), float(msg.range_min), float(msg.range_max)
+    if not (math.isfinite(inc) and abs(inc) > 1e-9 and math.isfinite(float(msg.angle_min))):
+        raise ValueError(f"angle_increment {inc!r} / angle_min {float(msg.angle_min)!r}: not a sweep")
+    if not (math.isfinite(lo) and math.isfinite(hi) and 0 <= lo < hi):
+        raise ValueError(f"range_min {lo!r} and range_max {hi!r} are out of order")
     return LaserScan(
         time_s(msg.header.stamp),
         float(msg.angle_min),
@@ -146,7 +160,11 @@ def odometry_msg(odom: Odometry, frame: str = ODOM, child: str = BASE) -> Any:
 
 
 def odometry_from(msg: Any) -> Odometry:
+    """A nav_msgs/Odometry as an :class:`Odometry`; ValueError for a zero quaternion or a non-finite value."""
     p = msg.pose.pose
+    _check_quaternion(p.orientation)
+    if not math.isfinite(float(p.position.x) + float(p.position.y)):
+        raise ValueError("position is not finite")
     return Odometry(
         time_s(msg.header.stamp),
         Pose2D(float(p.position.x), float(p.position.y), yaw_of(p.orientation)),

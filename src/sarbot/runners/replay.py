@@ -10,6 +10,7 @@ hazards with the last /hazards list the bag holds (the live run's), when there i
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Callable
@@ -75,6 +76,7 @@ class _ReplayState:
     recorded_hazards: list[tuple[str, float, float]] = field(default_factory=list)
     scans: int = 0
     frames: int = 0
+    empty_scans: int = 0
 
     def process(self, scan: LaserScan, odom: Odometry) -> None:
         if self.slam is None:
@@ -122,37 +124,45 @@ def replay_bag(
     )
     st = _ReplayState(slam_config or SlamConfig(), base_T_scan)
     for topic, t, msg in read_messages(bag, wanted):
-        if topic == "/odom":
-            prev, st.odom = st.odom, rosmsg.odometry_from(msg)
-            # a scan waits for the odometry message after it and takes the pose interpolated between the two
-            # around it (message_filters' approximate-time pairing)
-            while st.pending and st.pending[0].stamp_s <= st.odom.stamp_s + 1e-9:
-                scan = st.pending.pop(0)
-                st.process(scan, odometry_at(prev, st.odom, scan.stamp_s))
-                if on_progress is not None:
-                    on_progress(t)
-        elif topic == "/tf" and st.first_map_T_odom is None:
-            for tf in msg.transforms:
-                if tf.header.frame_id == rosmsg.MAP and tf.child_frame_id == rosmsg.ODOM:
-                    st.first_map_T_odom = pose2d_from_se3(rosmsg.matrix_of(tf.transform))
-        elif topic == "/ground_truth/odom":
-            g = rosmsg.odometry_from(msg)
-            st.truth[round(g.stamp_s, 6)] = g.pose
-        elif topic == "/hazards":
-            st.recorded_hazards = rosmsg.hazards_from(msg)
-        elif topic == "/camera/camera_info":
-            hfov = rosmsg.hfov_from_camera_info(msg)
-        elif topic == "/scan":
-            sweep = rosmsg.laserscan_from(msg)
-            st.pending.append(sweep if speckle is None else speckle_filter(sweep, speckle))
-        elif topic == camera and node is not None and st.slam is not None and st.odom is not None:
-            assert st.scan_odom is not None
-            image = rosmsg.image_from(msg, hfov)
-            pose = st.slam.pose.compose(st.scan_odom.pose.between(st.odom.pose))
-            st.frames += 1
-            for e in node.process(image, None, pose, st.last_scan, st.slam.anchor(pose)):
-                if on_detection is not None:
-                    on_detection(e)
+        try:
+            if topic == "/odom":
+                prev, st.odom = st.odom, rosmsg.odometry_from(msg)
+                # a scan waits for the odometry message after it and takes the pose interpolated between the two
+                # around it (message_filters' approximate-time pairing)
+                while st.pending and st.pending[0].stamp_s <= st.odom.stamp_s + 1e-9:
+                    scan = st.pending.pop(0)
+                    st.process(scan, odometry_at(prev, st.odom, scan.stamp_s))
+                    if on_progress is not None:
+                        on_progress(t)
+            elif topic == "/tf" and st.first_map_T_odom is None:
+                for tf in msg.transforms:
+                    if tf.header.frame_id == rosmsg.MAP and tf.child_frame_id == rosmsg.ODOM:
+                        st.first_map_T_odom = pose2d_from_se3(rosmsg.matrix_of(tf.transform))
+            elif topic == "/ground_truth/odom":
+                g = rosmsg.odometry_from(msg)
+                st.truth[round(g.stamp_s, 6)] = g.pose
+            elif topic == "/hazards":
+                st.recorded_hazards = rosmsg.hazards_from(msg)
+            elif topic == "/camera/camera_info":
+                hfov = rosmsg.hfov_from_camera_info(msg)
+            elif topic == "/scan":
+                sweep = rosmsg.laserscan_from(msg)
+                if sweep.ranges_m.size == 0:
+                    st.empty_scans += 1  # nothing to match or map; counted in the report
+                    continue
+                if sweep.stamp_s <= 0.0:  # a driver that leaves the header unstamped: the bag's log time
+                    sweep = dataclasses.replace(sweep, stamp_s=t)
+                st.pending.append(sweep if speckle is None else speckle_filter(sweep, speckle))
+            elif topic == camera and node is not None and st.slam is not None and st.odom is not None:
+                assert st.scan_odom is not None
+                image = rosmsg.image_from(msg, hfov)
+                pose = st.slam.pose.compose(st.scan_odom.pose.between(st.odom.pose))
+                st.frames += 1
+                for e in node.process(image, None, pose, st.last_scan, st.slam.anchor(pose)):
+                    if on_detection is not None:
+                        on_detection(e)
+        except ValueError as exc:  # a message no robot could have sent: named, never a traceback
+            raise BagError(f"{bag}: {topic} message at {t:.3f} s: {exc}") from None
     if st.odom is not None:
         for scan in st.pending:  # scans after the last odometry message
             st.process(scan, odometry_at(st.odom, st.odom, scan.stamp_s))
@@ -184,6 +194,7 @@ def replay_bag(
         "topics": {k: {"type": v[0], "count": v[1]} for k, v in sorted(topics.items())},
         "camera_topic": camera,
         "scans": scans,
+        "empty_scans": st.empty_scans,
         "camera_frames": frames,
         "wall_time_s": round(time.perf_counter() - wall0, 2),
         "slam": {

@@ -85,6 +85,7 @@ def run_carmen(
         "seed": seed,
         "scans": len(log.scans),
         "malformed_lines": log.malformed_lines,
+        "stamp_glitches": log.stamp_glitches,
         "keyframes": len(slam.keyframes),
         "loop_closures": slam.loop_closures,
         "rejected_closures": slam.rejected_closures,

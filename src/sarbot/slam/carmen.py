@@ -36,6 +36,7 @@ class CarmenLog:
     poses: list[Pose2D] = field(default_factory=list)  # reference (corrected) laser pose per scan
     malformed_lines: int = 0
     max_range_m: float = 0.0
+    stamp_glitches: int = 0  # scans whose stamp lies before the previous scan's
 
 
 def _open_text(path: Path) -> list[str]:
@@ -54,18 +55,26 @@ def _open_text(path: Path) -> list[str]:
         raise CarmenFormatError(f"{path}: not a Carmen log (binary data)") from None
 
 
+MAX_STEP_M = 50.0  # between consecutive scans' reference poses: a robot does not jump farther
+MAX_GAP_S = 24 * 3600.0  # between consecutive scans' stamps
+
+
 def read_carmen(path: str | os.PathLike[str]) -> CarmenLog:
-    """Parse FLASER lines; malformed ones are skipped and counted. No FLASER line at all is an error."""
+    """Parse FLASER lines; malformed ones (fewer than 2 beams, too few fields, a value that is not a finite
+    number) are skipped and counted. No FLASER line at all is an error, and so are stamps that go back or leap by
+    more than a day, a log whose stamps never advance, and a reference pose that jumps more than 50 m between
+    two scans: each names its line. Small steps back in time are counted (``stamp_glitches``) and kept."""
     p = Path(path)
     log = CarmenLog(p)
     raw_scans: list[tuple[float, FloatArray]] = []
-    for line in _open_text(p):
+    last: tuple[int, float, Pose2D] | None = None
+    for number, line in enumerate(_open_text(p), 1):
         if not line.startswith("FLASER"):
             continue
         parts = line.split()
         try:
             n = int(parts[1])
-            if n <= 0 or len(parts) < 2 + n + 6 + 1:
+            if n < 2 or len(parts) < 2 + n + 6 + 1:
                 raise ValueError("short line")
             ranges = np.array([float(v) for v in parts[2 : 2 + n]])
             x, y, th = (float(v) for v in parts[2 + n : 5 + n])
@@ -75,10 +84,28 @@ def read_carmen(path: str | os.PathLike[str]) -> CarmenLog:
         except (ValueError, IndexError):
             log.malformed_lines += 1
             continue
+        pose = Pose2D(x, y, th)
+        if last is not None:
+            prev_line, prev_stamp, prev_pose = last
+            if abs(stamp - prev_stamp) > MAX_GAP_S:
+                raise CarmenFormatError(
+                    f"{p}:{number}: timestamp {stamp:.6f} after {prev_stamp:.6f} (line {prev_line}): "
+                    "stamps may not leap by more than a day"
+                )
+            if stamp < prev_stamp:
+                log.stamp_glitches += 1  # real logs have a few (Intel: one, 0.11 s back): counted, kept
+            step = math.hypot(x - prev_pose.x, y - prev_pose.y)
+            if step > MAX_STEP_M:
+                raise CarmenFormatError(
+                    f"{p}:{number}: the pose jumps {step:.0f} m from line {prev_line}: not one robot's trajectory"
+                )
+        last = (number, stamp, pose)
         raw_scans.append((stamp, ranges))
-        log.poses.append(Pose2D(x, y, th))
+        log.poses.append(pose)
     if not raw_scans:
         raise CarmenFormatError(f"{p}: not a Carmen log (no FLASER lines)")
+    if len(raw_scans) > 1 and raw_scans[-1][0] == raw_scans[0][0] and all(t == raw_scans[0][0] for t, _ in raw_scans):
+        raise CarmenFormatError(f"{p}: every scan has the same timestamp ({raw_scans[0][0]:g}): not a recorded log")
     log.max_range_m = max(float(r.max()) for _, r in raw_scans)
     t0 = raw_scans[0][0]
     for stamp, ranges in raw_scans:

@@ -98,6 +98,13 @@ def _cells(direction: FloatArray, t: FloatArray, start_m: float, origin_m: float
     return direction.astype(np.int64)
 
 
+MAX_MAP_CELLS = 64_000_000  # 400 m x 400 m at 0.05 m (256 MB of log-odds): beyond, a pose has gone astray
+
+
+class MapExtentError(ValueError):
+    """The map would grow beyond :data:`MAX_MAP_CELLS` (a pose far off, a range far too long)."""
+
+
 class LogOddsMap:
     """A growable log-odds grid. ``data[j, i]`` like :class:`OccupancyGrid`; cells never observed stay unknown."""
 
@@ -127,6 +134,12 @@ class LogOddsMap:
             nj0 = min(self.origin_j, j0 - m) if j0 < self.origin_j else self.origin_j
             ni1 = max(self.origin_i + w - 1, i1 + m) if i1 >= self.origin_i + w else self.origin_i + w - 1
             nj1 = max(self.origin_j + h - 1, j1 + m) if j1 >= self.origin_j + h else self.origin_j + h - 1
+        cells = (nj1 - nj0 + 1) * (ni1 - ni0 + 1)
+        if cells > MAX_MAP_CELLS:
+            w_m, h_m = (ni1 - ni0 + 1) * self.resolution_m, (nj1 - nj0 + 1) * self.resolution_m
+            raise MapExtentError(
+                f"the map would span {w_m:.0f} x {h_m:.0f} m ({cells:,} cells, at most {MAX_MAP_CELLS:,})"
+            )
         lo = np.zeros((nj1 - nj0 + 1, ni1 - ni0 + 1), dtype=np.float32)
         ob = np.zeros(lo.shape, dtype=bool)
         if w:
