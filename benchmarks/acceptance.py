@@ -6,7 +6,9 @@ Run: ``.venv/bin/python benchmarks/acceptance.py [--scenario warehouse] [--seeds
 [--strategy tour]`` (``--config``: a ``sarbot run --config`` override for every mission, to compare settings).
 ``--scenario random``: seed N's mission runs in the random building ``sarbot make-scenario --seed N`` writes
 (``sarbot.world.generate``; offices or a hall with racks), with the criteria of the office and the hall.
-Missions run as separate processes (``--jobs`` at a time); wall-clock figures are only comparable with ``--jobs 1``.
+The run is a sweep (``sarbot.runners.sweep``: the same as ``sarbot sweep`` with camera on and building N paired
+with seed N), on a local pool of ``--jobs`` worker processes; ``--keep DIR`` keeps its folder, and running again
+with the same ``--keep`` resumes. Wall-clock figures are only comparable with ``--jobs 1``.
 The table is printed and written to ``--results`` (default ``results/``) as ``acceptance-<scenario>[-<strategy>].md``
 and ``.csv``, the files the docs link.
 """
@@ -14,30 +16,14 @@ and ``.csv``, the files the docs link.
 from __future__ import annotations
 
 import argparse
-import json
-import os
-import subprocess
 import sys
 import tempfile
-from collections.abc import Sequence
-from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
-from typing import Any
-
-import numpy as np
 
 from sarbot.core.atomic import atomic_write_text
-from sarbot.world.generate import random_building
-from sarbot.world.scenario import scenario_yaml
-
-
-def mission(scenario: str, seed: int, out: Path, max_time: float, extra: Sequence[str] = ()) -> dict[str, Any]:
-    """One ``sarbot run`` in its own process (so its peak RSS is its own); its report."""
-    cmd = [sys.executable, "-m", "sarbot.cli", "run", "--scenario", scenario, "--seed", str(seed), "--quiet"]
-    cmd += ["--max-time", str(max_time), "--out", str(out), *extra]
-    env = dict(os.environ, MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
-    subprocess.run(cmd, check=True, stdout=subprocess.DEVNULL, env=env)
-    return json.loads((out / "report.json").read_text())
+from sarbot.core.documents import read_yaml
+from sarbot.core.plugins import load_plugins
+from sarbot.runners.sweep import SweepSpec, run_sweep
 
 
 def main() -> None:
@@ -49,40 +35,42 @@ def main() -> None:
     ap.add_argument("--max-time", type=float, default=900.0)
     ap.add_argument("--config", type=Path, default=None, help="a sarbot run --config file for every mission")
     ap.add_argument("--strategy", default=None, help="exploration strategy (default: sarbot run's)")
-    ap.add_argument("--keep", type=Path, default=None, help="keep each mission's output folder here (DIR/sN)")
+    ap.add_argument("--keep", type=Path, default=None, help="keep the sweep's folder here (resumable)")
     ap.add_argument("--results", type=Path, default=Path("results"), help="folder of the table files ('' for none)")
     ap.add_argument("--plugin", action="append", default=[], help="a plugin for every mission (sarbot run --plugin)")
     args = ap.parse_args()
     min_cov = 0.995 if args.scenario == "warehouse" else 0.99
-    seeds = range(args.first_seed, args.first_seed + args.seeds)
-    extra = ["--config", str(args.config.resolve())] if args.config is not None else []
-    extra += ["--strategy", args.strategy] if args.strategy is not None else []
-    for spec in args.plugin:
-        extra += ["--plugin", str(Path(spec).resolve()) if spec.endswith(".py") else spec]
-    with tempfile.TemporaryDirectory() as tmp, ThreadPoolExecutor(args.jobs) as pool:
+    last = args.first_seed + args.seeds - 1
+    overrides = dict(read_yaml(args.config) or {}) if args.config is not None else {}
+    plugins = [str(Path(p).resolve()) if p.endswith(".py") else p for p in args.plugin]
+    if plugins:
+        load_plugins(plugins)
+        overrides["plugins"] = [*overrides.get("plugins", []), *plugins]
+    scenario = f"random:{args.first_seed}-{last}" if args.scenario == "random" else args.scenario
+    # the acceptance run as a sweep: building N (random) runs with seed N; camera and detector on
+    spec = SweepSpec(
+        scenarios=[scenario],
+        strategies=[args.strategy or "gain"],
+        seeds=list(range(args.first_seed, last + 1)),
+        configs={"default": overrides},
+        camera=True,
+        max_time_s=args.max_time,
+        seed_per_building=True,
+    )
+    with tempfile.TemporaryDirectory() as tmp:
         root = args.keep if args.keep is not None else Path(tmp)
-        scenarios = dict.fromkeys(seeds, args.scenario)
-        if args.scenario == "random":
-            root.mkdir(parents=True, exist_ok=True)
-            for s in seeds:
-                scenarios[s] = str(root / f"building{s}.yaml")
-                building = random_building(np.random.default_rng(s), f"building{s}")
-                atomic_write_text(scenarios[s], scenario_yaml(building, f"sarbot make-scenario --seed {s}"))
-                print(
-                    f"building {s}: {building.size[0]:g} x {building.size[1]:g} m, {len(building.walls)} walls, "
-                    f"{len(building.obstacles)} obstacles, {len(building.fires)} fires, {len(building.smoke)} "
-                    f"smoke, {len(building.victims)} victims",
-                    flush=True,
-                )
-        futures = [pool.submit(mission, scenarios[s], s, root / f"s{s}", args.max_time, extra) for s in seeds]
-        reports = [f.result() for f in futures]
+        outcomes = run_sweep(spec, Path.cwd() / "acceptance.yaml", root, workers=args.jobs)
+    failed = [o for o in outcomes if o.status == "failed"]
+    for o in failed:
+        print(f"seed {o.job.seed}: failed: {o.error}", file=sys.stderr)
+    reports = [o.report for o in outcomes if o.report is not None]
     header = [
         "seed", "coverage", "hazards found / truth", "worst error (cm)", "false", "collisions", "goal success",
         "SLAM mean (cm)", "mission (s)", "end", "wall (s)", "pass",
     ]  # fmt: skip
     rows: list[list[str]] = []
     passed = 0
-    for s, r in enumerate(reports, args.first_seed):
+    for s, r in zip((o.job.seed for o in outcomes if o.report is not None), reports, strict=True):
         hs = r["hazard_summary"]
         kinds = [k for k in ("fire", "smoke", "victim") if k in hs and hs[k]["truth"]]
         found = sum(hs[k]["found"] for k in kinds)
@@ -115,7 +103,7 @@ def main() -> None:
     )
     print(md + "\n\n" + verdict)
     if str(args.results):
-        name = f"acceptance-{args.scenario}" + (f"-{args.strategy}" if args.strategy else "")
+        name = f"acceptance-{Path(args.scenario).stem}" + (f"-{args.strategy}" if args.strategy else "")
         command = "benchmarks/acceptance.py " + " ".join(sys.argv[1:])
         atomic_write_text(args.results / f"{name}.md", f"# {name}\n\n`{command}`\n\n{md}\n\n{verdict}\n")
         csv = "\n".join(",".join(x.replace(",", ";") for x in r) for r in [header, *rows]) + "\n"

@@ -72,3 +72,28 @@ def test_a_goal_dropped_as_seen_and_chosen_again_is_not_sent_again() -> None:
     ex.strategy.xy = (1.5, 0.5)  # type: ignore[attr-defined]
     other = ex.step(4.0, pose, grid, costmap, idle=False)
     assert other is not None and other.xy == (1.5, 0.5)
+
+
+def test_a_strategy_that_returns_no_goal_is_named() -> None:
+    import pytest
+
+    from sarbot.core.grid import OccupancyGrid
+    from sarbot.core.transforms import Pose2D
+    from sarbot.explore.strategies import StrategyBase
+    from sarbot.nav.costmap import build_costmap
+
+    grid = OccupancyGrid(np.zeros((40, 40), np.int8), 0.05, 0.0, 0.0)
+    costmap = build_costmap(grid, 0.2, 0.8, 4.0)
+
+    class Wrong(StrategyBase):
+        answer: object = "north"
+
+        def choose(self, ctx: object) -> object:  # type: ignore[override]
+            return self.answer
+
+    ex = Explorer(ExplorerParams(), np.random.default_rng(0))
+    ex.strategy = Wrong()
+    for answer in ("north", Goal((float("nan"), 1.0)), (1.0, 2.0)):
+        ex.strategy.answer = answer  # type: ignore[attr-defined]
+        with pytest.raises(TypeError, match=r"Wrong\.choose returned"):
+            ex.step(0.0, Pose2D(0.2, 0.2, 0.0), grid, costmap, idle=True)

@@ -70,6 +70,9 @@ def render(
     except ScenarioError as exc:
         fail(str(exc))
     sx, sy, syaw = scn.robot.start
+    for name, v in (("--x", x), ("--y", y), ("--yaw-deg", yaw_deg)):
+        if v is not None and not math.isfinite(v):
+            fail(f"{name} {v}: must be a finite number")
     pose = Pose2D(sx if x is None else x, sy if y is None else y, syaw if yaw_deg is None else math.radians(yaw_deg))
     robot = MujocoRobot(scn)
     robot.teleport(pose)

@@ -104,6 +104,14 @@ class Explorer:
             self.p.plan_max_cost,
         )
         goal = self.strategy.choose(ctx)
+        if goal is not None and not (
+            isinstance(goal, Goal) and len(goal.xy) == 2 and all(math.isfinite(float(v)) for v in goal.xy)
+        ):
+            kind = type(self.strategy)
+            raise TypeError(
+                f"strategy {kind.__module__}.{kind.__qualname__}.choose returned {goal!r}: "
+                "a Goal with a finite (x, y) or None is expected"
+            )
         if goal is None:
             if not idle:
                 return None
