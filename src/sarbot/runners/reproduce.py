@@ -31,8 +31,6 @@ import numpy as np
 
 from sarbot.core.atomic import atomic_write_json, atomic_write_text
 from sarbot.core.transforms import Pose2D, pose2d_from_se3
-from sarbot.mission.config import MissionConfig
-from sarbot.mission.run import run_mission
 from sarbot.perception.detectors import detect_victims
 from sarbot.perception.fusion import HazardTracker
 from sarbot.perception.node import PerceptionNode, PerceptionParams
@@ -131,18 +129,6 @@ def angle_experiment(robot: MujocoRobot) -> dict[str, list[float]]:
     return {"angle_deg": [float(a) for a in angles], "detection_rate": rate, "victim_area_px": area}
 
 
-def _mission(
-    job: tuple[str, str, dict[str, Any], int, Path, float],
-) -> tuple[dict[str, Any], list[tuple[float, float]]]:
-    """One exploration mission without camera (a worker process's task): its report and coverage curve."""
-    _, strategy, overrides, seed, d, max_time_s = job
-    r = run_mission(
-        load_scenario("warehouse"), strategy, seed, max_time_s, d, MissionConfig.model_validate(overrides), camera=False
-    )
-    cov = [(float(t), float(c)) for t, c in (ln.split(",") for ln in (d / "coverage.csv").read_text().splitlines()[1:])]
-    return r, cov
-
-
 def reproduce(
     out_dir: Path,
     seeds: int,
@@ -172,23 +158,30 @@ def _reproduce(
     scn = load_scenario("warehouse")
     missions: dict[str, list[dict[str, Any]]] = {}
     curves: dict[str, list[list[tuple[float, float]]]] = {}
-    jobs_list = [
-        (column, strategy, overrides, seed, missions_root / "missions" / f"{column}-{strategy}-{seed}", max_time_s)
-        for (column, strategy), overrides in RUNS.items()
-        for seed in range(1, seeds + 1)
-    ]
-    if jobs > 1:
-        from concurrent.futures import ProcessPoolExecutor
+    # each column of the exploration table is a sweep spec (the reference's rules and sarbot's strategies take
+    # different settings, so a column is one strategy's spec); all run on one pool, resumable
+    from sarbot.runners.sweep import SweepSpec, plan, run_jobs
 
-        with ProcessPoolExecutor(jobs) as pool:
-            done = list(pool.map(_mission, jobs_list))
-    else:
-        done = [_mission(j) for j in jobs_list]
-    for (column, strategy, _, seed, _, _), (r, cov) in zip(jobs_list, done, strict=True):
-        key = f"{column}:{strategy}"
-        missions.setdefault(key, []).append(r)
-        curves.setdefault(key, []).append(cov)
-        say(f"{key} seed {seed}: coverage {r['coverage']:.3f}, path {r['path_length_m']:.1f} m, {r['termination']}")
+    planned = []
+    for (column, strategy), overrides in RUNS.items():
+        spec = SweepSpec(
+            scenarios=["warehouse"],
+            strategies=[strategy],
+            seeds=list(range(1, seeds + 1)),
+            configs={column: overrides},
+            max_time_s=max_time_s,
+        )
+        planned += plan(spec, missions_root / "spec.yaml", missions_root / "missions")
+    for o in run_jobs(planned, jobs):
+        if o.report is None:
+            raise RuntimeError(f"{o.job.out_dir}: the mission failed: {o.error}")
+        key = f"{o.job.config}:{o.job.strategy}"
+        missions.setdefault(key, []).append(o.report)
+        lines = (o.job.out_dir / "coverage.csv").read_text().splitlines()[1:]
+        curves.setdefault(key, []).append([(float(t), float(c)) for t, c in (ln.split(",") for ln in lines)])
+        r = o.report
+        cov, path, end = r["coverage"], r["path_length_m"], r["termination"]
+        say(f"{key} seed {o.job.seed}: coverage {cov:.3f}, path {path:.1f} m, {end}")
     robot = MujocoRobot(scn, rng=np.random.default_rng(1))
     views = view_experiment(robot)
     say("localization vs views done")

@@ -361,7 +361,18 @@ def run_sweep(
 
     if ray_address is not None:
         check_ray_address(ray_address)
-    jobs = plan(spec, spec_path, out)
+    ordered = run_jobs(plan(spec, spec_path, out), workers, ray_address, progress)
+    write_summary(out, ordered)
+    return ordered
+
+
+def run_jobs(
+    jobs: Sequence[Job],
+    workers: int = 1,
+    ray_address: str | None = None,
+    progress: Callable[[int, int, Outcome], None] | None = None,
+) -> list[Outcome]:
+    """Skip the jobs that finished before, run the rest on the chosen backend; the outcomes in ``jobs``' order."""
     outcomes: dict[tuple[str, str, str, int], Outcome] = {}
     todo = []
     for j in jobs:
@@ -380,9 +391,7 @@ def run_sweep(
         done += 1
         if progress is not None:
             progress(done, len(jobs), o)
-    ordered = [outcomes[j.key] for j in jobs]
-    write_summary(out, ordered)
-    return ordered
+    return [outcomes[j.key] for j in jobs]
 
 
 def default_workers() -> int:
