@@ -39,6 +39,7 @@ def write(path: Path, text: str | bytes) -> Path:
         ({"size": [400, 4]}, "size.0: Input should be less than or equal to 150"),
         ({"wall_thickness": 3}, "leaves no room"),
         ({"walls": [{"start": [0, 0], "end": [0, 0]}]}, "walls.0: Value error, start and end are the same point"),
+        ({"walls": [{"start": [0, -1.5], "end": [20, -1.5]}]}, "walls.0: runs outside the building"),
         ({"victims": [{"center": [0.5, float("inf")]}]}, "victims.0.center.1: Input should be a finite number"),
         ({"robot": {"start": [0, 0, float("nan")]}}, "robot.start.2: Input should be a finite number"),
         ({"obstacles": [{"shape": "box", "center": [0, 1], "size": [0.2, 0.2]}] * 2001}, "2003 objects: at most 2000"),

@@ -198,7 +198,16 @@ def check_geometry(scenario: Scenario) -> list[str]:
     for shape in shapes:
         x0, y0, x1, y1 = shape.bounds()
         if shape.kind == "wall":
-            continue  # interior walls may run into the outer walls
+            # interior walls may run into the outer walls, not past their outer faces
+            ox, oy = (
+                scenario.size[0] / 2 + scenario.wall_thickness / 2,
+                scenario.size[1] / 2 + scenario.wall_thickness / 2,
+            )
+            if x0 < -ox - 1e-6 or x1 > ox + 1e-6 or y0 < -oy - 1e-6 or y1 > oy + 1e-6:
+                problems.append(
+                    f"{shape.field}: runs outside the building (its outer walls end at +-{ox:g} x +-{oy:g} m)"
+                )
+            continue
         if x0 < -hx - 1e-9 or x1 > hx + 1e-9 or y0 < -hy - 1e-9 or y1 > hy + 1e-9:
             problems.append(f"{shape.field}: lies outside the walls (interior is +-{hx:g} x +-{hy:g} m)")
     sx, sy, _ = scenario.robot.start
