@@ -21,6 +21,8 @@ def main() -> None:
     ap.add_argument("--max-time", type=float, default=120.0)
     args = ap.parse_args()
     spec = SweepSpec(scenarios=["warehouse"], seeds=list(range(1, args.missions + 1)), max_time_s=args.max_time)
+    with tempfile.TemporaryDirectory() as tmp:  # warm-up: every module imported before either timing
+        run_sweep(SweepSpec(scenarios=["warehouse"], max_time_s=1.0), Path(tmp) / "s.yaml", Path(tmp) / "o")
     rate = {}
     for workers in (1, 2):
         with tempfile.TemporaryDirectory() as tmp:
