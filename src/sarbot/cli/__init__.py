@@ -8,7 +8,7 @@ import sys
 import typer
 from rich.markup import escape
 
-from sarbot.cli import detector, logs, mission, nav, plugins, sweep, world
+from sarbot.cli import detector, logs, mission, nav, plugins, ros2, sweep, world
 from sarbot.cli.common import err_console, fail
 from sarbot.core.grid import MapFormatError
 from sarbot.world.scenario import ScenarioError
@@ -22,7 +22,7 @@ app = typer.Typer(
 
 USER_ERRORS: tuple[type[Exception], ...] = (ScenarioError, MapFormatError, FileNotFoundError)
 
-for group in (mission, world, logs, nav, detector, plugins, sweep):
+for group in (mission, world, logs, nav, detector, plugins, sweep, ros2):
     group.register(app)
 
 

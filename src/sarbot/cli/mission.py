@@ -35,6 +35,14 @@ def run(
         Path | None, typer.Option(help="YAML overriding any part of the defaults (sarbot config)")
     ] = None,
     no_camera: Annotated[bool, typer.Option("--no-camera", help="skip camera frames")] = False,
+    robot: Annotated[str, typer.Option(help="sim (the MuJoCo simulator) or ros2 (a ROS 2 robot over DDS)")] = "sim",
+    ros_domain: Annotated[int | None, typer.Option("--ros-domain", min=0, max=232, help="ROS_DOMAIN_ID")] = None,
+    twist_stamped: Annotated[
+        bool, typer.Option("--twist-stamped", help="send /cmd_vel as TwistStamped (Jazzy's Nav2 convention)")
+    ] = False,
+    ros_timeout: Annotated[
+        float, typer.Option("--ros-timeout", min=0.1, max=600, help="seconds to wait for the robot's topics")
+    ] = 10.0,
     record: Annotated[bool, typer.Option("--record", help="also record a ROS 2 bag (MCAP) into OUT/bag")] = False,
     live: Annotated[bool, typer.Option("--live", help="serve a live Foxglove view (ws://127.0.0.1:PORT)")] = False,
     live_port: Annotated[int, typer.Option("--live-port", min=0, max=65535, help="port of the live view")] = 8765,
@@ -67,6 +75,10 @@ def run(
     from sarbot.perception.yolo import ModelError
     from sarbot.sim.camera import RenderError
 
+    if robot not in ("sim", "ros2"):
+        fail(f"--robot {robot!r}: choose sim or ros2")
+    if robot == "ros2" and strategy == "scripted":
+        fail("--robot ros2 needs an autonomous strategy (not scripted)")
     if detections not in DETECTION_MODES:
         fail(f"--detections {detections!r}: choose one of {', '.join(DETECTION_MODES)}")
     mode = "none" if quiet else detections
@@ -155,9 +167,23 @@ def run(
                 )
                 if live:
                     progress.console.print(f"live view: open Foxglove on ws://127.0.0.1:{live_port}")
-                report = run_mission(
-                    scn, strategy, seed, max_time, out_dir, cfg, not no_camera, on_tick, on_detection, rec
-                )
+                backend = None
+                if robot == "ros2":
+                    from sarbot.io.dds import DdsUnavailableError
+                    from sarbot.io.ros2_robot import Ros2Options, Ros2Robot, Ros2TopicError
+
+                    try:
+                        backend = Ros2Robot(Ros2Options(ros_domain, True, twist_stamped, not no_camera, ros_timeout))
+                    except (Ros2TopicError, DdsUnavailableError) as exc:
+                        fail(f"--robot ros2: {exc}")
+                    rec = Recording(rec.bag, rec.live_port, rec.live_host, rec.video, ros_domain, True)
+                try:
+                    report = run_mission(
+                        scn, strategy, seed, max_time, out_dir, cfg, not no_camera, on_tick, on_detection, rec, backend
+                    )
+                finally:
+                    if backend is not None:
+                        backend.stop()  # a zero /cmd_vel, whatever ended the mission
         except RenderError as exc:
             fail(str(exc))
         except (BagError, ModelError, OSError) as exc:

@@ -1,7 +1,9 @@
 """The Robot protocol: the only door between the autonomy stack and a backend (simulator, log replay, real robot).
 
 The stack sees observations and sends velocity commands; it never sees the simulator's ground truth. Time is
-owned by the backend: :meth:`Robot.advance` moves a simulator forward (a real robot waits in real time).
+owned by the backend: :meth:`Robot.advance` moves a simulator forward (a real robot waits in real time). A backend
+whose camera frames lag its odometry (a streamed camera) may offer ``odometry_at(t_s) -> Odometry``: the mission
+then places each frame from the pose at its stamp.
 """
 
 from __future__ import annotations

@@ -220,7 +220,14 @@ class Subscription:
 
     def take(self) -> list[Any]:
         """Every message received since the last call, oldest first, as rosbags messages."""
-        return [from_dds(s, self.msgtype) for s in self.reader.take(N=256)]
+        # a writer that goes away leaves an invalid sample (its instance disposed): no data, skipped. Cyclone
+        # hands a batch back newest first: put it in the order it was sent (the stamps' where there are some)
+        msgs = [from_dds(s, self.msgtype) for s in reversed(self.reader.take(N=256)) if hasattr(s, "serialize")]
+        if msgs and hasattr(msgs[0], "header"):
+            msgs.sort(key=lambda m: (m.header.stamp.sec, m.header.stamp.nanosec))
+        elif msgs and hasattr(msgs[0], "clock"):
+            msgs.sort(key=lambda m: (m.clock.sec, m.clock.nanosec))
+        return msgs
 
     def matched(self) -> int:
         """How many publishers this subscription has found."""

@@ -19,7 +19,7 @@ from rosbags.typesys import Stores, get_typestore
 from scipy.spatial.transform import Rotation
 
 from sarbot.core.grid import OccupancyGrid
-from sarbot.core.messages import Hazard, Image, LaserScan, Odometry, Twist
+from sarbot.core.messages import DepthImage, Hazard, Image, LaserScan, Odometry, Twist
 from sarbot.core.transforms import Pose2D
 
 TYPESTORE = get_typestore(Stores.ROS2_JAZZY)
@@ -302,3 +302,61 @@ def hazards_from(msg: Any) -> list[tuple[str, float, float]]:
         if m.ns == "labels" and m.action == 0:
             out.append((m.text.split(" ")[0], float(m.pose.position.x), float(m.pose.position.y)))
     return out
+
+
+def image_msg(image: Image) -> Any:
+    """sensor_msgs/Image, rgb8."""
+    h, w = image.rgb.shape[:2]
+    return T["sensor_msgs/msg/Image"](
+        header=header(image.stamp_s, image.frame_id), height=h, width=w, encoding="rgb8", is_bigendian=0,
+        step=3 * w, data=np.ascontiguousarray(image.rgb).reshape(-1),
+    )  # fmt: skip
+
+
+def raw_image_from(msg: Any, hfov_rad: float) -> Image:
+    """An rgb8 or bgr8 sensor_msgs/Image (ValueError for another encoding or a size that does not add up)."""
+    h, w, enc = int(msg.height), int(msg.width), str(msg.encoding).lower()
+    data = np.asarray(msg.data, dtype=np.uint8)
+    if enc not in ("rgb8", "bgr8") or data.size != h * int(msg.step) or int(msg.step) < 3 * w:
+        raise ValueError(f"image {w} x {h} {enc!r}, step {msg.step}, {data.size} bytes: not an rgb8 / bgr8 image")
+    rgb = data.reshape(h, int(msg.step))[:, : 3 * w].reshape(h, w, 3)
+    rgb = rgb[..., ::-1] if enc == "bgr8" else rgb
+    return Image(time_s(msg.header.stamp), np.ascontiguousarray(rgb), hfov_rad, msg.header.frame_id or CAMERA)
+
+
+def depth_msg(depth: DepthImage) -> Any:
+    """sensor_msgs/Image, 32FC1 metres (REP 118: +inf where nothing is in range)."""
+    h, w = depth.depth_m.shape
+    data = np.ascontiguousarray(depth.depth_m, dtype="<f4").view(np.uint8).reshape(-1)
+    return T["sensor_msgs/msg/Image"](
+        header=header(depth.stamp_s, depth.frame_id), height=h, width=w, encoding="32FC1", is_bigendian=0,
+        step=4 * w, data=data,
+    )  # fmt: skip
+
+
+def depth_from(msg: Any, hfov_rad: float) -> DepthImage:
+    """A 32FC1 (metres) or 16UC1 (millimetres, 0 = none) depth image (REP 118)."""
+    h, w, enc = int(msg.height), int(msg.width), str(msg.encoding).upper()
+    data = np.asarray(msg.data, dtype=np.uint8)
+    if enc == "32FC1" and data.size == 4 * h * w:
+        d = data.view("<f4").reshape(h, w).astype(np.float32)
+    elif enc == "16UC1" and data.size == 2 * h * w:
+        mm = data.view("<u2").reshape(h, w)
+        d = np.where(mm == 0, np.inf, mm / 1000.0).astype(np.float32)
+    else:
+        raise ValueError(f"depth image {w} x {h} {enc!r}, {data.size} bytes: not 32FC1 or 16UC1")
+    return DepthImage(time_s(msg.header.stamp), d, hfov_rad, msg.header.frame_id or CAMERA)
+
+
+def twist_from(msg: Any) -> Twist:
+    """geometry_msgs/Twist or TwistStamped."""
+    t = msg.twist if hasattr(msg, "twist") else msg
+    return Twist(float(t.linear.x), float(t.angular.z))
+
+
+def twist_stamped_msg(t_s: float, cmd: Twist, frame: str = BASE) -> Any:
+    return T["geometry_msgs/msg/TwistStamped"](header=header(t_s, frame), twist=twist_msg(cmd))
+
+
+def clock_msg(t_s: float) -> Any:
+    return T["rosgraph_msgs/msg/Clock"](clock=stamp(t_s))

@@ -30,6 +30,8 @@ class Recording:
     live_port: int | None = None  # None: no live server
     live_host: str = "127.0.0.1"
     video: Path | None = None
+    ros2_domain: int | None = None  # publish /map, /plan, /hazards, /tf map -> odom on this ROS 2 domain
+    ros2: bool = False
 
 
 class _Tap(Protocol):
@@ -71,6 +73,10 @@ def _open_taps(rec: Recording | None) -> list[_Tap]:
             from sarbot.io.live import LiveServer
 
             sinks.append(LiveServer(rec.live_host, rec.live_port))
+        if rec.ros2:
+            from sarbot.io.ros2_robot import Ros2OutputSink
+
+            sinks.append(Ros2OutputSink(rec.ros2_domain))
         if rec.video is not None:
             from sarbot.viz.video import VideoSink
 

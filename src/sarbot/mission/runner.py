@@ -218,6 +218,11 @@ class Mission:
             self.log.cpu_s["perception"] += time.thread_time() - t0
             return
         image, depth = self.robot.capture()
+        # a streamed frame (a ROS 2 camera) is older than the odometry: place it from the pose it was taken at,
+        # through the backend's odometry at its stamp (a simulator renders now, so nothing changes there)
+        odometry_at = getattr(self.robot, "odometry_at", None)
+        if odometry_at is not None and abs(obs.odometry.stamp_s - image.stamp_s) > 1e-3:
+            pose = pose.compose(obs.odometry.pose.between(odometry_at(image.stamp_s).pose))
         anchor = self.slam.anchor(pose)
         self.last_image = image
         if self.inspector.coverage is not None and self.grid is not None:  # what the camera has seen
