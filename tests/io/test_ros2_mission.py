@@ -57,3 +57,33 @@ def test_a_mission_over_dds_maps_the_world_and_finds_its_hazards(tmp_path: Path)
     assert hs["fire"]["found"] == 1 and hs["victim"]["found"] == 1 and hs["false_reports"] == 0
     errors = [h["error_m"] for h in report["hazards"]]
     assert all(e is not None and e < 0.15 for e in errors), errors
+
+
+@pytest.mark.slow
+def test_ctrl_c_over_dds_writes_the_partial_report(tmp_path: Path) -> None:
+    scn = tmp_path / "tiny.yaml"
+    scn.write_text(yaml.safe_dump(GOOD))
+    env = sarbot_env()
+    server = subprocess.Popen(
+        [sys.executable, "-m", "sarbot.cli", "sim-serve", "--scenario", str(scn), "--rate", "2", "--ros-domain", "93"],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+    )  # fmt: skip
+    out = tmp_path / "run"
+    try:
+        time.sleep(2.0)
+        run = subprocess.Popen(
+            [sys.executable, "-m", "sarbot.cli", "run", "--robot", "ros2", "--ros-domain", "93", "--scenario", str(scn),
+             "--out", str(out), "--ros-timeout", "60"],
+            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
+        )  # fmt: skip
+        deadline = time.time() + 90
+        while not (out / "camera_start.png").exists() and time.time() < deadline:
+            time.sleep(0.2)
+        time.sleep(3.0)
+        run.send_signal(2)
+        _, err = run.communicate(timeout=120)
+    finally:
+        server.send_signal(2)
+        server.communicate(timeout=60)
+    assert run.returncode == 130 and "Traceback" not in err
+    assert json.loads((out / "report.json").read_text())["termination"] == "interrupted"
