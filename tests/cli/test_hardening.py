@@ -153,3 +153,34 @@ def test_sigterm_leaves_a_partial_report_and_exit_130(tmp_path: Path) -> None:
     report = json.loads((out / "report.json").read_text())
     assert report["termination"] == "interrupted" and report["sim_time_s"] > 0
     assert (out / "bag" / "metadata.yaml").is_file() and (out / "report.json").stat().st_mode & 0o044 == 0o044
+
+
+def test_training_data_with_a_bad_label_stops_before_training(tmp_path: Path) -> None:
+    import cv2
+    import numpy as np
+
+    for split in ("train", "val"):
+        (tmp_path / "images" / split).mkdir(parents=True)
+        (tmp_path / "labels" / split).mkdir(parents=True)
+        cv2.imwrite(str(tmp_path / "images" / split / "a.png"), np.zeros((8, 8, 3), np.uint8))
+        (tmp_path / "labels" / split / "a.txt").write_text("0 0.5 0.5 0.2 0.2\n")
+    (tmp_path / "labels" / "train" / "a.txt").write_text("0 0.5 0.5 0.2 0.2\n7 0.5 0.5 nan 0.2\n")
+    write(tmp_path / "data.yaml", "path: .\ntrain: images/train\nval: images/val\nnames: {0: fire, 1: smoke}\n")
+    res = sarbot("train-detector", "--data", str(tmp_path / "data.yaml"), "--out", str(tmp_path / "runs"))
+    one_clean_line(res, "labels/train/a.txt:2")
+
+
+def test_a_plugin_that_exits_mid_mission_ends_it_with_a_report(tmp_path: Path) -> None:
+    quitter = write(
+        tmp_path / "quitter.py",
+        "import sys\nfrom sarbot.explore.strategies import StrategyBase, register_strategy\n\n"
+        "@register_strategy('quitter')\nclass Quitter(StrategyBase):\n"
+        "    def choose(self, ctx):\n        sys.exit(3)\n",
+    )
+    scn = tmp_path / "tiny.yaml"
+    scn.write_text(yaml.safe_dump(GOOD))
+    out = tmp_path / "run"
+    res = sarbot("run", "--scenario", str(scn), "--plugin", str(quitter), "--strategy", "quitter", "--no-camera",
+                 "--out", str(out))  # fmt: skip
+    assert res.returncode == 1 and "quitter.py: SystemExit" in res.stderr
+    assert json.loads((out / "report.json").read_text())["termination"] == "error"

@@ -41,5 +41,5 @@ def main() -> None:
     try:
         app()
     except USER_ERRORS as exc:  # a bad input that slipped past a command's own checks
-        err_console.print(f"[bold red]error:[/] {escape(str(exc))}", highlight=False)
+        err_console.print(f"[bold red]error:[/] {escape(str(exc))}", highlight=False, soft_wrap=True)
         sys.exit(2)

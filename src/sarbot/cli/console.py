@@ -110,9 +110,8 @@ def end_of_mission(report: dict[str, Any], out_dir: Path) -> None:
     """Exit codes after the report is written: 130 for an interrupted mission (its report is partial), 1 for a
     mission ended by an error (naming the plugin whose code raised it), 0 otherwise."""
     if report["termination"] == "interrupted":
-        err_console.print(
-            f"interrupted at {report['sim_time_s']} s of sim time: the report is partial", highlight=False
-        )
+        t = report["sim_time_s"]
+        err_console.print(f"interrupted at {t} s of sim time: the report is partial", highlight=False, soft_wrap=True)
         raise typer.Exit(INTERRUPTED_EXIT)
     if report["termination"] == "error":
         e = report.get("error") or {}
@@ -121,5 +120,6 @@ def end_of_mission(report: dict[str, Any], out_dir: Path) -> None:
             f"[bold red]error:[/] the mission ended on an error in {who}: {e.get('type')}: {e.get('message')} "
             f"(traceback in {out_dir / 'error.txt'}; the report is partial)",
             highlight=False,
+            soft_wrap=True,
         )
         raise typer.Exit(1)

@@ -67,7 +67,7 @@ def train_detector_cmd(
 ) -> None:
     """Train YOLOv8 with the reference's augmentations and optimiser (needs the optional 'train' extra). Several
     --data sets are checked and merged into OUT/NAME/dataset first; re-running the same name resumes."""
-    from sarbot.perception.datasets import DatasetError, merge_datasets
+    from sarbot.perception.datasets import DatasetError, check_dataset, merge_datasets
     from sarbot.perception.pretrained import PretrainedFormatError, save_checkpoint
     from sarbot.perception.training import TrainingUnavailableError, TrainSpec, export_onnx, train
 
@@ -90,6 +90,8 @@ def train_detector_cmd(
                     counts = merge_datasets(data, merged, progress=lambda k, n: bar.update(task, completed=k, total=n))
                 console.print(", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
             data_yaml = merged / "data.yaml"
+        else:
+            check_dataset(data_yaml)  # ultralytics would train on a bad label without a word
         start = str(pretrained) if pretrained is not None else None
         if pretrained is not None and pretrained.suffix.lower() == ".onnx":
             start = str(run_dir / "pretrained.pt")

@@ -143,7 +143,7 @@ def run(
                     hz = m.perception.hazards() if m.perception is not None else []
                     if mode == "hazards":
                         for line in hazard_log.update(t, hz):
-                            progress.console.print(line, highlight=False)
+                            progress.console.print(line, highlight=False, soft_wrap=True)
                     found = "  ".join(f"{k} {sum(h.kind == k for h in hz)}" for k in ("fire", "smoke", "victim"))
                     progress.update(
                         task,
@@ -156,7 +156,7 @@ def run(
 
                 def on_detection(e: DetectionEvent) -> None:
                     if mode == "paper":
-                        progress.console.print("\n".join(summary_lines(e)), highlight=False)
+                        progress.console.print("\n".join(summary_lines(e)), highlight=False, soft_wrap=True)
 
                 from sarbot.mission.run import Recording
 
@@ -189,7 +189,7 @@ def run(
         except (BagError, ModelError, OSError) as exc:
             fail(str(exc))
         except KeyboardInterrupt:  # before the mission's loop ran, or after it: nothing to report
-            err_console.print(f"interrupted: no report written ({out_dir})", highlight=False)
+            err_console.print(f"interrupted: no report written ({out_dir})", highlight=False, soft_wrap=True)
             raise typer.Exit(INTERRUPTED_EXIT) from None
         progress.update(task, completed=max_time)
     console.print(mission_table(report, f"mission {scn.name} ({strategy}, seed {seed})"))

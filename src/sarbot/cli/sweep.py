@@ -66,7 +66,9 @@ def sweep(
         except SweepError as exc:
             fail(str(exc))
         except KeyboardInterrupt:
-            err_console.print(f"interrupted: the missions finished so far are in {out}; run again to resume")
+            err_console.print(
+                f"interrupted: the missions finished so far are in {out}; run again to resume", soft_wrap=True
+            )
             raise typer.Exit(INTERRUPTED_EXIT) from None
     skipped = sum(o.status == "skipped" for o in outcomes)
     console.print(

@@ -326,7 +326,8 @@ class Mission:
                     on_tick(self)
         except KeyboardInterrupt:
             self.log.termination = "interrupted"
-        except Exception as exc:  # a failing plugin (or a bug) ends the mission; the report says what happened
+        except (Exception, SystemExit) as exc:  # a failing plugin (or a bug, or a plugin's sys.exit) ends the
+            # mission; the report says what happened
             self.log.termination = "error"
             self.log.error = describe_error(exc)
         finally:

@@ -85,6 +85,21 @@ def load_data_yaml(path: Path) -> YoloSet:
     return YoloSet(root, splits, names)
 
 
+def check_dataset(path: Path) -> dict[str, int]:
+    """Every label of a YOLO set checked (:func:`read_label_file`) without copying anything; images and boxes
+    per split. Raises :class:`DatasetError` naming the first bad file and line."""
+    s = load_data_yaml(path)
+    counts: dict[str, int] = {}
+    for split, folder in s.splits.items():
+        labels = labels_for(folder)
+        for img in (q for q in folder.iterdir() if q.suffix.lower() in IMAGE_SUFFIXES):
+            counts[f"{split}_images"] = counts.get(f"{split}_images", 0) + 1
+            f = labels / f"{img.stem}.txt"
+            if f.is_file():
+                counts[f"{split}_boxes"] = counts.get(f"{split}_boxes", 0) + len(read_label_file(f, len(s.names)))
+    return counts
+
+
 def labels_for(images_dir: Path) -> Path:
     """YOLO's rule: the label folder is the image folder's path with its last ``images`` part made ``labels``."""
     parts = list(images_dir.parts)
