@@ -40,6 +40,12 @@ def run(
     twist_stamped: Annotated[
         bool, typer.Option("--twist-stamped", help="send /cmd_vel as TwistStamped (Jazzy's Nav2 convention)")
     ] = False,
+    sim_time: Annotated[
+        bool,
+        typer.Option(
+            "--sim-time/--no-sim-time", help="ROS 2: time from /clock (a simulator) or from the stamps (a robot)"
+        ),
+    ] = True,
     ros_timeout: Annotated[
         float, typer.Option("--ros-timeout", min=0.1, max=600, help="seconds to wait for the robot's topics")
     ] = 10.0,
