@@ -15,13 +15,17 @@ from sarbot.io.live import LiveServer
 ws_client = pytest.importorskip("websockets.sync.client")
 
 
-def test_client_sees_channels_and_messages() -> None:
+@pytest.mark.parametrize(
+    "offered",
+    [["foxglove.sdk.v1", "foxglove.websocket.v1"], ["foxglove.websocket.v1"], ["foxglove.sdk.v1"]],
+    ids=["both", "websocket.v1 only (Lichtblick)", "sdk.v1 only"],
+)
+def test_client_sees_channels_and_messages(offered: list[str]) -> None:
     live = LiveServer(port=0)
     try:
         assert live.port > 0
-        with ws_client.connect(
-            f"ws://127.0.0.1:{live.port}", subprotocols=["foxglove.sdk.v1", "foxglove.websocket.v1"], open_timeout=10
-        ) as ws:
+        with ws_client.connect(f"ws://127.0.0.1:{live.port}", subprotocols=offered, open_timeout=10) as ws:
+            assert ws.subprotocol in offered
             channels: dict[str, dict[str, object]] = {}
             while set(channels) != set(TOPICS):
                 msg = json.loads(ws.recv(timeout=10))
