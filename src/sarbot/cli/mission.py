@@ -40,6 +40,9 @@ def run(
     twist_stamped: Annotated[
         bool, typer.Option("--twist-stamped", help="send /cmd_vel as TwistStamped (Jazzy's Nav2 convention)")
     ] = False,
+    compressed: Annotated[
+        bool, typer.Option("--compressed", help="ROS 2: the camera's colour from /camera/image_raw/compressed")
+    ] = False,
     sim_time: Annotated[
         bool,
         typer.Option(
@@ -179,7 +182,16 @@ def run(
                     from sarbot.io.ros2_robot import Ros2Options, Ros2Robot, Ros2TopicError
 
                     try:
-                        backend = Ros2Robot(Ros2Options(ros_domain, True, twist_stamped, not no_camera, ros_timeout))
+                        backend = Ros2Robot(
+                            Ros2Options(
+                                domain=ros_domain,
+                                use_sim_time=sim_time,
+                                twist_stamped=twist_stamped,
+                                camera=not no_camera,
+                                compressed=compressed,
+                                timeout_s=ros_timeout,
+                            )
+                        )
                     except (Ros2TopicError, DdsUnavailableError) as exc:
                         fail(f"--robot ros2: {exc}")
                     rec = Recording(rec.bag, rec.live_port, rec.live_host, rec.video, ros_domain, True)

@@ -2,7 +2,8 @@
 a Gazebo world or ``sarbot sim-serve``.
 
 It subscribes /scan (sensor data QoS), /odom, /tf_static (latched: the mounting transforms), the camera
-(/camera/image_raw rgb8 or bgr8, /camera/depth/image_raw 32FC1 or 16UC1, /camera/camera_info) and, with
+(/camera/image_raw rgb8 or bgr8, or its /compressed JPEG; /camera/depth/image_raw 32FC1 or 16UC1;
+/camera/camera_info); /imu is not needed (a TurtleBot3's /odom already takes its heading from the gyro) and, with
 ``use_sim_time``, /clock; it publishes /cmd_vel (geometry_msgs/Twist, or TwistStamped as Jazzy's Nav2 sends it).
 Time comes from the message stamps: :meth:`advance` waits until the clock (/clock, else the newest stamp seen)
 has moved on by the duration; every time the stack sees counts from the first stamp received (a real robot's
@@ -41,6 +42,7 @@ class Ros2Options:
     use_sim_time: bool = True  # time from /clock (a simulator); False: the newest message stamp
     twist_stamped: bool = False  # /cmd_vel as geometry_msgs/TwistStamped (Jazzy's Nav2)
     camera: bool = True
+    compressed: bool = False  # colour from /camera/image_raw/compressed (sensor_msgs/CompressedImage)
     timeout_s: float = 10.0  # for the first message of each required topic (wall seconds)
     hfov_rad: float = math.radians(62.0)  # until a camera_info says otherwise
 
@@ -56,7 +58,9 @@ class Ros2Robot:
         self._odom_sub = sub("/odom", "nav_msgs/msg/Odometry", dds.DEFAULT)
         self._tf_static_sub = sub("/tf_static", "tf2_msgs/msg/TFMessage", dds.LATCHED)
         self._clock_sub = sub("/clock", "rosgraph_msgs/msg/Clock", dds.DEFAULT) if self.o.use_sim_time else None
-        self._img_sub = sub("/camera/image_raw", "sensor_msgs/msg/Image", dds.SENSOR_DATA) if self.o.camera else None
+        colour = ("/camera/image_raw/compressed", "sensor_msgs/msg/CompressedImage")
+        colour = colour if self.o.compressed else ("/camera/image_raw", "sensor_msgs/msg/Image")
+        self._img_sub = sub(*colour, dds.SENSOR_DATA) if self.o.camera else None
         self._depth_sub = (
             sub("/camera/depth/image_raw", "sensor_msgs/msg/Image", dds.SENSOR_DATA) if self.o.camera else None
         )
@@ -119,7 +123,11 @@ class Ros2Robot:
                 self.o = _with_hfov(self.o, rosmsg.hfov_from_camera_info(m))
         if self._img_sub is not None and self._depth_sub is not None:
             for m in self._img_sub.take():
-                img = rosmsg.raw_image_from(m, self.o.hfov_rad)
+                img = (
+                    rosmsg.image_from(m, self.o.hfov_rad)
+                    if self.o.compressed
+                    else rosmsg.raw_image_from(m, self.o.hfov_rad)
+                )
                 self._images.append(replace(img, stamp_s=self._rel(img.stamp_s)))
             for m in self._depth_sub.take():
                 d = rosmsg.depth_from(m, self.o.hfov_rad)
@@ -144,7 +152,7 @@ class Ros2Robot:
         if self._clock_sub is not None:
             need["/clock"] = lambda: self._clock_s is not None
         if self.o.camera:
-            need["/camera/image_raw"] = lambda: self._image is not None
+            need[self._img_sub.ros_topic if self._img_sub is not None else "/camera"] = lambda: self._image is not None
             need["/camera/depth/image_raw"] = lambda: self._depth is not None
         deadline = time.monotonic() + self.o.timeout_s
         while time.monotonic() < deadline:
