@@ -74,6 +74,7 @@ class Ros2Robot:
         self._scan: LaserScan | None = None
         self._image: Image | None = None
         self._depth: DepthImage | None = None
+        self._scans: deque[LaserScan] = deque(maxlen=8)
         self._images: deque[Image] = deque(maxlen=8)
         self._depths: deque[DepthImage] = deque(maxlen=8)
         self._clock_s: float | None = None
@@ -105,8 +106,15 @@ class Ros2Robot:
             self._newest_s = max(self._newest_s, odom.stamp_s)
         for m in self._scan_sub.take():
             scan = rosmsg.laserscan_from(m)
-            self._scan = replace(scan, stamp_s=self._rel(scan.stamp_s))
-            self._newest_s = max(self._newest_s, self._scan.stamp_s)
+            scan = replace(scan, stamp_s=self._rel(scan.stamp_s))
+            self._scans.append(scan)
+            self._newest_s = max(self._newest_s, scan.stamp_s)
+        # the newest sweep the odometry has caught up with: its pose is interpolated, never extrapolated
+        latest_odom = self._odoms[-1].stamp_s + 1e-6 if self._odoms else -math.inf
+        for scan in reversed(self._scans):
+            if scan.stamp_s <= latest_odom:
+                self._scan = scan
+                break
         for m in self._tf_static_sub.take():
             self._static_seen = True
             for tf in m.transforms:
