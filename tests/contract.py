@@ -1,4 +1,7 @@
-"""DESIGN.md section 3's report.json contract: the keys every report has (shared by the mission and CLI tests)."""
+"""DESIGN.md section 3's report.json contract: the keys every report has (shared by the mission and CLI tests),
+and a plugin file for the tests that need one."""
+
+from pathlib import Path
 
 REPORT_KEYS = (
     "scenario",
@@ -17,3 +20,13 @@ REPORT_KEYS = (
     "hazard_summary",
     "resources",
 )
+
+
+def strategy_plugin(path: Path, name: str, choose_body: str, imports: str = "") -> Path:
+    """A plugin file registering strategy ``name`` whose ``choose`` runs ``choose_body`` (one line)."""
+    path.write_text(
+        f"{imports}from sarbot.explore.strategies import StrategyBase, register_strategy\n\n"
+        f"@register_strategy({name!r})\nclass Plugin(StrategyBase):\n"
+        f"    def choose(self, ctx):\n        {choose_body}\n"
+    )
+    return path

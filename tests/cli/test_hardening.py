@@ -14,6 +14,7 @@ import pytest
 import yaml
 
 from tests.cli.test_commands import GOOD, sarbot
+from tests.contract import strategy_plugin
 
 
 def one_clean_line(res: subprocess.CompletedProcess[str], *needles: str) -> None:
@@ -111,12 +112,7 @@ def test_not_a_bag(tmp_path: Path) -> None:
 def test_plugins_that_exit_or_fail(tmp_path: Path) -> None:
     quits = write(tmp_path / "quits.py", "import sys\nsys.exit(0)\n")
     one_clean_line(sarbot("run", "--plugin", str(quits), "--out", str(tmp_path / "o")), "quits.py", "sys.exit(0)")
-    boom = write(
-        tmp_path / "boom.py",
-        "from sarbot.explore.strategies import StrategyBase, register_strategy\n\n"
-        "@register_strategy('boom')\nclass Boom(StrategyBase):\n"
-        "    def choose(self, ctx):\n        raise RuntimeError('bad plugin')\n",
-    )
+    boom = strategy_plugin(tmp_path / "boom.py", "boom", "raise RuntimeError('bad plugin')")
     scn = tmp_path / "tiny.yaml"
     scn.write_text(yaml.safe_dump(GOOD))
     out = tmp_path / "run"
@@ -171,12 +167,7 @@ def test_training_data_with_a_bad_label_stops_before_training(tmp_path: Path) ->
 
 
 def test_a_plugin_that_exits_mid_mission_ends_it_with_a_report(tmp_path: Path) -> None:
-    quitter = write(
-        tmp_path / "quitter.py",
-        "import sys\nfrom sarbot.explore.strategies import StrategyBase, register_strategy\n\n"
-        "@register_strategy('quitter')\nclass Quitter(StrategyBase):\n"
-        "    def choose(self, ctx):\n        sys.exit(3)\n",
-    )
+    quitter = strategy_plugin(tmp_path / "quitter.py", "quitter", "sys.exit(3)", imports="import sys\n")
     scn = tmp_path / "tiny.yaml"
     scn.write_text(yaml.safe_dump(GOOD))
     out = tmp_path / "run"

@@ -22,6 +22,26 @@ def sarbot_env() -> dict[str, str]:
     return dict(os.environ, CYCLONEDDS_URI=loopback_config(), MUJOCO_GL=os.environ.get("MUJOCO_GL", "egl"))
 
 
+def tiny_world_served(tmp_path: Path, domain: int) -> tuple[Path, subprocess.Popen[str]]:
+    """The tiny world's file and a ``sarbot sim-serve`` of it at real time on ``domain`` (loopback only)."""
+    scn = tmp_path / "tiny.yaml"
+    scn.write_text(yaml.safe_dump(GOOD))
+    cmd = [
+        sys.executable,
+        "-m",
+        "sarbot.cli",
+        "sim-serve",
+        "--scenario",
+        str(scn),
+        "--rate",
+        "1",
+        "--ros-domain",
+        str(domain),
+    ]
+    server = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=sarbot_env())
+    return scn, server
+
+
 def test_no_robot_on_the_domain_is_one_line_and_exit_2(tmp_path: Path) -> None:
     cmd = [sys.executable, "-m", "sarbot.cli", "run", "--robot", "ros2", "--ros-domain", "91", "--ros-timeout", "1",
            "--out", str(tmp_path / "o")]  # fmt: skip
@@ -32,13 +52,8 @@ def test_no_robot_on_the_domain_is_one_line_and_exit_2(tmp_path: Path) -> None:
 
 @pytest.mark.slow
 def test_a_mission_over_dds_maps_the_world_and_finds_its_hazards(tmp_path: Path) -> None:
-    scn = tmp_path / "tiny.yaml"
-    scn.write_text(yaml.safe_dump(GOOD))
+    scn, server = tiny_world_served(tmp_path, 92)
     env = sarbot_env()
-    server = subprocess.Popen(
-        [sys.executable, "-m", "sarbot.cli", "sim-serve", "--scenario", str(scn), "--rate", "1", "--ros-domain", "92"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
-    )  # fmt: skip
     try:
         time.sleep(2.0)
         out = tmp_path / "run"
@@ -61,13 +76,8 @@ def test_a_mission_over_dds_maps_the_world_and_finds_its_hazards(tmp_path: Path)
 
 @pytest.mark.slow
 def test_ctrl_c_over_dds_writes_the_partial_report(tmp_path: Path) -> None:
-    scn = tmp_path / "tiny.yaml"
-    scn.write_text(yaml.safe_dump(GOOD))
+    scn, server = tiny_world_served(tmp_path, 93)
     env = sarbot_env()
-    server = subprocess.Popen(
-        [sys.executable, "-m", "sarbot.cli", "sim-serve", "--scenario", str(scn), "--rate", "2", "--ros-domain", "93"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, env=env,
-    )  # fmt: skip
     out = tmp_path / "run"
     try:
         time.sleep(2.0)

@@ -8,6 +8,7 @@ import yaml
 
 from sarbot.runners.sweep import SweepError, load_spec, parse_ints, plan, run_job, run_sweep
 from tests.cli.test_commands import GOOD, sarbot
+from tests.contract import strategy_plugin
 
 VOLATILE = {"wall_time_s", "resources", "startup"}  # wall-clock figures: the rest of a report is the seed's
 
@@ -92,12 +93,7 @@ def test_a_sweep_resumes_and_summarises(tmp_path: Path) -> None:
 
 
 def test_a_failed_mission_is_recorded_and_the_sweep_goes_on(tmp_path: Path) -> None:
-    boom = tmp_path / "boom.py"
-    boom.write_text(
-        "from sarbot.explore.strategies import StrategyBase, register_strategy\n\n"
-        "@register_strategy('boom-sweep')\nclass Boom(StrategyBase):\n"
-        "    def choose(self, ctx):\n        raise RuntimeError('bad plugin')\n"
-    )
+    boom = strategy_plugin(tmp_path / "boom.py", "boom-sweep", "raise RuntimeError('bad plugin')")
     f = spec_file(tmp_path, strategies=["boom-sweep", "gain"], seeds=[1], configs={"p": {"plugins": [str(boom)]}})
     from sarbot.core.plugins import load_plugins
 

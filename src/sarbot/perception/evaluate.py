@@ -17,11 +17,10 @@ from pathlib import Path
 import numpy as np
 import numpy.typing as npt
 
-from sarbot.perception.datasets import labels_for, read_image, read_label_file
+from sarbot.perception.datasets import IMAGE_SUFFIXES, labels_for, read_image, read_label_file
 
 FloatArray = npt.NDArray[np.float64]
 IOU_THRESHOLDS = np.round(np.arange(0.5, 0.96, 0.05), 2)
-IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png", ".bmp", ".webp")
 
 
 @dataclass(frozen=True, slots=True)

@@ -21,10 +21,9 @@ import numpy as np
 import numpy.typing as npt
 
 from sarbot.core.atomic import atomic_write_bytes, atomic_write_text
-from sarbot.perception.datasets import read_image
+from sarbot.perception.datasets import IMAGE_SUFFIXES, read_image
 from sarbot.perception.yolo import RawDetection, YoloDetector
 
-IMAGE_SUFFIXES = (".jpg", ".jpeg", ".png", ".bmp", ".tif", ".tiff", ".webp")
 VIDEO_SUFFIXES = (".mp4", ".avi", ".mov", ".mkv", ".webm", ".m4v", ".mpg", ".mpeg")
 COLOURS_BGR = [(0, 80, 255), (160, 160, 160), (255, 120, 40), (60, 200, 60), (200, 60, 200)]
 

@@ -15,7 +15,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from sarbot.core.atomic import atomic_write_bytes, atomic_write_text
+from sarbot.core.atomic import atomic_write_text
+from sarbot.viz.maps import save_figure
 
 if TYPE_CHECKING:
     from sarbot.runners.sweep import Outcome
@@ -156,7 +157,7 @@ def _figures(out: Path, outcomes: Sequence[Outcome], rows: Sequence[dict[str, An
             ax.fill_between(t, m - sd, np.minimum(m + sd, 1.0), color=f"C{k}", alpha=0.2)
         ax.set(xlabel="sim time (s)", ylabel="coverage", title=f"Coverage against time: {scn} (mean +- SD)")
         ax.legend(fontsize=8)
-        written.append(_save(fig, out / f"coverage_{scn}.png"))
+        written.append(save_figure(fig, out / f"coverage_{scn}.png", dpi=110))
         plt.close(fig)
         fig, ax = plt.subplots(figsize=(6, 4))
         mine = [r for r in rows if r["scenario"] == scn and r["time_to_99_s"] is not None]
@@ -171,15 +172,9 @@ def _figures(out: Path, outcomes: Sequence[Outcome], rows: Sequence[dict[str, An
             ax.legend(fontsize=8)
         else:
             ax.text(0.5, 0.5, "no mission reached 99 %", ha="center", transform=ax.transAxes)
-        written.append(_save(fig, out / f"seeds_{scn}.png"))
+        written.append(save_figure(fig, out / f"seeds_{scn}.png", dpi=110))
         plt.close(fig)
     return written
-
-
-def _save(fig: Any, path: Path) -> Path:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=110, bbox_inches="tight")
-    return atomic_write_bytes(path, buf.getvalue())
 
 
 def write_summary(out: Path, outcomes: Sequence[Outcome]) -> list[Path]:

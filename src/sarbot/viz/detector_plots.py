@@ -4,21 +4,14 @@ normalised per true class as ultralytics draws it, with the counts written in th
 
 from __future__ import annotations
 
-import io
 import os
 
 import numpy as np
 import numpy.typing as npt
 
-from sarbot.core.atomic import atomic_write_bytes
+from sarbot.viz.maps import save_figure
 
 FloatArray = npt.NDArray[np.float64]
-
-
-def _save(fig: object, path: str | os.PathLike[str]) -> None:
-    buf = io.BytesIO()
-    fig.savefig(buf, format="png", dpi=120, bbox_inches="tight")  # type: ignore[attr-defined]
-    atomic_write_bytes(path, buf.getvalue())
 
 
 def save_pr_curves(path: str | os.PathLike[str], curves: dict[str, tuple[FloatArray, FloatArray]], title: str) -> None:
@@ -40,7 +33,7 @@ def save_pr_curves(path: str | os.PathLike[str], curves: dict[str, tuple[FloatAr
     ax.set(xlim=(0, 1), ylim=(0, 1.02), xlabel="recall", ylabel="precision", title=title)
     ax.grid(alpha=0.3)
     ax.legend(loc="lower left")
-    _save(fig, path)
+    save_figure(fig, path)
     plt.close(fig)
 
 
@@ -65,5 +58,5 @@ def save_confusion(path: str | os.PathLike[str], matrix: npt.NDArray[np.int64], 
     ax.set_yticks(range(len(labels)), labels)
     ax.set(xlabel="true", ylabel="predicted", title=title)
     fig.colorbar(im, ax=ax, fraction=0.046, label="share of the true class")
-    _save(fig, path)
+    save_figure(fig, path)
     plt.close(fig)

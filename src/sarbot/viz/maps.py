@@ -1,10 +1,12 @@
 """Map images: an occupancy grid as an RGB picture (north up) with trajectories and markers drawn in world
-coordinates. Pure functions returning arrays; :func:`save_png` writes atomically."""
+coordinates. Pure functions returning arrays; :func:`save_png` and :func:`save_figure` write atomically."""
 
 from __future__ import annotations
 
 import os
 from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
 
 import cv2
 import numpy as np
@@ -77,3 +79,12 @@ def save_png(path: str | os.PathLike[str], rgb: Image) -> None:
     if not ok:  # pragma: no cover
         raise RuntimeError(f"cannot encode {path}")
     atomic_write_bytes(path, buf.tobytes())
+
+
+def save_figure(fig: Any, path: str | os.PathLike[str], dpi: int = 120) -> Path:
+    """A matplotlib figure as a PNG, written atomically."""
+    import io
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=dpi, bbox_inches="tight")
+    return atomic_write_bytes(path, buf.getvalue())
