@@ -17,14 +17,37 @@ def slam_log(
     file: Annotated[Path, typer.Argument(help="Carmen log (FLASER lines), plain or .gz")],
     out: Annotated[Path | None, typer.Option(help="output folder (default runs/slam-<name>/)")] = None,
     seed: Annotated[int, typer.Option(min=0, max=2**63 - 1, help="seed of the synthetic odometry noise")] = 1,
+    odometry: Annotated[
+        str,
+        typer.Option(
+            help="synthetic (seeded noise on the log's corrected poses), log (the log's poses are raw odometry), "
+            "auto (log when --reference or --odometry-file is given, synthetic otherwise)"
+        ),
+    ] = "auto",
+    odometry_file: Annotated[
+        Path | None, typer.Option(help="raw odometry per scan, JSON {map: {stamp: {x, y, theta, range}}}")
+    ] = None,
+    reference: Annotated[
+        Path | None,
+        typer.Option(help="a corrected Carmen log of the same run: the reference poses, paired by stamp or ranges"),
+    ] = None,
+    relations: Annotated[
+        Path | None, typer.Option(help="relations file (t1 t2 x y z roll pitch yaw): Kuemmerle et al. 2009 errors")
+    ] = None,
 ) -> None:
-    """SLAM on a recorded Carmen log: trajectory (TUM), map (PGM/YAML/PNG), pose graph (g2o), metrics.json."""
+    """SLAM on a recorded Carmen log: trajectory (TUM), map (PGM/YAML/PNG), pose graph (g2o), closures.csv,
+    error.png, metrics.json."""
     from sarbot.runners.slam_log import run_carmen
     from sarbot.slam.carmen import CarmenFormatError
     from sarbot.slam.grid_map import MapExtentError
 
-    if not file.is_file():
-        fail(f"{file}: file not found")
+    if odometry not in ("auto", "synthetic", "log"):
+        fail(f"--odometry {odometry!r}: choose one of auto, synthetic, log")
+    for option, path in (("", file), ("--odometry-file ", odometry_file), ("--reference ", reference)):
+        if path is not None and not path.is_file():
+            fail(f"{option}{path}: file not found")
+    if relations is not None and not relations.is_file():
+        fail(f"--relations {relations}: file not found")
     out_dir = output_folder(out or Path("runs") / f"slam-{file.name.split('.')[0]}")
     with Progress(
         TextColumn("[progress.description]{task.description}"),
@@ -35,26 +58,45 @@ def slam_log(
     ) as bar:
         task = bar.add_task(f"SLAM {file.name}", total=None)
         try:
-            m = run_carmen(file, out_dir, seed, on_progress=lambda k, n: bar.update(task, completed=k, total=n))
+            m = run_carmen(
+                file,
+                out_dir,
+                seed,
+                on_progress=lambda k, n: bar.update(task, completed=k, total=n),
+                odometry=odometry,  # type: ignore[arg-type]
+                odometry_file=odometry_file,
+                reference=reference,
+                relations=relations,
+            )
         except (CarmenFormatError, MapExtentError) as exc:
             fail(f"{file}: {exc}" if isinstance(exc, MapExtentError) else str(exc))
         except OSError as exc:
             fail(f"--out {out_dir}: cannot write: {exc}")
-    table = Table(title=f"{m['log']}: {m['scans']} scans, {m['keyframes']} keyframes, seed {seed}")
-    for col in ("", "RPE trans (m)", "RPE rot (deg)", "ATE aligned (m)"):
+    for w in m["warnings"]:
+        console.print(f"[yellow]warning:[/] {w}")
+    table = Table(
+        title=f"{m['log']}: {m['scans']} scans, {m['keyframes']} keyframes, odometry {m['odometry']['source']}"
+    )
+    for col in ("", "RPE trans (m)", "RPE rot (deg)", "ATE aligned (m)", "relations (m)"):
         table.add_column(col, justify="right")
-    for name in ("slam", "odometry"):
+    for name in ("slam", "odometry_only"):
         r = m[name]
+        rel = r.get("relations")
         table.add_row(
-            name,
-            f"{r['rpe_trans_m']['mean']:.4f} +- {r['rpe_trans_m']['std']:.4f}",
-            f"{r['rpe_rot_deg']['mean']:.3f} +- {r['rpe_rot_deg']['std']:.3f}",
-            f"{r['ate_aligned_m']['mean']:.3f} (max {r['ate_aligned_m']['max']:.3f})",
+            name.replace("_only", ""),
+            f"{r['rpe_trans_m']['mean']:.4f} +- {r['rpe_trans_m']['std']:.4f}" if "rpe_trans_m" in r else "-",
+            f"{r['rpe_rot_deg']['mean']:.3f} +- {r['rpe_rot_deg']['std']:.3f}" if "rpe_rot_deg" in r else "-",
+            f"{r['ate_aligned_m']['mean']:.3f} (max {r['ate_aligned_m']['max']:.3f})" if "ate_aligned_m" in r else "-",
+            f"{rel['trans_m']['mean']:.4f} +- {rel['trans_m']['std']:.4f} ({rel['used']})"
+            if rel and rel["used"]
+            else "-",
         )
     console.print(table)
+    ref = m["reference"]
     console.print(
-        f"loop closures {m['loop_closures']}, malformed lines skipped {m['malformed_lines']}, "
-        f"wall time {m['wall_time_s']} s -> {out_dir / 'metrics.json'}"
+        f"reference: {ref['paired']} of {ref['of']} scans paired ({ref['method'] or 'none'}); loop closures "
+        f"{m['loop_closures']} of {m['closure_attempts']} attempts; map consistency {m['map_consistency']['slam']}; "
+        f"malformed lines skipped {m['malformed_lines']}; wall time {m['wall_time_s']} s -> {out_dir / 'metrics.json'}"
     )
 
 

@@ -1,25 +1,41 @@
-"""SLAM on a recorded Carmen log: synthesize odometry (seeded), run :class:`SlamNode`, write the trajectory, the
-map, the pose graph and ``metrics.json`` (relative pose error over consecutive keyframes, ATE after rigid
-alignment, for SLAM and for the noisy odometry it started from)."""
+"""SLAM on a recorded Carmen log: pair the scans with odometry (synthetic, seeded; the log's own raw odometry; or
+a separate odometry file) and with a reference trajectory (the log's corrected poses, or a separate corrected
+log paired by stamp or by ranges), run :class:`SlamNode`, and write the trajectory, the map, the pose graph,
+``closures.csv``, ``error.png`` and ``metrics.json``: relative pose error over consecutive keyframes, ATE after
+rigid alignment over every paired scan, the Kuemmerle et al. (2009) relation errors when a relations file is
+given, and the map consistency of the scans under the estimated (and reference) poses.
+"""
 
 from __future__ import annotations
 
+import csv
+import io
+import itertools
+import math
 import time
+from collections import Counter
 from collections.abc import Callable
+from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import numpy as np
 
-from sarbot.core.atomic import atomic_write_json
+from sarbot.core.atomic import atomic_write_json, atomic_write_text
 from sarbot.core.grid import write_map
 from sarbot.core.messages import Odometry
 from sarbot.core.trajectory import write_tum
-from sarbot.slam.carmen import OdometryNoise, read_carmen, synthesize_odometry
+from sarbot.core.transforms import Pose2D
+from sarbot.slam.carmen import CarmenFormatError, CarmenLog, OdometryNoise, read_carmen, synthesize_odometry
 from sarbot.slam.config import SlamConfig
-from sarbot.slam.metrics import ate, rpe
+from sarbot.slam.grid_map import LogOddsMap
+from sarbot.slam.loop_closure import ClosureAttempt
+from sarbot.slam.metrics import map_consistency, position_errors, rpe, stats
 from sarbot.slam.node import SlamNode
+from sarbot.slam.references import pair_scans, read_odometry_json, read_relations, relation_errors
 from sarbot.viz.maps import draw_path, grid_image, save_png
+
+OdometryMode = Literal["auto", "synthetic", "log"]
 
 # Long-range SICK logs (50-80 m): match within 8 m, trust no-return beams for 5 m, and match the odometry model
 # of the synthetic noise (carmen.OdometryNoise defaults).
@@ -53,6 +69,93 @@ CARMEN_CONFIG = SlamConfig(
 )
 
 
+@dataclass
+class LogInputs:
+    """A log's scans with the odometry SLAM runs on and the reference poses it is measured against."""
+
+    log: CarmenLog
+    odometry: list[Pose2D]
+    reference: list[Pose2D | None]  # per scan; None where no reference pose pairs with the scan
+    relation_stamps_s: np.ndarray  # per scan, the stamp relations name it by
+    odometry_info: dict[str, Any] = field(default_factory=dict)
+    reference_info: dict[str, Any] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+
+
+def _ranges(log: CarmenLog) -> list[np.ndarray]:
+    return [s.ranges_m for s in log.scans]
+
+
+def prepare_inputs(
+    path: Path,
+    odometry: OdometryMode = "auto",
+    odometry_file: Path | None = None,
+    reference: Path | None = None,
+    seed: int = 1,
+    noise: OdometryNoise | None = None,
+) -> LogInputs:
+    """Read the log and pair it with its odometry and reference. ``auto``: the log's own poses are odometry when
+    the reference comes from elsewhere (``reference``), an ``odometry_file`` supplies it when given, and the
+    odometry is synthesized from the log's (corrected) poses otherwise."""
+    log = read_carmen(path)
+    if len(log.scans) < 2:
+        raise CarmenFormatError(f"{path}: a single scan: nothing to map")
+    if odometry_file is not None and odometry == "synthetic":
+        raise CarmenFormatError("--odometry synthetic and --odometry-file exclude each other")
+    if odometry == "auto":
+        odometry = "log" if (odometry_file is not None or reference is not None) else "synthetic"
+    n = len(log.scans)
+    stamps = log.stamps_s
+    inputs = LogInputs(log, [], [None] * n, stamps.copy())
+    if reference is not None:
+        ref_log = read_carmen(reference, require_stamps=False)
+        pairing = pair_scans(stamps, _ranges(log), ref_log.stamps_s, _ranges(ref_log))
+        inputs.reference = [ref_log.poses[j] if j >= 0 else None for j in pairing.index]
+        inputs.reference_info = {
+            "source": reference.name,
+            "paired": pairing.matched,
+            "of": n,
+            "reference_poses": len(ref_log.poses),
+            "method": pairing.method,
+        }
+        if pairing.matched == 0:
+            raise CarmenFormatError(f"{reference}: none of its scans pairs with a scan of {path.name}")
+    elif odometry == "log" and odometry_file is None:
+        inputs.reference_info = {"source": None, "paired": 0, "of": n, "method": None}
+        inputs.warnings.append("no reference trajectory (give --reference): no error figures")
+    else:
+        inputs.reference = list(log.poses)
+        inputs.reference_info = {"source": f"{path.name} (its poses)", "paired": n, "of": n, "method": "same scans"}
+    if odometry == "synthetic":
+        inputs.odometry = synthesize_odometry(log.poses, noise or OdometryNoise(), np.random.default_rng(seed))
+        inputs.odometry_info = {"source": "synthetic", "seed": seed, "paired": n}
+    elif odometry_file is not None:
+        odo = read_odometry_json(odometry_file)
+        pairing = pair_scans(stamps, _ranges(log), odo.stamps_s, odo.ranges_m)
+        keep = pairing.index >= 0
+        if not keep.any():
+            raise CarmenFormatError(f"{odometry_file}: none of its scans pairs with a scan of {path.name}")
+        if not keep.all():
+            inputs.warnings.append(f"{int(np.count_nonzero(~keep))} scans without odometry in {odometry_file.name}")
+        _keep_scans(inputs, keep)
+        idx = pairing.index[keep]
+        inputs.odometry = [odo.poses[j] for j in idx]
+        inputs.relation_stamps_s = odo.stamps_s[idx]
+        inputs.odometry_info = {"source": odometry_file.name, "paired": int(keep.sum()), "method": pairing.method}
+    else:
+        inputs.odometry = list(log.poses)
+        inputs.odometry_info = {"source": f"{path.name} (its poses)", "paired": n}
+    return inputs
+
+
+def _keep_scans(inputs: LogInputs, keep: np.ndarray) -> None:
+    log = inputs.log
+    log.scans = [s for s, k in zip(log.scans, keep, strict=True) if k]
+    log.poses = [p for p, k in zip(log.poses, keep, strict=True) if k]
+    inputs.reference = [r for r, k in zip(inputs.reference, keep, strict=True) if k]
+    inputs.relation_stamps_s = inputs.relation_stamps_s[keep]
+
+
 def run_carmen(
     path: str | Path,
     out_dir: Path,
@@ -60,28 +163,55 @@ def run_carmen(
     config: SlamConfig | None = None,
     noise: OdometryNoise | None = None,
     on_progress: Callable[[int, int], None] | None = None,
+    odometry: OdometryMode = "auto",
+    odometry_file: Path | None = None,
+    reference: Path | None = None,
+    relations: Path | None = None,
 ) -> dict[str, Any]:
     """Run SLAM on a Carmen log and write ``out_dir``; returns the metrics."""
     wall0 = time.perf_counter()
-    log = read_carmen(path)
-    noise = noise or OdometryNoise()
-    odom = synthesize_odometry(log.poses, noise, np.random.default_rng(seed))
-    slam = SlamNode(config or CARMEN_CONFIG, start=log.poses[0])
-    index_of = {}
-    for k, (scan, o) in enumerate(zip(log.scans, odom, strict=True)):
-        slam.process(scan, Odometry(scan.stamp_s, o, 0.0, 0.0))
-        index_of[scan.stamp_s] = k
+    path = Path(path)
+    inputs = prepare_inputs(path, odometry, odometry_file, reference, seed, noise)
+    rels = read_relations(relations) if relations is not None else None
+    log = inputs.log
+    start = inputs.reference[0] or inputs.odometry[0]
+    slam = SlamNode(config or CARMEN_CONFIG, start=start)
+    anchors = []
+    kf_scan: dict[int, int] = {}
+    for k, (scan, o) in enumerate(zip(log.scans, inputs.odometry, strict=True)):
+        before = len(slam.keyframes)
+        pose = slam.process(scan, Odometry(scan.stamp_s, o, 0.0, 0.0))
+        if len(slam.keyframes) > before:
+            kf_scan[before] = k
+        anchors.append(slam.anchor(pose))
         if on_progress is not None and (k % 50 == 0 or k == len(log.scans) - 1):
             on_progress(k + 1, len(log.scans))
+    slam.map(fresh=True)
     run_s = time.perf_counter() - wall0
-    kf_idx = [index_of[kf.stamp_s] for kf in slam.keyframes]
-    est = slam.keyframe_poses()
-    ref = [log.poses[k] for k in kf_idx]
-    odo = [odom[k] for k in kf_idx]
-    t_slam, r_slam = rpe(est, ref)
-    t_odo, r_odo = rpe(odo, ref)
+    kf_poses = slam.keyframe_poses()
+    est: list[Pose2D] = [kf_poses[a.keyframe].compose(a.offset) if a else start for a in anchors]
+    metrics = _metrics(path, inputs, slam, est, kf_scan, rels, relations, seed, run_s, noise or OdometryNoise())
+    metrics["map_consistency"] = _consistency(inputs, slam, est)
+    _write_outputs(out_dir, inputs, slam, est, kf_scan, metrics)
+    return metrics
+
+
+def _metrics(
+    path: Path,
+    inputs: LogInputs,
+    slam: SlamNode,
+    est: list[Pose2D],
+    kf_scan: dict[int, int],
+    rels: list[Any] | None,
+    relations: Path | None,
+    seed: int,
+    run_s: float,
+    noise: OdometryNoise,
+) -> dict[str, Any]:
+    log = inputs.log
+    reasons = Counter(a.reason or a.outcome for a in slam.loops.attempts if a.outcome != "accepted")
     metrics: dict[str, Any] = {
-        "log": Path(path).name,
+        "log": path.name,
         "seed": seed,
         "scans": len(log.scans),
         "malformed_lines": log.malformed_lines,
@@ -89,31 +219,136 @@ def run_carmen(
         "keyframes": len(slam.keyframes),
         "loop_closures": slam.loop_closures,
         "rejected_closures": slam.rejected_closures,
+        "closure_attempts": len(slam.loops.attempts),
+        "closures_not_accepted": dict(sorted(reasons.items())),
         "mean_match_score": round(slam.mean_match_score, 4),
         "wall_time_s": round(run_s, 2),
-        "odometry_noise": {"trans_frac": noise.trans_frac, "rot_frac": noise.rot_frac, "rot_per_m": noise.rot_per_m},
-        "slam": {
-            "rpe_trans_m": t_slam.as_dict(),
-            "rpe_rot_deg": r_slam.as_dict(),
-            "ate_aligned_m": ate(est, ref).as_dict(),
-        },
-        "odometry": {
-            "rpe_trans_m": t_odo.as_dict(),
-            "rpe_rot_deg": r_odo.as_dict(),
-            "ate_aligned_m": ate(odo, ref).as_dict(),
-        },
+        "odometry": inputs.odometry_info,
+        "reference": inputs.reference_info,
+        "warnings": inputs.warnings,
     }
+    if inputs.odometry_info.get("source") == "synthetic":
+        metrics["odometry_noise"] = {
+            "trans_frac": noise.trans_frac,
+            "rot_frac": noise.rot_frac,
+            "rot_per_m": noise.rot_per_m,
+        }
+    paired = [k for k, r in enumerate(inputs.reference) if r is not None]
+    kf_paired = [k for k in (kf_scan[i] for i in range(len(slam.keyframes))) if inputs.reference[k] is not None]
+    for name, poses in (("slam", est), ("odometry_only", inputs.odometry)):
+        ref = [inputs.reference[k] for k in paired]
+        block: dict[str, Any] = {}
+        if len(paired) >= 2:
+            block["ate_aligned_m"] = stats(position_errors([poses[k] for k in paired], ref)).as_dict()  # type: ignore[arg-type]
+        if len(kf_paired) >= 2:
+            t, r = rpe([poses[k] for k in kf_paired], [inputs.reference[k] for k in kf_paired])  # type: ignore[misc]
+            block["rpe_trans_m"], block["rpe_rot_deg"] = t.as_dict(), r.as_dict()
+        if rels is not None:
+            te, re = relation_errors(rels, inputs.relation_stamps_s, poses)
+            block["relations"] = {
+                "file": relations.name if relations else None,
+                "used": int(te.size),
+                "of": len(rels),
+                "trans_m": stats(te).as_dict(),
+                "rot_deg": stats(np.degrees(re)).as_dict(),
+            }
+        metrics[name] = block
+    return metrics
+
+
+def _consistency(inputs: LogInputs, slam: SlamNode, est: list[Pose2D]) -> dict[str, float | None]:
+    """How well the scans agree with the map their poses build, for the SLAM's poses and the reference's."""
+    cfg = slam.config
+    scans = inputs.log.scans
+    out: dict[str, float | None] = {}
+    for name, poses in (("slam", est), ("reference", inputs.reference)):
+        if any(p is None for p in poses):
+            out[name] = None
+            continue
+        step = max(1, len(scans) // 1500)  # a large log: every n-th scan is enough for the fraction
+        sel = range(0, len(scans), step)
+        angles = [scans[k].angles_rad for k in sel]
+        ranges = [scans[k].ranges_m for k in sel]
+        sensors = [poses[k] for k in sel]
+        m = LogOddsMap(cfg.resolution_m)
+        for s, a, r in zip(sensors, angles, ranges, strict=True):
+            m.integrate(s, a, r, cfg.max_range_m, cfg.free_range_m, cfg.no_return)  # type: ignore[arg-type]
+        value = map_consistency(m.to_grid(), sensors, angles, ranges, cfg.max_range_m)  # type: ignore[arg-type]
+        out[name] = None if math.isnan(value) else round(value, 4)
+    return out
+
+
+def _closures_csv(attempts: list[ClosureAttempt]) -> str:
+    buf = io.StringIO()
+    w = csv.writer(buf, lineterminator="\n")
+    w.writerow(ClosureAttempt.FIELDS)
+    for a in attempts:
+        w.writerow(a.row())
+    return buf.getvalue()
+
+
+def _error_figure(out: Path, inputs: LogInputs, est: list[Pose2D], slam: SlamNode) -> None:
+    """Position error along the path (after alignment) for SLAM and odometry, accepted closures marked."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from sarbot.viz.maps import save_figure
+
+    paired = [k for k, r in enumerate(inputs.reference) if r is not None]
+    if len(paired) < 2:
+        return
+    ref = [r for r in inputs.reference if r is not None]
+    dist = np.concatenate([[0.0], np.cumsum([a.distance_to(b) for a, b in itertools.pairwise(ref)])])
+    fig, ax = plt.subplots(figsize=(8, 3.2))
+    for name, poses, color in (("SLAM", est, "tab:red"), ("odometry", inputs.odometry, "tab:gray")):
+        e = position_errors([poses[k] for k in paired], ref)
+        ax.plot(dist, e, color=color, lw=1, label=f"{name} (mean {e.mean():.3f} m, max {e.max():.3f} m)")
+    stamp_to_dist = dict(zip((inputs.log.scans[k].stamp_s for k in paired), dist, strict=True))
+    first = True
+    for a in slam.loops.attempts:
+        if a.outcome == "accepted" and a.stamp_s in stamp_to_dist:
+            ax.axvline(
+                stamp_to_dist[a.stamp_s], color="tab:green", lw=0.5, alpha=0.5, label="closure" if first else None
+            )
+            first = False
+    ax.set_yscale("symlog", linthresh=0.1)
+    ax.set_xlabel("distance along the reference path (m)")
+    ax.set_ylabel("position error after alignment (m)")
+    ax.set_title(inputs.log.path.name)
+    ax.legend(loc="upper left", fontsize=8)
+    fig.tight_layout()
+    save_figure(fig, out)
+    plt.close(fig)
+
+
+def _write_outputs(
+    out_dir: Path,
+    inputs: LogInputs,
+    slam: SlamNode,
+    est: list[Pose2D],
+    kf_scan: dict[int, int],
+    metrics: dict[str, Any],
+) -> None:
     out_dir.mkdir(parents=True, exist_ok=True)
-    stamps = [kf.stamp_s for kf in slam.keyframes]
-    write_tum(out_dir / "trajectory.tum", stamps, est)
-    write_tum(out_dir / "reference.tum", stamps, ref)
-    write_tum(out_dir / "odometry.tum", stamps, odo)
+    scans = inputs.log.scans
+    kf_k = [kf_scan[i] for i in range(len(slam.keyframes))]
+    stamps = [scans[k].stamp_s for k in kf_k]
+    kf_est = [est[k] for k in kf_k]
+    write_tum(out_dir / "trajectory.tum", stamps, kf_est)
+    write_tum(out_dir / "odometry.tum", stamps, [inputs.odometry[k] for k in kf_k])
+    paired = [k for k in kf_k if inputs.reference[k] is not None]
+    write_tum(out_dir / "reference.tum", [scans[k].stamp_s for k in paired], [inputs.reference[k] for k in paired])  # type: ignore[misc]
     grid = slam.map(fresh=True)
     write_map(grid, out_dir / "map.pgm")
     img = grid_image(grid, scale=1)
-    draw_path(img, grid, 1, [(p.x, p.y) for p in ref], (40, 170, 40), 1)
-    draw_path(img, grid, 1, [(p.x, p.y) for p in est], (220, 40, 40), 1)
+    ref_xy = [(p.x, p.y) for p in inputs.reference if p is not None]
+    if ref_xy:
+        draw_path(img, grid, 1, ref_xy, (40, 170, 40), 1)
+    draw_path(img, grid, 1, [(p.x, p.y) for p in kf_est], (220, 40, 40), 1)
     save_png(out_dir / "map.png", img)
     slam.graph.write_g2o(out_dir / "graph.g2o")
+    atomic_write_text(out_dir / "closures.csv", _closures_csv(slam.loops.attempts))
+    _error_figure(out_dir / "error.png", inputs, est, slam)
     atomic_write_json(out_dir / "metrics.json", metrics)
-    return metrics

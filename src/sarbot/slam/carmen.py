@@ -37,6 +37,12 @@ class CarmenLog:
     malformed_lines: int = 0
     max_range_m: float = 0.0
     stamp_glitches: int = 0  # scans whose stamp lies before the previous scan's
+    start_stamp_s: float = 0.0  # the first scan's stamp as written (scans' stamps count from it)
+
+    @property
+    def stamps_s(self) -> FloatArray:
+        """Each scan's stamp as written in the file (s)."""
+        return np.array([s.stamp_s + self.start_stamp_s for s in self.scans])
 
 
 def _open_text(path: Path) -> list[str]:
@@ -59,11 +65,12 @@ MAX_STEP_M = 50.0  # between consecutive scans' reference poses: a robot does no
 MAX_GAP_S = 24 * 3600.0  # between consecutive scans' stamps
 
 
-def read_carmen(path: str | os.PathLike[str]) -> CarmenLog:
+def read_carmen(path: str | os.PathLike[str], require_stamps: bool = True) -> CarmenLog:
     """Parse FLASER lines; malformed ones (fewer than 2 beams, too few fields, a value that is not a finite
     number) are skipped and counted. No FLASER line at all is an error, and so are stamps that go back or leap by
     more than a day, a log whose stamps never advance, and a reference pose that jumps more than 50 m between
-    two scans: each names its line. Small steps back in time are counted (``stamp_glitches``) and kept."""
+    two scans: each names its line. Small steps back in time are counted (``stamp_glitches``) and kept.
+    ``require_stamps=False`` reads a reference trajectory whose stamps are unusable (paired by ranges instead)."""
     p = Path(path)
     log = CarmenLog(p)
     raw_scans: list[tuple[float, FloatArray]] = []
@@ -87,7 +94,7 @@ def read_carmen(path: str | os.PathLike[str]) -> CarmenLog:
         pose = Pose2D(x, y, th)
         if last is not None:
             prev_line, prev_stamp, prev_pose = last
-            if abs(stamp - prev_stamp) > MAX_GAP_S:
+            if require_stamps and abs(stamp - prev_stamp) > MAX_GAP_S:
                 raise CarmenFormatError(
                     f"{p}:{number}: timestamp {stamp:.6f} after {prev_stamp:.6f} (line {prev_line}): "
                     "stamps may not leap by more than a day"
@@ -104,10 +111,15 @@ def read_carmen(path: str | os.PathLike[str]) -> CarmenLog:
         log.poses.append(pose)
     if not raw_scans:
         raise CarmenFormatError(f"{p}: not a Carmen log (no FLASER lines)")
-    if len(raw_scans) > 1 and raw_scans[-1][0] == raw_scans[0][0] and all(t == raw_scans[0][0] for t, _ in raw_scans):
+    if (
+        require_stamps
+        and len(raw_scans) > 1
+        and raw_scans[-1][0] == raw_scans[0][0]
+        and all(t == raw_scans[0][0] for t, _ in raw_scans)
+    ):
         raise CarmenFormatError(f"{p}: every scan has the same timestamp ({raw_scans[0][0]:g}): not a recorded log")
     log.max_range_m = max(float(r.max()) for _, r in raw_scans)
-    t0 = raw_scans[0][0]
+    t0 = log.start_stamp_s = raw_scans[0][0]
     for stamp, ranges in raw_scans:
         n = ranges.size
         r = np.where(ranges >= log.max_range_m - 1e-3, np.inf, ranges)

@@ -69,6 +69,8 @@ class SlamConfig(BaseModel):
     odom_rot_per_m: Pos = 0.01
     odom_sigma_floor_xy_m: Pos = 0.002
     odom_sigma_floor_theta_rad: Pos = 0.002
+    # widen the odometry model where the scans show it noisier than modelled (slam/odometry_scale.py)
+    odometry_noise_adaptation: bool = True
     # after a loop closure the map is rebuilt from the optimised keyframes: at the next map() (0), or once this
     # many keyframes have come since the last rebuild (new scans go into the old map meanwhile; saves rebuilds
     # when closures come in bursts)

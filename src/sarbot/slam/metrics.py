@@ -13,6 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from sarbot.core.grid import OCCUPIED, OccupancyGrid
 from sarbot.core.transforms import Pose2D
 
 
@@ -43,13 +44,54 @@ def align_rigid(est_xy: np.ndarray, ref_xy: np.ndarray) -> tuple[np.ndarray, np.
     return R, mr - R @ me
 
 
-def ate(est: Sequence[Pose2D], ref: Sequence[Pose2D], align: bool = True) -> ErrorStats:
+def position_errors(est: Sequence[Pose2D], ref: Sequence[Pose2D], align: bool = True) -> np.ndarray:
+    """Each pose's position error (m) after the rigid alignment (or in the shared start frame)."""
     e = np.array([(p.x, p.y) for p in est], dtype=np.float64).reshape(-1, 2)
     r = np.array([(p.x, p.y) for p in ref], dtype=np.float64).reshape(-1, 2)
     if align and len(e) >= 2:
         R, t = align_rigid(e, r)
         e = e @ R.T + t
-    return _stats(np.hypot(*(e - r).T) if len(e) else np.zeros(0))
+    return np.hypot(*(e - r).T) if len(e) else np.zeros(0)
+
+
+def ate(est: Sequence[Pose2D], ref: Sequence[Pose2D], align: bool = True) -> ErrorStats:
+    return _stats(position_errors(est, ref, align))
+
+
+def stats(values: np.ndarray) -> ErrorStats:
+    """Mean, SD, RMS and maximum of a set of errors (NaN when empty)."""
+    return _stats(np.asarray(values, dtype=np.float64))
+
+
+def map_consistency(
+    grid: OccupancyGrid,
+    sensors: Sequence[Pose2D],
+    angles_rad: Sequence[np.ndarray],
+    ranges_m: Sequence[np.ndarray],
+    max_range_m: float,
+) -> float:
+    """Fraction of the scans' end points (returns within ``max_range_m``) that fall on an occupied cell of
+    ``grid`` or one of its 8 neighbours: near 1 when every scan agrees with the map its poses build, lower where
+    poses put the same wall in two places. Needs no reference trajectory."""
+    occ = grid.data == OCCUPIED
+    # one cell of slack: a wall's end point lands on either side of the cell boundary
+    grown = occ.copy()
+    grown[1:, :] |= occ[:-1, :]
+    grown[:-1, :] |= occ[1:, :]
+    g2 = grown.copy()
+    g2[:, 1:] |= grown[:, :-1]
+    g2[:, :-1] |= grown[:, 1:]
+    hits = total = 0
+    for pose, a, r in zip(sensors, angles_rad, ranges_m, strict=True):
+        ok = np.isfinite(r) & (r > 0) & (r <= max_range_m)
+        if not ok.any():
+            continue
+        pts = pose.transform_points(np.stack([r[ok] * np.cos(a[ok]), r[ok] * np.sin(a[ok])], axis=1))
+        i, j = grid.world_to_cell(pts[:, 0], pts[:, 1])
+        inside = grid.in_bounds(i, j)
+        total += len(pts)
+        hits += int(np.count_nonzero(g2[j[inside], i[inside]]))
+    return hits / total if total else math.nan
 
 
 def rpe(est: Sequence[Pose2D], ref: Sequence[Pose2D]) -> tuple[ErrorStats, ErrorStats]:

@@ -30,8 +30,10 @@ from sarbot.slam.config import SlamConfig
 from sarbot.slam.graph import PoseGraph
 from sarbot.slam.grid_map import LogOddsMap
 from sarbot.slam.heading_bias import HeadingBiasEstimator
+from sarbot.slam.loop_closure import LoopCloser
 from sarbot.slam.manhattan import WallAxes
 from sarbot.slam.matcher import MatchResult, likelihood_field, match
+from sarbot.slam.odometry_scale import OdometryNoiseScale
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -79,15 +81,13 @@ class SlamNode:
             self.config.heading_bias_noise_rad, math.radians(self.config.heading_bias_prior_sd_dps)
         )
         self._travelled_m = 0.0
-        self._since_loop_try = 0
         self._delta = Pose2D.identity()
         self.scans_processed = 0
         self.matches = 0
         self._score_sum = 0.0
         self.rejected_matches = 0
-        self.rejected_closures = 0
-        self.unconfirmed_closures = 0
-        self._pending_loop: tuple[int, int, Pose2D, FloatArray, tuple[float, float, float]] | None = None
+        self.loops = LoopCloser(self)
+        self.odometry_scale = OdometryNoiseScale()
         self.walls = WallAxes(self.config, self.graph, self.heading_bias.restart)
         self._bias_turn_rad = 0.0  # the bias estimate's turn taken off the odometry so far
         self._start_stamp = 0.0
@@ -102,6 +102,14 @@ class SlamNode:
     @property
     def loop_closures(self) -> int:
         return self.graph.loop_closures()
+
+    @property
+    def rejected_closures(self) -> int:
+        return self.loops.rejected
+
+    @property
+    def unconfirmed_closures(self) -> int:
+        return self.loops.unconfirmed
 
     @property
     def mean_match_score(self) -> float:
@@ -202,7 +210,7 @@ class SlamNode:
         # the angles already include the mount's yaw: only its translation is left to apply
         return np.stack([r * np.cos(a) + self.base_T_scan.x, r * np.sin(a) + self.base_T_scan.y], axis=1)
 
-    def _reference_points(self, indices: range | list[int]) -> FloatArray:
+    def reference_points(self, indices: range | list[int]) -> FloatArray:
         poses = self.graph.poses
         chunks = [
             poses[k].transform_points(self.keyframes[k].points_base)
@@ -218,18 +226,19 @@ class SlamNode:
         # older keyframes near the predicted pose join the local map: back in known space the scan is matched
         # against the map made there (scan-to-map), which keeps drift from building up between loop closures
         near = self._nearby_keyframes(predicted, recent[0] if recent else n, cfg.nearby_keyframes)
-        ref = self._reference_points(near + recent)
+        ref = self.reference_points(near + recent)
         if len(points) < cfg.min_match_points or len(ref) < cfg.min_match_points:
             return None
         half = cfg.match_range_m + cfg.window_xy_m + 0.5
         field = likelihood_field(ref, (predicted.x, predicted.y), half, cfg.resolution_m, cfg.field_sigma_m)
+        omega = np.asarray(np.linalg.inv(self._odometry_covariance(self._delta)), dtype=np.float64)
         result = match(
             field,
             points,
             predicted,
             cfg.window_xy_m,
             cfg.window_theta_rad,
-            prior_information=np.asarray(np.linalg.inv(self._odometry_covariance(self._delta)), dtype=np.float64),
+            prior_information=omega,
             point_sigma_m=cfg.point_sigma_m,
             point_correlation=cfg.point_correlation,
         )
@@ -238,6 +247,16 @@ class SlamNode:
             return None
         self.matches += 1
         self._score_sum += result.score
+        if cfg.odometry_noise_adaptation:
+            d = np.array(
+                [
+                    result.pose.x - predicted.x,
+                    result.pose.y - predicted.y,
+                    math.remainder(result.pose.theta - predicted.theta, 2 * math.pi),
+                ]
+            )
+            info = np.asarray(np.linalg.inv(result.covariance), dtype=np.float64)
+            self.odometry_scale.add(d, info, omega, self._odometry_model(self._delta))
         return result
 
     def _nearby_keyframes(self, pose: Pose2D, before: int, count: int) -> list[int]:
@@ -252,6 +271,10 @@ class SlamNode:
         return sorted(int(k) for k in idx)
 
     def _odometry_covariance(self, delta: Pose2D) -> FloatArray:
+        """The odometry model's covariance of a step, widened by what the scans measured of its real noise."""
+        return self.odometry_scale.scale(self._odometry_model(delta))
+
+    def _odometry_model(self, delta: Pose2D) -> FloatArray:
         cfg = self.config
         d = math.hypot(delta.x, delta.y)
         sxy = cfg.odom_trans_frac * d + cfg.odom_sigma_floor_xy_m
@@ -273,7 +296,7 @@ class SlamNode:
         scale = np.array([1.0, 1.0, math.sqrt(odom / cov[2, 2])])
         return np.asarray(cov * np.outer(scale, scale), dtype=np.float64)
 
-    def _match_covariance(self, cov: FloatArray, frame_theta: float) -> FloatArray:
+    def match_covariance(self, cov: FloatArray, frame_theta: float) -> FloatArray:
         cfg = self.config
         floor = np.diag([cfg.match_sigma_floor_xy_m**2] * 2 + [cfg.match_sigma_floor_theta_rad**2])
         return _rotate_cov(cov, frame_theta) + floor
@@ -289,7 +312,7 @@ class SlamNode:
             prev = self.graph.pose(k - 1)
             if result is not None:
                 # the match is the posterior given odometry (its prior): one edge carries both
-                cov = self._match_covariance(result.covariance, prev.theta)
+                cov = self.match_covariance(result.covariance, prev.theta)
                 self.graph.add_edge("scan_match", k - 1, k, prev.between(pose), self._no_looser_than(cov, delta))
             else:
                 self.graph.add_edge("odometry", k - 1, k, delta, self._odometry_covariance(delta))
@@ -297,114 +320,13 @@ class SlamNode:
         # refresh only the local map's poses: older ones barely move without a loop closure
         self.graph.optimize(refresh_last=self.config.local_map_keyframes + 1)
         if k > 0:
-            closed = self._try_loop_closure(k, self.graph.pose(k))
+            closed = self.loops.try_close(k, self.graph.pose(k))
             if closed:
                 self.graph.optimize(extra_iterations=3)
         if closed:
             self._map_dirty = True
         if not self._map_dirty or self.config.map_rebuild_min_keyframes > 0:
             self._integrate(k)
-
-    def _try_loop_closure(self, k: int, pose: Pose2D) -> bool:
-        cfg = self.config
-        self._since_loop_try += 1
-        if self._since_loop_try < cfg.loop_every_keyframes:
-            return False
-        kf = self.keyframes[k]
-        if len(kf.points_base) < max(cfg.min_match_points, cfg.loop_min_points):
-            return False
-        poses = self.graph.poses
-        best, best_d = -1, math.inf
-        for i in range(k):
-            if kf.travelled_m - self.keyframes[i].travelled_m < cfg.loop_min_travel_m:
-                break  # keyframes are in travel order: the rest are too recent
-            d = poses[i].distance_to(pose)
-            if d < best_d:
-                best, best_d = i, d
-        if best < 0 or best_d > cfg.loop_search_radius_m:
-            return False
-        self._since_loop_try = 0
-        lo, hi = max(0, best - cfg.loop_neighbours), min(k, best + cfg.loop_neighbours + 1)
-        # only neighbours that are themselves old enough: the local map must not contain the current chain
-        idx = [i for i in range(lo, hi) if kf.travelled_m - self.keyframes[i].travelled_m >= cfg.loop_min_travel_m]
-        ref = self._reference_points(idx)
-        if len(ref) < cfg.min_match_points:
-            return False
-        half = cfg.match_range_m + cfg.loop_window_xy_m + 0.5
-        field = likelihood_field(ref, (pose.x, pose.y), half, cfg.resolution_m, cfg.field_sigma_m)
-        result = match(
-            field,
-            kf.points_base,
-            pose,
-            cfg.loop_window_xy_m,
-            cfg.loop_window_theta_rad,
-            coarse_factor=4,
-            candidates=8,
-            point_sigma_m=cfg.point_sigma_m,
-            point_correlation=cfg.point_correlation,
-        )
-        if result.score < cfg.loop_min_score or result.ambiguity > cfg.loop_max_ambiguity:
-            return False
-        sigma_xy = math.sqrt(float(np.max(np.linalg.eigvalsh(result.covariance[:2, :2]))))
-        if sigma_xy > cfg.loop_max_sigma_xy_m:
-            # the scan constrains heading but not position (a look-alike stretch of wall): its position would
-            # be the match's guess, and a later confirmation could agree with the same guess
-            self.rejected_closures += 1
-            return False
-        anchor = poses[best]
-        measured = anchor.between(result.pose)
-        cov = self._match_covariance(result.covariance, anchor.theta)
-        if not self._consistent(best, k, measured, cov):
-            self.rejected_closures += 1
-            return False
-        if cfg.loop_confirmations <= 1:
-            self.graph.add_edge("loop", best, k, measured, cov)
-            return True
-        # the correction this closure would apply to the current pose, in the map frame
-        corr = (
-            result.pose.x - pose.x,
-            result.pose.y - pose.y,
-            math.remainder(result.pose.theta - pose.theta, 2 * math.pi),
-        )
-        if math.hypot(corr[0], corr[1]) <= cfg.loop_direct_xy_m and abs(corr[2]) <= cfg.loop_direct_theta_rad:
-            self.graph.add_edge("loop", best, k, measured, cov)  # a small correction: the drift this SLAM has
-            return True
-        p = self._pending_loop
-        self._pending_loop = (best, k, measured, cov, corr)
-        if p is None or k - p[1] > 3 * cfg.loop_every_keyframes + 3:
-            return False
-        agree = (
-            math.hypot(corr[0] - p[4][0], corr[1] - p[4][1]) <= cfg.loop_confirm_xy_m
-            and abs(math.remainder(corr[2] - p[4][2], 2 * math.pi)) <= cfg.loop_confirm_theta_rad
-        )
-        if not agree:
-            self.unconfirmed_closures += 1
-            return False
-        self.graph.add_edge("loop", p[0], p[1], p[2], p[3])
-        self.graph.add_edge("loop", best, k, measured, cov)
-        self._pending_loop = None
-        return True
-
-    def _consistent(self, i: int, k: int, measured: Pose2D, cov: FloatArray) -> bool:
-        """Chi-square gate: is the closure within the drift the chain between i and k can have built up? The
-        relative pose's uncertainty grows with the path length between them (0.5 % of it + 5 cm, 0.003 rad
-        per metre + 0.02 rad: what this SLAM drifts by, measured); a match of a look-alike place that would
-        move the robot farther is rejected."""
-        cfg = self.config
-        pi, pk = self.graph.pose(i), self.graph.pose(k)
-        predicted = pi.between(pk)
-        nu = np.array(
-            [
-                measured.x - predicted.x,
-                measured.y - predicted.y,
-                math.remainder(measured.theta - predicted.theta, 2 * math.pi),
-            ]
-        )
-        travel = self.keyframes[k].travelled_m - self.keyframes[i].travelled_m
-        sxy = cfg.loop_drift_frac * travel + 0.05
-        sth = cfg.loop_drift_rad_per_m * travel + 0.02
-        chi2 = float(nu @ np.linalg.solve(np.diag([sxy**2, sxy**2, sth**2]) + cov, nu))
-        return chi2 <= cfg.loop_chi2_gate
 
     def _integrate(self, k: int) -> None:
         cfg = self.config

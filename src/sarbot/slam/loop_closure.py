@@ -1,0 +1,218 @@
+"""Loop closure for :class:`~sarbot.slam.node.SlamNode`: find an older keyframe near the new one, match the new
+scan against the map those keyframes made, and accept the match only when it survives every check:
+
+1. the match is good and unambiguous (score, a rival pose scoring nearly as well: a look-alike place);
+2. it fixes position, not heading alone (a bare wall's closure constrains only one direction);
+3. it is consistent with the drift the chain between the two keyframes can have built up (a chi-square gate on
+   the relative pose, Olson 2009 "Recognizing places using spectrally clustered local matches" uses the same
+   idea of checking a hypothesis against the odometry chain);
+4. a large correction must be confirmed by the next attempt, which must imply the same correction (pairwise
+   consistency of two hypotheses, as in Olson's group test).
+
+Every attempt is logged (:class:`ClosureAttempt`), accepted or not, with the reason: ``closures.csv``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+import numpy.typing as npt
+
+from sarbot.core.transforms import Pose2D
+from sarbot.slam.matcher import likelihood_field, match
+
+if TYPE_CHECKING:
+    from sarbot.slam.node import SlamNode
+
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True, slots=True)
+class ClosureAttempt:
+    """One loop-closure attempt: the new keyframe, the old one it was matched to, what the match gave and what
+    became of it (``accepted``, ``pending`` confirmation, or ``rejected`` with ``reason``)."""
+
+    keyframe: int
+    candidate: int
+    stamp_s: float
+    distance_m: float  # between the two keyframes' estimates before the closure
+    score: float
+    ambiguity: float
+    sigma_xy_m: float
+    chi2: float
+    correction_m: float
+    correction_deg: float
+    outcome: str
+    reason: str
+
+    FIELDS = (
+        "keyframe",
+        "candidate",
+        "stamp_s",
+        "distance_m",
+        "score",
+        "ambiguity",
+        "sigma_xy_m",
+        "chi2",
+        "correction_m",
+        "correction_deg",
+        "outcome",
+        "reason",
+    )
+
+    def row(self) -> list[str]:
+        out = []
+        for name in self.FIELDS:
+            v = getattr(self, name)
+            out.append(f"{v:.4f}" if isinstance(v, float) and math.isfinite(v) else ("" if v is None else str(v)))
+        return out
+
+
+class LoopCloser:
+    """The loop-closure step of a :class:`SlamNode` (reads its keyframes and graph, adds loop edges)."""
+
+    def __init__(self, node: SlamNode) -> None:
+        self.node = node
+        self.attempts: list[ClosureAttempt] = []
+        self.rejected = 0
+        self.unconfirmed = 0
+        self._since_try = 0
+        self._pending: tuple[int, int, Pose2D, FloatArray, tuple[float, float, float]] | None = None
+
+    def _log(self, k: int, i: int, d: float, outcome: str, reason: str = "", **fields: float) -> None:
+        base = dict.fromkeys(("score", "ambiguity", "sigma_xy_m", "chi2", "correction_m", "correction_deg"), math.nan)
+        base.update(fields)
+        self.attempts.append(
+            ClosureAttempt(k, i, self.node.keyframes[k].stamp_s, d, outcome=outcome, reason=reason, **base)
+        )
+
+    def _candidate(self, k: int, pose: Pose2D) -> tuple[int, float]:
+        """The nearest keyframe (by current estimate) that lies far enough back along the path."""
+        cfg, keyframes = self.node.config, self.node.keyframes
+        poses = self.node.graph.poses
+        best, best_d = -1, math.inf
+        travelled = keyframes[k].travelled_m
+        for i in range(k):
+            if travelled - keyframes[i].travelled_m < cfg.loop_min_travel_m:
+                break  # keyframes are in travel order: the rest are too recent
+            d = poses[i].distance_to(pose)
+            if d < best_d:
+                best, best_d = i, d
+        return best, best_d
+
+    def try_close(self, k: int, pose: Pose2D) -> bool:
+        """Try to close a loop from keyframe ``k`` at ``pose``; True when loop edges were added."""
+        node, cfg = self.node, self.node.config
+        self._since_try += 1
+        if self._since_try < cfg.loop_every_keyframes:
+            return False
+        kf = node.keyframes[k]
+        if len(kf.points_base) < max(cfg.min_match_points, cfg.loop_min_points):
+            return False
+        best, best_d = self._candidate(k, pose)
+        if best < 0 or best_d > cfg.loop_search_radius_m:
+            return False
+        self._since_try = 0
+        lo, hi = max(0, best - cfg.loop_neighbours), min(k, best + cfg.loop_neighbours + 1)
+        # only neighbours that are themselves old enough: the local map must not contain the current chain
+        idx = [i for i in range(lo, hi) if kf.travelled_m - node.keyframes[i].travelled_m >= cfg.loop_min_travel_m]
+        ref = node.reference_points(idx)
+        if len(ref) < cfg.min_match_points:
+            return False
+        half = cfg.match_range_m + cfg.loop_window_xy_m + 0.5
+        field = likelihood_field(ref, (pose.x, pose.y), half, cfg.resolution_m, cfg.field_sigma_m)
+        result = match(
+            field,
+            kf.points_base,
+            pose,
+            cfg.loop_window_xy_m,
+            cfg.loop_window_theta_rad,
+            coarse_factor=4,
+            candidates=8,
+            point_sigma_m=cfg.point_sigma_m,
+            point_correlation=cfg.point_correlation,
+        )
+        corr = (
+            result.pose.x - pose.x,
+            result.pose.y - pose.y,
+            math.remainder(result.pose.theta - pose.theta, 2 * math.pi),
+        )
+        sigma_xy = math.sqrt(float(np.max(np.linalg.eigvalsh(result.covariance[:2, :2]))))
+        info = {
+            "score": result.score,
+            "ambiguity": result.ambiguity,
+            "sigma_xy_m": sigma_xy,
+            "correction_m": math.hypot(corr[0], corr[1]),
+            "correction_deg": math.degrees(corr[2]),
+        }
+        log: Callable[..., None] = lambda outcome, reason="", **more: self._log(  # noqa: E731
+            k, best, best_d, outcome, reason, **info, **more
+        )
+        if result.score < cfg.loop_min_score:
+            log("rejected", "score")
+            return False
+        if result.ambiguity > cfg.loop_max_ambiguity:
+            log("rejected", "ambiguous")
+            return False
+        if sigma_xy > cfg.loop_max_sigma_xy_m:
+            # the scan constrains heading but not position (a look-alike stretch of wall): its position would
+            # be the match's guess, and a later confirmation could agree with the same guess
+            self.rejected += 1
+            log("rejected", "position not fixed")
+            return False
+        anchor = node.graph.poses[best]
+        measured = anchor.between(result.pose)
+        cov = node.match_covariance(result.covariance, anchor.theta)
+        chi2 = self._chi2(best, k, measured, cov)
+        if chi2 > cfg.loop_chi2_gate:
+            self.rejected += 1
+            log("rejected", "beyond the drift", chi2=chi2)
+            return False
+        if cfg.loop_confirmations <= 1 or (
+            math.hypot(corr[0], corr[1]) <= cfg.loop_direct_xy_m and abs(corr[2]) <= cfg.loop_direct_theta_rad
+        ):
+            node.graph.add_edge("loop", best, k, measured, cov)  # a small correction: the drift this SLAM has
+            log("accepted", chi2=chi2)
+            return True
+        p = self._pending
+        self._pending = (best, k, measured, cov, corr)
+        if p is None or k - p[1] > 3 * cfg.loop_every_keyframes + 3:
+            log("pending", "large correction: awaits confirmation", chi2=chi2)
+            return False
+        agree = (
+            math.hypot(corr[0] - p[4][0], corr[1] - p[4][1]) <= cfg.loop_confirm_xy_m
+            and abs(math.remainder(corr[2] - p[4][2], 2 * math.pi)) <= cfg.loop_confirm_theta_rad
+        )
+        if not agree:
+            self.unconfirmed += 1
+            log("pending", "disagrees with the previous attempt", chi2=chi2)
+            return False
+        node.graph.add_edge("loop", p[0], p[1], p[2], p[3])
+        node.graph.add_edge("loop", best, k, measured, cov)
+        self._pending = None
+        log("accepted", "confirmed by the previous attempt", chi2=chi2)
+        return True
+
+    def _chi2(self, i: int, k: int, measured: Pose2D, cov: FloatArray) -> float:
+        """Chi-square of the closure against the drift the chain between i and k can have built up: the relative
+        pose's uncertainty grows with the path length between them (``loop_drift_frac`` of it + 5 cm,
+        ``loop_drift_rad_per_m`` + 0.02 rad); a match of a look-alike place that would move the robot farther is
+        rejected."""
+        cfg, node = self.node.config, self.node
+        pi, pk = node.graph.pose(i), node.graph.pose(k)
+        predicted = pi.between(pk)
+        nu = np.array(
+            [
+                measured.x - predicted.x,
+                measured.y - predicted.y,
+                math.remainder(measured.theta - predicted.theta, 2 * math.pi),
+            ]
+        )
+        travel = node.keyframes[k].travelled_m - node.keyframes[i].travelled_m
+        sxy = cfg.loop_drift_frac * travel + 0.05
+        sth = cfg.loop_drift_rad_per_m * travel + 0.02
+        return float(nu @ np.linalg.solve(np.diag([sxy**2, sxy**2, sth**2]) + cov, nu))
