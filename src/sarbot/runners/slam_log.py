@@ -27,7 +27,7 @@ from sarbot.core.messages import Odometry
 from sarbot.core.trajectory import write_tum
 from sarbot.core.transforms import Pose2D
 from sarbot.slam.carmen import CarmenFormatError, CarmenLog, OdometryNoise, read_carmen, synthesize_odometry
-from sarbot.slam.config import SlamConfig
+from sarbot.slam.config import WHEEL_ODOMETRY, SlamConfig
 from sarbot.slam.grid_map import LogOddsMap
 from sarbot.slam.loop_closure import ClosureAttempt
 from sarbot.slam.metrics import map_consistency, position_errors, rpe, stats
@@ -37,36 +37,8 @@ from sarbot.viz.maps import draw_path, grid_image, save_png
 
 OdometryMode = Literal["auto", "synthetic", "log"]
 
-# Long-range SICK logs (50-80 m): match within 8 m, trust no-return beams for 5 m, and match the odometry model
-# of the synthetic noise (carmen.OdometryNoise defaults).
-CARMEN_CONFIG = SlamConfig(
-    max_range_m=20.0,
-    free_range_m=5.0,
-    match_range_m=8.0,
-    window_xy_m=0.3,
-    window_theta_rad=0.25,
-    keyframe_distance_m=0.25,
-    keyframe_angle_rad=0.2,
-    local_map_keyframes=20,
-    match_points=180,
-    min_match_points=40,  # 180-beam SICK scans at up to 8 m
-    loop_min_points=40,
-    odom_trans_frac=0.05,
-    odom_rot_frac=0.05,
-    odom_rot_per_m=0.01,
-    odom_sigma_floor_xy_m=0.005,
-    odom_sigma_floor_theta_rad=0.002,
-    gyro_bias_memory_s=0.0,  # wheel odometry's heading (no gyro)
-    loop_search_radius_m=3.0,
-    loop_min_travel_m=10.0,
-    loop_window_xy_m=1.5,
-    loop_max_sigma_xy_m=0.3,  # SICK scans of large rooms at up to 8 m: looser closures still fix drift there
-    loop_window_theta_rad=0.4,
-    loop_every_keyframes=5,
-    # wheel odometry: its heading errs with turning and distance, not at the constant rate of a gyro's bias
-    heading_bias_estimation=False,
-    manhattan_heading=False,  # kept as measured before the walls' heading (docs/slam.md)
-)
+# the recorded logs' odometry has no gyro: the one SLAM configuration, described for wheel odometry
+LOG_CONFIG = SlamConfig(**WHEEL_ODOMETRY)
 
 
 @dataclass
@@ -175,7 +147,7 @@ def run_carmen(
     rels = read_relations(relations) if relations is not None else None
     log = inputs.log
     start = inputs.reference[0] or inputs.odometry[0]
-    slam = SlamNode(config or CARMEN_CONFIG, start=start)
+    slam = SlamNode(config or LOG_CONFIG, start=start)
     anchors = []
     kf_scan: dict[int, int] = {}
     for k, (scan, o) in enumerate(zip(log.scans, inputs.odometry, strict=True)):

@@ -1,5 +1,11 @@
-"""SLAM parameters (validated, unknown keys rejected). Defaults suit the Waffle's LDS-01 (3.5 m) in sim; the Carmen
-runner overrides the range-dependent ones for 50-80 m SICK logs."""
+"""SLAM parameters (validated, unknown keys rejected): one set of defaults for every robot, world and log.
+
+What depends on the LiDAR is resolved from the scans themselves at the first scan (:meth:`SlamConfig.for_sensor`):
+the mapping, free-space and matching ranges are the configured values capped at the sensor's maximum (an LDS-01's
+3.5 m gives 3.5 m for all three; a SICK's 50-80 m gives the configured 20 / 5 / 8 m), and the least number of
+returns a match needs is a third of the beams at most. What depends on the odometry is a description of it, not a
+tuning: :data:`WHEEL_ODOMETRY` for odometry without a gyro (the recorded logs), the defaults for a gyro's heading
+(the Waffle); and the scans measure how much noisier the odometry really is (``odometry_noise_adaptation``)."""
 
 from __future__ import annotations
 
@@ -18,8 +24,8 @@ class SlamConfig(BaseModel):
     keyframe_distance_m: Pos = 0.2
     keyframe_angle_rad: Pos = 0.2
     # mapping
-    max_range_m: Pos = 3.5  # returns beyond are treated as misses
-    free_range_m: Pos = 3.5  # how far a beam with no return clears space
+    max_range_m: Pos = 20.0  # returns beyond are treated as misses (capped at the sensor's maximum)
+    free_range_m: Pos = 5.0  # how far a beam with no return clears space (capped at the sensor's maximum)
     # what a beam without a return does to the map: "clear" (sarbot: clears up to free_range_m) or "ignore"
     # (SLAM Toolbox / Karto: skipped; finite readings past max_range_m traced free to it, no end point)
     no_return: Literal["clear", "ignore"] = "clear"
@@ -50,7 +56,7 @@ class SlamConfig(BaseModel):
     # scan-to-local-map matching
     local_map_keyframes: Annotated[int, Field(ge=1)] = 15
     nearby_keyframes: Annotated[int, Field(ge=0)] = 20  # older keyframes within match range added to the local map
-    match_range_m: Pos = 3.5
+    match_range_m: Pos = 8.0  # points farther are not matched (capped at the sensor's maximum)
     match_points: Annotated[int, Field(ge=10)] = 360  # at most this many points per scan (even stride)
     min_match_points: Annotated[int, Field(ge=3)] = 120  # fewer returns (open space, one small object): odometry only
     field_sigma_m: Pos = 0.05
@@ -106,3 +112,21 @@ class SlamConfig(BaseModel):
     loop_direct_theta_rad: Pos = 0.026
     loop_confirm_xy_m: Pos = 0.08
     loop_confirm_theta_rad: Pos = 0.026
+
+    def for_sensor(self, range_max_m: float, beams: int) -> SlamConfig:
+        """This configuration for a LiDAR with that maximum range and beam count (see the module's docstring)."""
+        cap = float(range_max_m) if range_max_m > 0 and range_max_m == range_max_m else self.max_range_m
+        third = max(3, beams // 3)
+        return self.model_copy(
+            update={
+                "max_range_m": min(self.max_range_m, cap),
+                "free_range_m": min(self.free_range_m, cap),
+                "match_range_m": min(self.match_range_m, cap),
+                "min_match_points": min(self.min_match_points, third),
+                "loop_min_points": min(self.loop_min_points, third),
+            }
+        )
+
+
+# odometry whose heading comes from the wheels (no gyro): no gyro bias to estimate, the wheel model's heading SD
+WHEEL_ODOMETRY: dict[str, object] = {"heading_bias_estimation": False, "gyro_bias_memory_s": 0.0}

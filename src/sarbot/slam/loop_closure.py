@@ -6,8 +6,10 @@ scan against the map those keyframes made, and accept the match only when it sur
 3. it is consistent with the drift the chain between the two keyframes can have built up (a chi-square gate on
    the relative pose, Olson 2009 "Recognizing places using spectrally clustered local matches" uses the same
    idea of checking a hypothesis against the odometry chain);
-4. a large correction must be confirmed by the next attempt, which must imply the same correction (pairwise
-   consistency of two hypotheses, as in Olson's group test).
+4. a large correction must be confirmed by the next attempt, and one beyond the drift gate by the next two:
+   confirming attempts must form, with the graph's chains between them, a loop that closes (pairwise consistency
+   of hypotheses, as in Olson's group test), so a drift larger than modelled (real odometry) is still corrected
+   while a look-alike place, which gives corrections that do not agree, is not.
 
 Every attempt is logged (:class:`ClosureAttempt`), accepted or not, with the reason: ``closures.csv``.
 """
@@ -29,6 +31,7 @@ if TYPE_CHECKING:
     from sarbot.slam.node import SlamNode
 
 FloatArray = npt.NDArray[np.float64]
+Hypothesis = tuple[int, int, Pose2D, FloatArray, bool]  # old keyframe, new keyframe, measured, covariance, in gate
 
 
 @dataclass(frozen=True, slots=True)
@@ -81,7 +84,7 @@ class LoopCloser:
         self.rejected = 0
         self.unconfirmed = 0
         self._since_try = 0
-        self._pending: tuple[int, int, Pose2D, FloatArray, tuple[float, float, float]] | None = None
+        self._pending: list[Hypothesis] = []
 
     def _log(self, k: int, i: int, d: float, outcome: str, reason: str = "", **fields: float) -> None:
         base = dict.fromkeys(("score", "ambiguity", "sigma_xy_m", "chi2", "correction_m", "correction_deg"), math.nan)
@@ -168,34 +171,52 @@ class LoopCloser:
         measured = anchor.between(result.pose)
         cov = node.match_covariance(result.covariance, anchor.theta)
         chi2 = self._chi2(best, k, measured, cov)
-        if chi2 > cfg.loop_chi2_gate:
-            self.rejected += 1
-            log("rejected", "beyond the drift", chi2=chi2)
-            return False
-        if cfg.loop_confirmations <= 1 or (
-            math.hypot(corr[0], corr[1]) <= cfg.loop_direct_xy_m and abs(corr[2]) <= cfg.loop_direct_theta_rad
-        ):
+        within = chi2 <= cfg.loop_chi2_gate
+        small = math.hypot(corr[0], corr[1]) <= cfg.loop_direct_xy_m and abs(corr[2]) <= cfg.loop_direct_theta_rad
+        if within and (cfg.loop_confirmations <= 1 or small):
             node.graph.add_edge("loop", best, k, measured, cov)  # a small correction: the drift this SLAM has
             log("accepted", chi2=chi2)
             return True
-        p = self._pending
-        self._pending = (best, k, measured, cov, corr)
-        if p is None or k - p[1] > 3 * cfg.loop_every_keyframes + 3:
-            log("pending", "large correction: awaits confirmation", chi2=chi2)
+        if not within and cfg.loop_confirmations <= 1:
+            self.rejected += 1
+            log("rejected", "beyond the drift", chi2=chi2)
             return False
-        agree = (
-            math.hypot(corr[0] - p[4][0], corr[1] - p[4][1]) <= cfg.loop_confirm_xy_m
-            and abs(math.remainder(corr[2] - p[4][2], 2 * math.pi)) <= cfg.loop_confirm_theta_rad
-        )
-        if not agree:
-            self.unconfirmed += 1
-            log("pending", "disagrees with the previous attempt", chi2=chi2)
+        # a large correction, or one beyond the drift the chain should have: it needs attempts that agree with
+        # it (each a loop i1 -> k1 -> k2 -> i2 -> i1 that closes): one more within the drift, two beyond it
+        hyp = (best, k, measured, cov, within)
+        horizon = 3 * cfg.loop_every_keyframes + 3
+        recent = [h for h in self._pending if k - h[1] <= 2 * horizon]
+        agreeing = [h for h in recent if self._agree(h, hyp)]
+        needed = max(1, cfg.loop_confirmations - 1) if within else max(2, cfg.loop_confirmations)
+        self._pending = [*recent, hyp]
+        if len(agreeing) < needed:
+            if recent and not agreeing:
+                self.unconfirmed += 1
+                log("pending", "disagrees with the previous attempts", chi2=chi2)
+            else:
+                log("pending", "awaits confirmation" + ("" if within else " (beyond the drift)"), chi2=chi2)
             return False
-        node.graph.add_edge("loop", p[0], p[1], p[2], p[3])
+        for h in agreeing[-needed:]:
+            node.graph.add_edge("loop", h[0], h[1], h[2], h[3])
         node.graph.add_edge("loop", best, k, measured, cov)
-        self._pending = None
-        log("accepted", "confirmed by the previous attempt", chi2=chi2)
+        self._pending = []
+        log("accepted", f"confirmed by {needed} earlier attempt" + ("s" if needed > 1 else ""), chi2=chi2)
         return True
+
+    def _agree(self, a: Hypothesis, b: Hypothesis) -> bool:
+        """Two closures agree when the loop they form with the graph's chains closes: z_a, then the chain
+        k_a -> k_b, then z_b back, then the chain i_b -> i_a, is the identity (Olson's pairwise consistency),
+        within ``loop_confirm_*`` plus what the two short chains can drift (1 cm and 0.1 degree per metre)."""
+        node, cfg = self.node, self.node.config
+        (ia, ka, za, _, _), (ib, kb, zb, _, _) = a, b
+        g = node.graph
+        loop = za.compose(g.pose(ka).between(g.pose(kb))).compose(zb.inverse()).compose(g.pose(ib).between(g.pose(ia)))
+        kf = node.keyframes
+        travel = abs(kf[kb].travelled_m - kf[ka].travelled_m) + abs(kf[ib].travelled_m - kf[ia].travelled_m)
+        return (
+            math.hypot(loop.x, loop.y) <= cfg.loop_confirm_xy_m + 0.01 * travel
+            and abs(math.remainder(loop.theta, 2 * math.pi)) <= cfg.loop_confirm_theta_rad + 0.00175 * travel
+        )
 
     def _chi2(self, i: int, k: int, measured: Pose2D, cov: FloatArray) -> float:
         """Chi-square of the closure against the drift the chain between i and k can have built up: the relative

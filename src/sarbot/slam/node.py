@@ -161,6 +161,8 @@ class SlamNode:
             self._travelled_m += self._last_odom.distance_to(odom.pose)
         self._last_odom = odom.pose
         if not self.keyframes:
+            self.config = self.config.for_sensor(scan.range_max_m, int(scan.ranges_m.size))
+            self.walls.config = self.config
             self._add_keyframe(scan, self._start, None, None)
             self._last_kf_odom, self._last_kf_stamp = odom.pose, scan.stamp_s
             self.heading_bias.add(0, scan.stamp_s, 0.0, anchored=True)  # the start pose is given
