@@ -91,6 +91,8 @@ def test_output_paths_that_cannot_be_used(tmp_path: Path) -> None:
         ("FLASER 2 1 1 0 0 0 0 0 0 5.0 h 5.0\nFLASER 2 1 1 0 0 0 0 0 0 5.0 h 5.0\n", "same timestamp"),
         ("FLASER 2 1 1 0 0 0 0 0 0 1.0 h 1.0\nFLASER 2 1 1 1e6 0 0 0 0 0 2.0 h 2.0\n", ":2: the pose jumps"),
         ("FLASER 2 1 1 0 0 0 0 0 0 1.0 h 1.0\nFLASER 2 1 1 0 0 0 0 0 0 1e12 h 1e12\n", "leap by more than a day"),
+        ("FLASER 2 1 1 0 0 0 0 0 0 1.0 h 1.0\n", "a single scan"),
+        ("FLASER 2 nan 1 0 0 0 0 0 0 1.0 h 1.0\nFLASER 2 1 1 0 0 0 0 0 0 2.0 h 2.0\n", "a single scan"),
     ],
 )
 def test_bad_carmen_logs(tmp_path: Path, lines: str, needle: str) -> None:

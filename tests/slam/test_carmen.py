@@ -70,13 +70,13 @@ def test_intel_prefix_beats_odometry(tmp_path: Path) -> None:
     if not path.exists():
         pytest.skip(f"real data not found at {path} (../shared/data/carmen)")
     from sarbot.core.messages import Odometry
-    from sarbot.runners.slam_log import CARMEN_CONFIG
+    from sarbot.runners.slam_log import LOG_CONFIG
     from sarbot.slam.node import SlamNode
 
     log = read_carmen(path)
     n = 300
     odom = synthesize_odometry(log.poses[:n], OdometryNoise(), np.random.default_rng(1))
-    slam = SlamNode(CARMEN_CONFIG, start=log.poses[0])
+    slam = SlamNode(LOG_CONFIG, start=log.poses[0])
     stamps = {}
     for k in range(n):
         slam.process(log.scans[k], Odometry(log.scans[k].stamp_s, odom[k], 0.0, 0.0))

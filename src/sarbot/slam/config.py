@@ -90,6 +90,9 @@ class SlamConfig(BaseModel):
     loop_min_travel_m: Pos = 6.0  # a candidate must lie this much path length back
     loop_window_xy_m: Pos = 1.0
     loop_window_theta_rad: Pos = 0.35
+    # a long loop's window grows to three SDs of the drift its path can have built up (loop_drift_*), up to these
+    loop_window_max_xy_m: Pos = 4.0
+    loop_window_max_theta_rad: Pos = 0.6
     loop_min_score: Annotated[float, Field(ge=0, le=1)] = 0.65
     loop_min_points: Annotated[int, Field(ge=3)] = 120  # a closure needs a scan with this many returns
     # a closure that leaves a translation this uncertain carries no fix, only risk (0.04 let through, in a random

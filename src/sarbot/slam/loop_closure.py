@@ -93,19 +93,27 @@ class LoopCloser:
             ClosureAttempt(k, i, self.node.keyframes[k].stamp_s, d, outcome=outcome, reason=reason, **base)
         )
 
+    def _drift_sd(self, travel_m: float) -> tuple[float, float]:
+        """SD (m, rad) of the drift a chain of that length can have built up (``loop_drift_*`` + 5 cm, 0.02 rad)."""
+        cfg = self.node.config
+        return cfg.loop_drift_frac * travel_m + 0.05, cfg.loop_drift_rad_per_m * travel_m + 0.02
+
     def _candidate(self, k: int, pose: Pose2D) -> tuple[int, float]:
-        """The nearest keyframe (by current estimate) that lies far enough back along the path."""
+        """The old keyframe nearest the estimate in units of its search radius: ``loop_search_radius_m``, or
+        three drift SDs of the path back to it where that is larger (a long loop may have drifted farther)."""
         cfg, keyframes = self.node.config, self.node.keyframes
         poses = self.node.graph.poses
-        best, best_d = -1, math.inf
+        best, best_d, best_q = -1, math.inf, math.inf
         travelled = keyframes[k].travelled_m
         for i in range(k):
-            if travelled - keyframes[i].travelled_m < cfg.loop_min_travel_m:
+            gap = travelled - keyframes[i].travelled_m
+            if gap < cfg.loop_min_travel_m:
                 break  # keyframes are in travel order: the rest are too recent
             d = poses[i].distance_to(pose)
-            if d < best_d:
-                best, best_d = i, d
-        return best, best_d
+            q = d / max(cfg.loop_search_radius_m, 3.0 * self._drift_sd(gap)[0])
+            if q < best_q:
+                best, best_d, best_q = i, d, q
+        return (best, best_d) if best_q <= 1.0 else (-1, math.inf)
 
     def try_close(self, k: int, pose: Pose2D) -> bool:
         """Try to close a loop from keyframe ``k`` at ``pose``; True when loop edges were added."""
@@ -117,7 +125,7 @@ class LoopCloser:
         if len(kf.points_base) < max(cfg.min_match_points, cfg.loop_min_points):
             return False
         best, best_d = self._candidate(k, pose)
-        if best < 0 or best_d > cfg.loop_search_radius_m:
+        if best < 0:
             return False
         self._since_try = 0
         lo, hi = max(0, best - cfg.loop_neighbours), min(k, best + cfg.loop_neighbours + 1)
@@ -126,16 +134,22 @@ class LoopCloser:
         ref = node.reference_points(idx)
         if len(ref) < cfg.min_match_points:
             return False
-        half = cfg.match_range_m + cfg.loop_window_xy_m + 0.5
+        # the search window: the configured one, or three drift SDs of the loop where larger (capped); a wide
+        # window runs its coarse pass on coarser cells, so that its cost stays near that of the configured one
+        sxy, sth = self._drift_sd(kf.travelled_m - node.keyframes[best].travelled_m)
+        win_xy = max(cfg.loop_window_xy_m, min(3.0 * sxy, cfg.loop_window_max_xy_m))
+        win_th = max(cfg.loop_window_theta_rad, min(3.0 * sth, cfg.loop_window_max_theta_rad))
+        coarse = max(4, math.ceil(4 * win_xy / cfg.loop_window_xy_m))
+        half = cfg.match_range_m + win_xy + 0.5
         field = likelihood_field(ref, (pose.x, pose.y), half, cfg.resolution_m, cfg.field_sigma_m)
         result = match(
             field,
             kf.points_base,
             pose,
-            cfg.loop_window_xy_m,
-            cfg.loop_window_theta_rad,
-            coarse_factor=4,
-            candidates=8,
+            win_xy,
+            win_th,
+            coarse_factor=coarse,
+            candidates=8 if coarse == 4 else 16,
             point_sigma_m=cfg.point_sigma_m,
             point_correlation=cfg.point_correlation,
         )
@@ -155,13 +169,18 @@ class LoopCloser:
         log: Callable[..., None] = lambda outcome, reason="", **more: self._log(  # noqa: E731
             k, best, best_d, outcome, reason, **info, **more
         )
-        if result.score < cfg.loop_min_score:
+        # a sensor and building whose good local matches score lower (long-range, cluttered, sparse scans) are
+        # held to 80 % of their own median local score; a closure is informative while its position SD stays
+        # below a fifth of the drift it corrects
+        min_score = min(cfg.loop_min_score, 0.8 * node.median_match_score)
+        max_sigma = max(cfg.loop_max_sigma_xy_m, 0.2 * sxy)
+        if result.score < min_score:
             log("rejected", "score")
             return False
         if result.ambiguity > cfg.loop_max_ambiguity:
             log("rejected", "ambiguous")
             return False
-        if sigma_xy > cfg.loop_max_sigma_xy_m:
+        if sigma_xy > max_sigma:
             # the scan constrains heading but not position (a look-alike stretch of wall): its position would
             # be the match's guess, and a later confirmation could agree with the same guess
             self.rejected += 1
@@ -223,7 +242,7 @@ class LoopCloser:
         pose's uncertainty grows with the path length between them (``loop_drift_frac`` of it + 5 cm,
         ``loop_drift_rad_per_m`` + 0.02 rad); a match of a look-alike place that would move the robot farther is
         rejected."""
-        cfg, node = self.node.config, self.node
+        node = self.node
         pi, pk = node.graph.pose(i), node.graph.pose(k)
         predicted = pi.between(pk)
         nu = np.array(
@@ -233,7 +252,5 @@ class LoopCloser:
                 math.remainder(measured.theta - predicted.theta, 2 * math.pi),
             ]
         )
-        travel = node.keyframes[k].travelled_m - node.keyframes[i].travelled_m
-        sxy = cfg.loop_drift_frac * travel + 0.05
-        sth = cfg.loop_drift_rad_per_m * travel + 0.02
+        sxy, sth = self._drift_sd(node.keyframes[k].travelled_m - node.keyframes[i].travelled_m)
         return float(nu @ np.linalg.solve(np.diag([sxy**2, sxy**2, sth**2]) + cov, nu))

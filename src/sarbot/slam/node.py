@@ -17,6 +17,7 @@ from __future__ import annotations
 import math
 import threading
 import time
+from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -85,6 +86,7 @@ class SlamNode:
         self.scans_processed = 0
         self.matches = 0
         self._score_sum = 0.0
+        self._recent_scores: deque[float] = deque(maxlen=100)
         self.rejected_matches = 0
         self.loops = LoopCloser(self)
         self.odometry_scale = OdometryNoiseScale()
@@ -102,6 +104,11 @@ class SlamNode:
     @property
     def loop_closures(self) -> int:
         return self.graph.loop_closures()
+
+    @property
+    def median_match_score(self) -> float:
+        """Median score of the last 100 local matches (1 before any)."""
+        return float(np.median(np.asarray(self._recent_scores))) if self._recent_scores else 1.0
 
     @property
     def rejected_closures(self) -> int:
@@ -249,6 +256,7 @@ class SlamNode:
             return None
         self.matches += 1
         self._score_sum += result.score
+        self._recent_scores.append(result.score)
         if cfg.odometry_noise_adaptation:
             d = np.array(
                 [

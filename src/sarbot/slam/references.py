@@ -13,6 +13,7 @@ import gzip
 import json
 import math
 import os
+import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -150,7 +151,8 @@ def pair_by_ranges(ranges: Sequence[FloatArray], other: Sequence[FloatArray], to
         ok = np.isfinite(a[k]) & ok_b
         diff = np.where(ok, np.abs(b_filled - np.where(np.isfinite(a[k]), a[k], 0.0)), np.nan)
         counts = ok.sum(axis=1)
-        with np.errstate(all="ignore"):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)  # rows without a common beam: NaN, not a warning
             med = np.nanmedian(np.where(counts[:, None] >= n // 4, diff, np.nan), axis=1)
         if np.all(np.isnan(med)):
             continue

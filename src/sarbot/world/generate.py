@@ -4,7 +4,9 @@ Two layouts, drawn from one ``numpy.random.Generator``:
 
 - ``offices``: a corridor (1.6-2.4 m wide) along the building's length with rooms off both sides (3-5.5 m wide),
   each behind a doorway of 1.0-1.3 m in the corridor wall, or open to it;
-- ``hall``: one open floor with racks (long boxes) and pillars, aisles at least 1.4 m wide.
+- ``hall``: one open floor with racks (long boxes) and pillars, aisles at least 1.4 m wide;
+- ``rubble``: nothing at right angles inside: diagonal wall pieces at 15-75 degrees to the outer walls, a round
+  room (a 16-sided ring of short walls with one doorway) and rubble (boxes at any yaw).
 
 Clutter, fires (most with a smoke column) and victims are placed by rejection sampling on the ground-truth
 raster: an item's covering circle keeps a set clearance (0.8-1.4 m; a building's first fire and victim may get
@@ -29,7 +31,7 @@ from scipy import ndimage
 from sarbot.world.geometry import ROBOT_CLEARANCE_RADIUS_M, rasterize
 from sarbot.world.scenario import BoxObstacle, CylinderObstacle, Fire, RobotSpec, Scenario, Smoke, Victim, Wall
 
-LAYOUTS: tuple[str, ...] = ("offices", "hall")
+LAYOUTS: tuple[str, ...] = ("offices", "hall", "rubble")
 RESOLUTION_M = 0.05
 WALL_T_M = 0.1  # interior walls
 OUTER_T_M = 0.2  # the scenario's outer walls (``wall_thickness``)
@@ -57,9 +59,21 @@ def random_building(rng: np.random.Generator, name: str = "random", layout: str 
         start = (-hx + 1.0, 0.0, 0.0)
     else:
         start = (-hx + 1.0, float(rng.uniform(-hy / 2, hy / 2)), 0.0)
+    if kind == "rubble":
+        walls = _rubble_walls(rng, hx, hy, start)
     scn = Scenario(name=name, size=(w, h), wall_thickness=OUTER_T_M, walls=walls, robot=RobotSpec(start=start))
     place = _Placer(scn, rng)
     obstacles: list[BoxObstacle | CylinderObstacle] = []
+    if kind == "rubble":
+        for _ in range(int(rng.integers(5, 11))):  # rubble: slabs and blocks at any angle
+            sx, sy = float(rng.uniform(0.3, 1.4)), float(rng.uniform(0.2, 0.7))
+            c = place.spot(math.hypot(sx, sy) / 2, 1.0)
+            if c is not None:
+                yaw = float(rng.uniform(0.0, math.pi))
+                obstacles.append(
+                    BoxObstacle(shape="box", center=c, size=(sx, sy), height=float(rng.uniform(0.3, 0.9)), yaw=yaw)
+                )
+                place.add(obstacles=obstacles)
     if kind == "hall":
         for _ in range(int(rng.integers(3, 9))):  # racks: long boxes along either axis, aisles >= 1.4 m
             length, depth = float(rng.uniform(1.5, 4.0)), float(rng.uniform(0.5, 1.0))
@@ -103,6 +117,44 @@ def random_building(rng: np.random.Generator, name: str = "random", layout: str 
             victims.append(Victim(center=c))
             place.add(victims=victims)
     return place.scenario.model_copy(update={"smoke": smoke})
+
+
+def _rubble_walls(rng: np.random.Generator, hx: float, hy: float, start: tuple[float, float, float]) -> list[Wall]:
+    """Diagonal wall pieces and a round room with one doorway, kept 1.2 m from the outer walls (and 1.0-1.5 m from each
+    other and the start), so that the robot gets round every piece."""
+    walls: list[Wall] = []
+    keep: list[tuple[float, float, float]] = [(start[0], start[1], 1.5)]  # discs that later pieces stay out of
+    radius = float(rng.uniform(1.5, 2.1))
+    if hx > radius + 2.5 and hy > radius + 1.8:  # the round room, away from the start
+        cx = (
+            float(rng.uniform(-hx + radius + 3.5, hx - radius - 1.6)) if hx - radius - 1.6 > -hx + radius + 3.5 else 0.0
+        )
+        cy = float(rng.uniform(-hy + radius + 1.6, hy - radius - 1.6))
+        sides, door = 16, int(rng.integers(0, 16))
+        corners = [
+            (
+                cx + radius * math.cos(2 * math.pi * (i + 0.5) / sides),
+                cy + radius * math.sin(2 * math.pi * (i + 0.5) / sides),
+            )
+            for i in range(sides + 1)
+        ]
+        for i in range(sides):
+            if i not in (door, (door + 1) % sides):  # a doorway two sides wide (about 1.2-1.6 m)
+                walls.append(Wall(start=corners[i], end=corners[i + 1], thickness=WALL_T_M))
+        keep.append((cx, cy, radius + 1.0))
+    for _ in range(int(rng.integers(2, 5))):
+        length = float(rng.uniform(2.0, 4.5))
+        angle = float(rng.uniform(math.radians(15), math.radians(75))) + float(rng.integers(0, 2)) * math.pi / 2
+        half = length / 2
+        for _try in range(30):
+            cx, cy = float(rng.uniform(-hx + 1.2 + half, hx - 1.2 - half)), float(rng.uniform(-hy + 1.2, hy - 1.2))
+            ends = [(cx + t * half * math.cos(angle), cy + t * half * math.sin(angle)) for t in (-1.0, 0.0, 1.0)]
+            inside = all(abs(x) <= hx - 1.2 and abs(y) <= hy - 1.2 for x, y in ends)
+            if inside and all(math.hypot(x - kx, y - ky) >= kr for x, y in ends for kx, ky, kr in keep):
+                walls.append(Wall(start=ends[0], end=ends[2], thickness=WALL_T_M))
+                keep.extend((x, y, 1.3) for x, y in ends)
+                break
+    return walls
 
 
 def _office_walls(rng: np.random.Generator, hx: float, hy: float, cw: float) -> list[Wall]:
