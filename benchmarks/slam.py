@@ -1,17 +1,22 @@
-"""SLAM benchmark: per-keyframe cost of scan matching, graph update and map update; wall time of whole
-Carmen logs; accuracy on the real logs (synthetic odometry noise, seeded) and on the simulated warehouse loop.
+"""SLAM benchmark: every shared Carmen log under the one configuration, with synthetic odometry (seeded) and
+with the real odometry where a log has it; the simulated warehouse loop; per-keyframe cost of one log.
 
-Run: ``.venv/bin/python benchmarks/slam.py [--logs intel freiburg-079] [--no-sim] [--seed 1]``.
-Targets: Freiburg 079 (4,791 scans) under 60 s on 2 cores; RPE <= 0.03 m and <= 1 degree; sim loop ATE
-<= 2 cm mean, <= 5 cm max.
+Run: ``.venv/bin/python benchmarks/slam.py --logs all --seeds 3 [--jobs 2] [--sim] [--profile freiburg-079]``.
+Prints one table (markdown): RPE over consecutive keyframes, ATE after alignment (mean / max), the Kuemmerle
+relations where a relations file exists, loop closures accepted / attempted, map consistency of the SLAM's and
+the reference's poses, wall time. Targets: ATE mean <= 0.10 m and max <= 0.30 m, RPE <= 0.03 m and 0.5 deg on
+every log (fhw: 0.20 / 0.60 m); Intel with real odometry ATE <= 0.10 m, relations <= 0.03 m; CSAIL from its raw
+log ATE <= 0.05 m; Freiburg 079 under 60 s on 2 cores; sim loop ATE <= 2 cm mean, <= 5 cm max.
 """
 
 from __future__ import annotations
 
 import argparse
+import tempfile
 import time
 from collections import defaultdict
 from collections.abc import Callable
+from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
@@ -21,16 +26,63 @@ from sarbot.core.messages import Odometry
 from sarbot.core.trajectory import path_length_m
 from sarbot.core.transforms import Pose2D, pose2d_from_se3
 from sarbot.runners.scripted import ScriptedDrive
-from sarbot.runners.slam_log import CARMEN_CONFIG
+from sarbot.runners.slam_log import LOG_CONFIG, prepare_inputs, run_carmen
 from sarbot.sim.backend import MujocoRobot
+from sarbot.slam import loop_closure as loop_module
 from sarbot.slam import node as node_module
-from sarbot.slam.carmen import OdometryNoise, read_carmen, synthesize_odometry
-from sarbot.slam.metrics import ate, rpe
 from sarbot.slam.node import SlamNode
 from sarbot.world.scenario import load_scenario
 
 DATA = Path(__file__).resolve().parents[2] / "shared" / "data" / "carmen"
 WAREHOUSE_LOOP = [(6.3, 0.0), (6.3, 6.0), (-6.0, 6.0), (-6.0, -6.3), (6.3, -6.3), (6.3, 0.0), (6.3, 6.0)]
+# (log, odometry) -> the file and the slam-log options; synthetic odometry runs once per seed, real odometry once
+RUNS: dict[tuple[str, str], tuple[str, dict[str, str]]] = {
+    ("intel", "synthetic"): ("intel-corrected.log.gz", {}),
+    ("intel", "real"): (
+        "intel-corrected.log.gz",
+        {"odometry_file": "intel-odometry-raw.json.gz", "relations": "intel.relations.gz"},
+    ),
+    ("freiburg-079", "synthetic"): ("freiburg-079-corrected.log.gz", {}),
+    ("aces", "synthetic"): ("aces-corrected.log.gz", {}),
+    ("fhw", "synthetic"): ("fhw-corrected.log.gz", {}),
+    ("edmonton", "synthetic"): ("edmonton-corrected.log.gz", {}),
+    ("mit-csail", "real"): ("mit-csail-raw.clf.gz", {"reference": "mit-csail-corrected.log.gz"}),
+}
+PUBLISHED = {  # Kuemmerle relations, translation (m): Cartographer / graph mapping (PUBLISHED_RESULTS.md)
+    "intel": "0.0229 / 0.031",
+    "aces": "0.0375 / 0.044",
+    "mit-csail": "0.0319 / 0.004",
+    "freiburg-079": "0.0452 / 0.056",
+    "fhw": "0.1078 / 0.143 (local)",
+}
+
+
+def one_run(name: str, odometry: str, seed: int) -> dict[str, Any]:
+    file, opts = RUNS[(name, odometry)]
+    kw = {k: DATA / v for k, v in opts.items()}
+    with tempfile.TemporaryDirectory() as out:
+        return run_carmen(DATA / file, Path(out), seed, **kw)  # type: ignore[arg-type]
+
+
+def table(results: list[tuple[str, str, int, dict[str, Any]]]) -> str:
+    rows = [
+        "| log | odometry | seed | RPE (m) | RPE (deg) | ATE mean / max (m) | relations (m) | published | "
+        "closures | consistency SLAM / ref | wall (s) |",
+        "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
+    ]
+    for name, odometry, seed, m in results:
+        s = m["slam"]
+        rel = s.get("relations")
+        c = m["map_consistency"]
+        ref = "-" if c["reference"] is None else f"{c['reference']:.3f}"
+        rows.append(
+            f"| {name} | {odometry} | {seed if odometry == 'synthetic' else '-'} | {s['rpe_trans_m']['mean']:.4f} | "
+            f"{s['rpe_rot_deg']['mean']:.3f} | {s['ate_aligned_m']['mean']:.3f} / {s['ate_aligned_m']['max']:.3f} | "
+            + (f"{rel['trans_m']['mean']:.4f} +- {rel['trans_m']['std']:.4f} ({rel['used']})" if rel else "-")
+            + f" | {PUBLISHED.get(name, '-') if rel else '-'} | {m['loop_closures']} / {m['closure_attempts']} | "
+            f"{c['slam']:.3f} / {ref} | {m['wall_time_s']:.1f} |"
+        )
+    return "\n".join(rows)
 
 
 class Timers:
@@ -52,11 +104,19 @@ class Timers:
         return timed
 
 
-def instrument(slam: SlamNode, timers: Timers) -> None:
-    node_module.match = timers.wrap("scan matching (local + loop)", node_module.match)  # type: ignore[assignment]
-    node_module.likelihood_field = timers.wrap("likelihood field", node_module.likelihood_field)  # type: ignore
+PATCHED = (node_module, loop_module)  # the modules that call the matcher by name
+
+
+def instrument(slam: SlamNode, timers: Timers) -> list[tuple[Any, str, Any]]:
+    """Wrap the matcher, the likelihood field, the graph update and the map update; returns what to restore."""
+    saved = []
+    for mod in PATCHED:
+        for attr, label in (("match", "scan matching (local + loop)"), ("likelihood_field", "likelihood field")):
+            saved.append((mod, attr, getattr(mod, attr)))
+            setattr(mod, attr, timers.wrap(label, getattr(mod, attr)))
     slam.graph.optimize = timers.wrap("graph update (iSAM2)", slam.graph.optimize)  # type: ignore[method-assign]
     slam._integrate = timers.wrap("map update", slam._integrate)  # type: ignore[method-assign]
+    return saved
 
 
 def report_timers(timers: Timers, keyframes: int) -> None:
@@ -64,40 +124,20 @@ def report_timers(timers: Timers, keyframes: int) -> None:
         print(f"    {name:32s} {1e3 * total / max(keyframes, 1):7.2f} ms per keyframe  ({timers.calls[name]} calls)")
 
 
-def run_log(name: str, seed: int) -> None:
-    path = DATA / f"{name}-corrected.log.gz"
-    if not path.exists():
-        print(f"{name}: skipped, {path} not found (../shared/data/carmen)")
-        return
-    log = read_carmen(path)
-    odom = synthesize_odometry(log.poses, OdometryNoise(), np.random.default_rng(seed))
-    slam = SlamNode(CARMEN_CONFIG, start=log.poses[0])
+def profile_log(name: str) -> None:
+    """Per-keyframe cost of scan matching, the likelihood fields, the graph and the map on one log."""
+    file, opts = RUNS[(name, "synthetic")] if (name, "synthetic") in RUNS else RUNS[(name, "real")]
+    inputs = prepare_inputs(DATA / file, **{k: DATA / v for k, v in opts.items() if k != "relations"})  # type: ignore[arg-type]
+    slam = SlamNode(LOG_CONFIG, start=inputs.reference[0] or inputs.odometry[0])
     timers = Timers()
-    saved = (node_module.match, node_module.likelihood_field)
-    instrument(slam, timers)
-    index = {}
+    saved = instrument(slam, timers)
     t0 = time.perf_counter()
-    for k, (scan, o) in enumerate(zip(log.scans, odom, strict=True)):
+    for scan, o in zip(inputs.log.scans, inputs.odometry, strict=True):
         slam.process(scan, Odometry(scan.stamp_s, o, 0.0, 0.0))
-        index[scan.stamp_s] = k
-    grid = slam.map()
     wall = time.perf_counter() - t0
-    node_module.match, node_module.likelihood_field = saved
-    idx = [index[kf.stamp_s] for kf in slam.keyframes]
-    est, ref, odo = slam.keyframe_poses(), [log.poses[k] for k in idx], [odom[k] for k in idx]
-    (ts, rs), (to, ro) = rpe(est, ref), rpe(odo, ref)
-    print(
-        f"{name}: {len(log.scans)} scans, {len(slam.keyframes)} keyframes, {slam.loop_closures} loop closures, "
-        f"wall {wall:.1f} s ({1e3 * wall / len(log.scans):.1f} ms per scan), map {grid.width}x{grid.height}"
-    )
-    print(
-        f"    SLAM      RPE {ts.mean:.4f} +- {ts.std:.4f} m, {rs.mean:.3f} +- {rs.std:.3f} deg; "
-        f"ATE aligned {ate(est, ref).mean:.3f} m (max {ate(est, ref).max:.3f})"
-    )
-    print(
-        f"    odometry  RPE {to.mean:.4f} +- {to.std:.4f} m, {ro.mean:.3f} +- {ro.std:.3f} deg; "
-        f"ATE aligned {ate(odo, ref).mean:.3f} m (max {ate(odo, ref).max:.3f})"
-    )
+    for mod, attr, fn in saved:
+        setattr(mod, attr, fn)
+    print(f"{name}: {len(inputs.log.scans)} scans, {len(slam.keyframes)} keyframes, wall {wall:.1f} s")
     report_timers(timers, len(slam.keyframes))
 
 
@@ -139,14 +179,33 @@ def run_sim(seed: int) -> None:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--logs", nargs="*", default=["intel", "freiburg-079"])
-    ap.add_argument("--no-sim", action="store_true")
-    ap.add_argument("--seed", type=int, default=1)
+    names = sorted({n for n, _ in RUNS})
+    ap.add_argument("--logs", nargs="*", default=["all"], help=f"all, or some of {', '.join(names)}")
+    ap.add_argument("--seeds", type=int, default=1, help="seeds 1..N of the synthetic odometry")
+    ap.add_argument("--jobs", type=int, default=1)
+    ap.add_argument("--sim", action="store_true", help="also drive the simulated warehouse loop")
+    ap.add_argument("--profile", default=None, help="per-keyframe cost on this log")
     args = ap.parse_args()
-    if not args.no_sim:
-        run_sim(args.seed)
-    for name in args.logs:
-        run_log(name, args.seed)
+    if args.sim:
+        run_sim(1)
+    if args.profile:
+        profile_log(args.profile)
+    wanted = names if "all" in args.logs else args.logs
+    if not DATA.is_dir():
+        print(f"skipped: {DATA} not found (../shared/data/carmen)")
+        return
+    jobs = [
+        (n, o, seed)
+        for (n, o) in RUNS
+        if n in wanted
+        for seed in (range(1, args.seeds + 1) if o == "synthetic" else [1])
+    ]
+    t0 = time.perf_counter()
+    with ProcessPoolExecutor(max(1, args.jobs)) as pool:
+        futures = [pool.submit(one_run, *j) for j in jobs]
+        results = [(*j, f.result()) for j, f in zip(jobs, futures, strict=True)]
+    print(table(results))
+    print(f"{len(jobs)} runs in {time.perf_counter() - t0:.0f} s with {args.jobs} jobs")
 
 
 if __name__ == "__main__":

@@ -30,7 +30,7 @@ from sarbot.slam.carmen import CarmenFormatError, CarmenLog, OdometryNoise, read
 from sarbot.slam.config import WHEEL_ODOMETRY, SlamConfig
 from sarbot.slam.grid_map import LogOddsMap
 from sarbot.slam.loop_closure import ClosureAttempt
-from sarbot.slam.metrics import map_consistency, position_errors, rpe, stats
+from sarbot.slam.metrics import align_rigid, map_consistency, position_errors, rpe, stats
 from sarbot.slam.node import SlamNode
 from sarbot.slam.references import pair_scans, read_odometry_json, read_relations, relation_errors
 from sarbot.viz.maps import draw_path, grid_image, save_png
@@ -315,9 +315,13 @@ def _write_outputs(
     grid = slam.map(fresh=True)
     write_map(grid, out_dir / "map.pgm")
     img = grid_image(grid, scale=1)
-    ref_xy = [(p.x, p.y) for p in inputs.reference if p is not None]
-    if ref_xy:
-        draw_path(img, grid, 1, ref_xy, (40, 170, 40), 1)
+    paired_all = [k for k, p in enumerate(inputs.reference) if p is not None]
+    if len(paired_all) >= 2:
+        # the reference in the map's frame (rigidly aligned to the estimate: a log's reference may have its own)
+        ref_xy = np.array([(inputs.reference[k].x, inputs.reference[k].y) for k in paired_all])  # type: ignore[union-attr]
+        est_xy = np.array([(est[k].x, est[k].y) for k in paired_all])
+        R, t = align_rigid(ref_xy, est_xy)
+        draw_path(img, grid, 1, ref_xy @ R.T + t, (40, 170, 40), 1)
     draw_path(img, grid, 1, [(p.x, p.y) for p in kf_est], (220, 40, 40), 1)
     save_png(out_dir / "map.png", img)
     slam.graph.write_g2o(out_dir / "graph.g2o")

@@ -127,23 +127,24 @@ def _scores(
     field: LikelihoodField, points: FloatArray, prior: Pose2D, thetas: FloatArray, offsets_cells: npt.NDArray[np.int64]
 ) -> FloatArray:
     """Mean field value for every (theta, dx, dy) with dx, dy in ``offsets_cells`` (cells): shape (T, A, A)."""
-    v = field.values
+    off = offsets_cells.astype(np.int64)
+    m = int(np.max(np.abs(off))) if off.size else 0
+    pad = 2 * m + 1
+    # a zero border twice as wide as the offsets: points far off the field are clipped to its middle, where every
+    # offset still lands in the border (scored 0 as the field's outside is), with no bounds test per offset
+    v = np.pad(field.values, pad)
     h, w = v.shape
-    flat = np.concatenate([v.reshape(-1), np.zeros(1, np.float32)])  # a zero cell for points off the field
-    off = offsets_cells.astype(np.int32)
+    flat = v.reshape(-1)
+    grid = (off[:, None] * w + off[None, :]).astype(np.int64)  # (A_y, A_x) flat offsets
     a = off.size
     out = np.empty((thetas.size, a, a))
     for t, th in enumerate(thetas):
         c, s = math.cos(th), math.sin(th)
         wx = prior.x + c * points[:, 0] - s * points[:, 1]
         wy = prior.y + s * points[:, 0] + c * points[:, 1]
-        ci = np.floor((wx - field.origin_x_m) / field.resolution_m).astype(np.int32)
-        cj = np.floor((wy - field.origin_y_m) / field.resolution_m).astype(np.int32)
-        ii = ci[:, None, None] + off[None, None, :]  # (N, 1, A): x offsets along the last axis
-        jj = cj[:, None, None] + off[None, :, None]  # (N, A, 1): y offsets along the middle axis
-        inside = (ii >= 0) & (ii < w) & (jj >= 0) & (jj < h)
-        idx = np.where(inside, jj * w + ii, h * w)
-        out[t] = flat[idx].mean(axis=0)  # (A_y, A_x)
+        ci = np.clip(np.floor((wx - field.origin_x_m) / field.resolution_m).astype(np.int64) + pad, m, w - 1 - m)
+        cj = np.clip(np.floor((wy - field.origin_y_m) / field.resolution_m).astype(np.int64) + pad, m, h - 1 - m)
+        out[t] = flat[(cj * w + ci)[:, None, None] + grid[None]].mean(axis=0)  # (A_y, A_x)
     return out
 
 
