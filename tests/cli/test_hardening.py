@@ -102,6 +102,20 @@ def test_bad_carmen_logs(tmp_path: Path, lines: str, needle: str) -> None:
     one_clean_line(sarbot("slam-log", str(g), "--out", str(tmp_path / "o")), "x.log.gz")
 
 
+def test_slam_log_option_errors(tmp_path: Path) -> None:
+    log = write(tmp_path / "x.log", "FLASER 2 1 1 0 0 0 0 0 0 1.0 h 1.0\nFLASER 2 1 1 0.1 0 0 0 0 0 2.0 h 2.0\n")
+    o = str(tmp_path / "o")
+    one_clean_line(sarbot("slam-log", str(log), "--out", o, "--odometry", "gps"), "--odometry 'gps'")
+    one_clean_line(sarbot("slam-log", str(log), "--out", o, "--reference", str(tmp_path / "r.log")), "r.log: file not")
+    rel = write(tmp_path / "r.relations", "1 2 0 0 0 0 0 0\n1 2 inf 0 0 0 0 0\n")
+    one_clean_line(sarbot("slam-log", str(log), "--out", o, "--relations", str(rel)), "r.relations:2:", "finite")
+    ref = write(tmp_path / "other.log", "FLASER 2 7 7 0 0 0 0 0 0 1.0 h 1.0\n")
+    one_clean_line(sarbot("slam-log", str(log), "--out", o, "--reference", str(ref)), "other.log: none of its scans")
+    odo = write(tmp_path / "odo.json", "[1, 2]")
+    one_clean_line(sarbot("slam-log", str(log), "--out", o, "--odometry-file", str(odo)), "odo.json: not an odometry")
+    assert not (tmp_path / "o" / "metrics.json").exists()
+
+
 def test_not_a_bag(tmp_path: Path) -> None:
     (tmp_path / "bag").mkdir()
     write(tmp_path / "bag" / "metadata.yaml", "rosbag2_bagfile_information: {version: 99}")

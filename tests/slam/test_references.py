@@ -29,7 +29,7 @@ def scans(n: int, beams: int, seed: int) -> list[np.ndarray]:
 
 def test_pair_by_ranges_finds_each_scan_despite_print_rounding_and_missing_beams() -> None:
     full = scans(60, 180, 1)
-    order = np.random.default_rng(2).permutation(60)[:20]
+    order = np.sort(np.random.default_rng(2).permutation(60)[:20])  # a keyframe subset, in order
     rounded = []
     for j in order:
         r = np.round(full[j], 2)  # printed with two decimals
@@ -39,6 +39,12 @@ def test_pair_by_ranges_finds_each_scan_despite_print_rounding_and_missing_beams
     assert list(idx) == list(order)
     back = pair_by_ranges(full, rounded)  # the other way round: 20 of 60 pair, the rest -1
     assert np.count_nonzero(back >= 0) == 20 and all(back[j] == k for k, j in enumerate(order))
+
+
+def test_pair_by_ranges_keeps_the_order_of_repeated_scans() -> None:
+    still = scans(1, 90, 8) * 5 + scans(3, 90, 9)  # a robot standing still records one scan five times
+    idx = pair_by_ranges(still, still)
+    assert list(idx) == list(range(8))
 
 
 def test_pair_by_ranges_refuses_other_scans() -> None:

@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from sarbot.world.generate import LAYOUTS, random_building, reachability
@@ -14,6 +14,7 @@ from sarbot.world.scenario import BoxObstacle, Scenario, Wall, check_geometry, l
 
 @settings(max_examples=25, deadline=None)
 @given(st.integers(0, 10_000), st.sampled_from(LAYOUTS))
+@example(3485, "offices")  # its first victim found no spot at 0.8 m clearance
 def test_every_building_is_valid_reachable_and_seen(seed: int, layout: str) -> None:
     scn = random_building(np.random.default_rng(seed), "b", layout)
     assert check_geometry(scn) == []
@@ -67,3 +68,14 @@ def test_reachability_finds_a_sealed_room_and_a_narrow_gap() -> None:
         }
     )
     assert 0.0 < reachability(gap).unreachable_free_m2 < 0.5
+
+
+@pytest.mark.parametrize("seed", range(8))
+def test_rubble_has_nothing_at_right_angles_inside(seed: int) -> None:
+    scn = random_building(np.random.default_rng(seed), "r", "rubble")
+    angles = [math.degrees(math.atan2(w.end[1] - w.start[1], w.end[0] - w.start[0])) % 90.0 for w in scn.walls]
+    assert len(scn.walls) >= 14  # the round room's sides at least
+    # every interior wall lies off the outer walls' axes (the 16-gon's sides at 11.25 + k 22.5 deg)
+    assert all(min(a, 90.0 - a) > 4.0 for a in angles)
+    box_yaws = [o.yaw % (math.pi / 2) for o in scn.obstacles if isinstance(o, BoxObstacle)]
+    assert box_yaws and any(0.05 < y < math.pi / 2 - 0.05 for y in box_yaws)

@@ -26,7 +26,12 @@ def scenarios() -> None:
 def make_scenario(
     out: Annotated[Path, typer.Option(help="scenario YAML to write")],
     seed: Annotated[int, typer.Option(min=0, max=2**63 - 1, help="seed of the random building")] = 1,
-    layout: Annotated[str, typer.Option(help="offices (rooms off a corridor), hall (racks), rubble (nothing at right angles: diagonal walls, a round room, rubble), or random")] = "random",
+    layout: Annotated[
+        str,
+        typer.Option(
+            help="offices (rooms off a corridor), hall (racks), rubble (nothing at right angles: diagonal walls, a round room, rubble), or random"
+        ),
+    ] = "random",
 ) -> None:
     """Write a random building (offices or a hall with racks; clutter, fires, smoke, victims) as a scenario YAML
     for run --scenario."""

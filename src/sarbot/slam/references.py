@@ -2,8 +2,8 @@
 
 A log's scans are paired with another source's scans by their stamps where both clocks are usable (the same
 clock, stamps that advance), and otherwise by their ranges: two recordings of one scan have the same ranges up to
-print rounding, so the median absolute range difference of the pair is tiny while any other pairing gives
-decimetres. Relations (Kuemmerle et al. 2009, "On measuring the accuracy of SLAM algorithms") are relative poses
+print rounding, so nearly every beam (80 % of them) agrees within centimetres, while another pose disagrees on the
+beams that see the walls ahead and behind (a wall along the path alone keeps its ranges as the robot moves). Relations (Kuemmerle et al. 2009, "On measuring the accuracy of SLAM algorithms") are relative poses
 between two scans named by their stamps.
 """
 
@@ -27,7 +27,7 @@ from sarbot.slam.carmen import CarmenFormatError
 FloatArray = npt.NDArray[np.float64]
 IntArray = npt.NDArray[np.int64]
 
-RANGE_MATCH_M = 0.05  # median |range difference| below which two scans are one recording
+RANGE_MATCH_M = 0.03  # 80th percentile of |range difference| below which two scans are one recording
 STAMP_MATCH_S = 1e-3
 
 
@@ -131,9 +131,10 @@ def _range_matrix(ranges: Sequence[FloatArray], n: int) -> FloatArray:
 
 
 def pair_by_ranges(ranges: Sequence[FloatArray], other: Sequence[FloatArray], tol_m: float = RANGE_MATCH_M) -> IntArray:
-    """For each scan, the other source's scan of the same beam count whose ranges differ least (median absolute
-    difference over the beams both have, at most ``tol_m``; -1: none). Beams past a sensor's maximum differ
-    between recordings (one prints the maximum, one no reading), so only beams finite in both count."""
+    """For each scan, the other source's scan of the same beam count whose ranges differ least (80th percentile of
+    the absolute differences over the beams both have, at most ``tol_m``; -1: none), in order: each scan's partner comes after
+    the previous scan's (a robot standing still records the same scan many times). Beams past a sensor's maximum
+    differ between recordings (one prints the maximum, one no reading), so only beams finite in both count."""
     out = np.full(len(ranges), -1, dtype=np.int64)
     if not ranges or not other:
         return out
@@ -147,18 +148,20 @@ def pair_by_ranges(ranges: Sequence[FloatArray], other: Sequence[FloatArray], to
     a, b = _range_matrix(ranges, n), _range_matrix(other, n)
     ok_b = np.isfinite(b)
     b_filled = np.where(ok_b, b, 0.0)
+    lo = 0  # both recordings keep the scans' order: each scan pairs after the previous one's partner
     for k in range(len(a)):
-        ok = np.isfinite(a[k]) & ok_b
-        diff = np.where(ok, np.abs(b_filled - np.where(np.isfinite(a[k]), a[k], 0.0)), np.nan)
+        ok = np.isfinite(a[k]) & ok_b[lo:]
+        diff = np.where(ok, np.abs(b_filled[lo:] - np.where(np.isfinite(a[k]), a[k], 0.0)), np.nan)
         counts = ok.sum(axis=1)
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)  # rows without a common beam: NaN, not a warning
-            med = np.nanmedian(np.where(counts[:, None] >= n // 4, diff, np.nan), axis=1)
-        if np.all(np.isnan(med)):
+            med = np.nanpercentile(np.where(counts[:, None] >= n // 4, diff, np.nan), 80, axis=1)
+        if med.size == 0 or np.all(np.isnan(med)):
             continue
         j = int(np.nanargmin(med))
         if med[j] <= tol_m:
-            out[k] = j
+            out[k] = lo + j
+            lo += j + 1
     return out
 
 

@@ -112,7 +112,7 @@ def random_building(rng: np.random.Generator, name: str = "random", layout: str 
         place.add(fires=fires)
     victims: list[Victim] = []
     for n in range(int(rng.integers(1, 4))):
-        c = place.spot_at_least(0.3, (1.0, 0.8) if n == 0 else (1.0,))
+        c = place.spot_at_least(0.3, (1.0, 0.8, 0.6) if n == 0 else (1.0,))
         if c is not None:
             victims.append(Victim(center=c))
             place.add(victims=victims)
@@ -133,8 +133,8 @@ def _rubble_walls(rng: np.random.Generator, hx: float, hy: float, start: tuple[f
         sides, door = 16, int(rng.integers(0, 16))
         corners = [
             (
-                cx + radius * math.cos(2 * math.pi * (i + 0.5) / sides),
-                cy + radius * math.sin(2 * math.pi * (i + 0.5) / sides),
+                cx + radius * math.cos(2 * math.pi * i / sides),
+                cy + radius * math.sin(2 * math.pi * i / sides),
             )
             for i in range(sides + 1)
         ]
