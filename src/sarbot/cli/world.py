@@ -29,12 +29,13 @@ def make_scenario(
     layout: Annotated[
         str,
         typer.Option(
-            help="offices (rooms off a corridor), hall (racks), rubble (nothing at right angles: diagonal walls, a round room, rubble), or random"
+            help="offices (rooms off a corridor), hall (racks), rubble (nothing at right angles: diagonal walls, "
+            "a round room, rubble at any angle), or random"
         ),
     ] = "random",
 ) -> None:
-    """Write a random building (offices or a hall with racks; clutter, fires, smoke, victims) as a scenario YAML
-    for run --scenario."""
+    """Write a random building (offices, a hall with racks, or rubble; clutter, fires, smoke, victims) as a
+    scenario YAML for run --scenario."""
     import numpy as np
 
     from sarbot.core.atomic import atomic_write_text

@@ -205,7 +205,17 @@ class LoopCloser:
         hyp = (best, k, measured, cov, within)
         horizon = 3 * cfg.loop_every_keyframes + 3
         recent = [h for h in self._pending if k - h[1] <= 2 * horizon]
-        agreeing = [h for h in recent if self._agree(h, hyp)]
+        # the group it joins: earlier attempts that agree with it, and those that agree with them (a chain of
+        # agreeing neighbours: each pair of successive attempts closes its loop)
+        group: set[int] = set()
+        frontier = [hyp]
+        while frontier:
+            h0 = frontier.pop()
+            for n, h in enumerate(recent):
+                if n not in group and self._agree(h, h0):
+                    group.add(n)
+                    frontier.append(h)
+        agreeing = [recent[n] for n in sorted(group)]
         needed = max(1, cfg.loop_confirmations - 1) if within else max(2, cfg.loop_confirmations)
         self._pending = [*recent, hyp]
         if len(agreeing) < needed:

@@ -3,7 +3,8 @@
 A log's scans are paired with another source's scans by their stamps where both clocks are usable (the same
 clock, stamps that advance), and otherwise by their ranges: two recordings of one scan have the same ranges up to
 print rounding, so nearly every beam (80 % of them) agrees within centimetres, while another pose disagrees on the
-beams that see the walls ahead and behind (a wall along the path alone keeps its ranges as the robot moves). Relations (Kuemmerle et al. 2009, "On measuring the accuracy of SLAM algorithms") are relative poses
+beams that see the walls ahead and behind (a wall along the path alone keeps its ranges as the robot moves).
+Relations (Kuemmerle et al. 2009, "On measuring the accuracy of SLAM algorithms") are relative poses
 between two scans named by their stamps.
 """
 
@@ -132,9 +133,10 @@ def _range_matrix(ranges: Sequence[FloatArray], n: int) -> FloatArray:
 
 def pair_by_ranges(ranges: Sequence[FloatArray], other: Sequence[FloatArray], tol_m: float = RANGE_MATCH_M) -> IntArray:
     """For each scan, the other source's scan of the same beam count whose ranges differ least (80th percentile of
-    the absolute differences over the beams both have, at most ``tol_m``; -1: none), in order: each scan's partner comes after
-    the previous scan's (a robot standing still records the same scan many times). Beams past a sensor's maximum
-    differ between recordings (one prints the maximum, one no reading), so only beams finite in both count."""
+    the absolute differences over the beams both have, at most ``tol_m``; -1: none), in order: each scan's partner
+    comes after the previous scan's (a robot standing still records the same scan many times). Beams past a
+    sensor's maximum differ between recordings (one prints the maximum, one no reading), so only beams finite in
+    both count."""
     out = np.full(len(ranges), -1, dtype=np.int64)
     if not ranges or not other:
         return out
