@@ -4,8 +4,9 @@ reports, zero collisions, goal success >= 98 %, SLAM mean error <= 2 cm.
 
 Run: ``.venv/bin/python benchmarks/acceptance.py [--scenario warehouse] [--seeds 10] [--jobs 2] [--config F.yaml]
 [--strategy tour]`` (``--config``: a ``sarbot run --config`` override for every mission, to compare settings).
-``--scenario random``: seed N's mission runs in the random building ``sarbot make-scenario --seed N`` writes
-(``sarbot.world.generate``; offices or a hall with racks), with the criteria of the office and the hall.
+``--scenario random`` (or one layout: offices, hall, rubble): seed N's mission runs in the building
+``sarbot make-scenario --seed N [--layout L]`` writes (``sarbot.world.generate``), with the criteria of the office
+and the hall.
 The run is a sweep (``sarbot.runners.sweep``: the same as ``sarbot sweep`` with camera on and building N paired
 with seed N), on a local pool of ``--jobs`` worker processes; ``--keep DIR`` keeps its folder, and running again
 with the same ``--keep`` resumes. Wall-clock figures are only comparable with ``--jobs 1``.
@@ -24,6 +25,7 @@ from sarbot.core.atomic import atomic_write_text
 from sarbot.core.documents import read_yaml
 from sarbot.core.plugins import load_plugins
 from sarbot.runners.sweep import SweepSpec, run_sweep
+from sarbot.world.generate import LAYOUTS
 
 
 def main() -> None:
@@ -46,7 +48,8 @@ def main() -> None:
     if plugins:
         load_plugins(plugins)
         overrides["plugins"] = [*overrides.get("plugins", []), *plugins]
-    scenario = f"random:{args.first_seed}-{last}" if args.scenario == "random" else args.scenario
+    generated = args.scenario in ("random", *LAYOUTS)
+    scenario = f"{args.scenario}:{args.first_seed}-{last}" if generated else args.scenario
     # the acceptance run as a sweep: building N (random) runs with seed N; camera and detector on
     spec = SweepSpec(
         scenarios=[scenario],

@@ -1,7 +1,8 @@
 """SLAM benchmark: every shared Carmen log under the one configuration, with synthetic odometry (seeded) and
 with the real odometry where a log has it; the simulated warehouse loop; per-keyframe cost of one log.
 
-Run: ``.venv/bin/python benchmarks/slam.py --logs all --seeds 3 [--jobs 2] [--sim] [--profile freiburg-079]``.
+Run: ``.venv/bin/python benchmarks/slam.py --logs all --seeds 3 [--jobs 2] [--sim] [--profile freiburg-079]
+[--check-references]``.
 Prints one table (markdown): RPE over consecutive keyframes, ATE after alignment (mean / max), the Kuemmerle
 relations where a relations file exists, loop closures accepted / attempted, map consistency of the SLAM's and
 the reference's poses, wall time. Targets: ATE mean <= 0.10 m and max <= 0.30 m, RPE <= 0.03 m and 0.5 deg on
@@ -124,6 +125,44 @@ def report_timers(timers: Timers, keyframes: int) -> None:
         print(f"    {name:32s} {1e3 * total / max(keyframes, 1):7.2f} ms per keyframe  ({timers.calls[name]} calls)")
 
 
+def check_reference(name: str, pairs: int = 300) -> str:
+    """How well a log's reference agrees with its own scans: each scan matched against the one before it, both
+    placed by the reference, starting from the reference's relative pose; the correction the match makes along
+    its best-fixed direction, and in heading (a reference consistent with its scans needs ~1 cm, a few tenths of
+    a degree: the matcher's own noise)."""
+    import math
+
+    from sarbot.slam.carmen import read_carmen
+    from sarbot.slam.matcher import likelihood_field, match
+
+    file = {"mit-csail": "mit-csail-corrected.log.gz"}.get(name, f"{name}-corrected.log.gz")
+    log = read_carmen(DATA / file, require_stamps=False)
+
+    def points(k: int) -> np.ndarray:
+        s = log.scans[k]
+        ok = np.isfinite(s.ranges_m) & (s.ranges_m > 0) & (s.ranges_m < 8.0)
+        a, r = s.angles_rad[ok], s.ranges_m[ok]
+        return np.stack([r * np.cos(a), r * np.sin(a)], axis=1)
+
+    xy, th = [], []
+    for k in range(0, len(log.scans) - 1, max(1, len(log.scans) // pairs)):
+        p0, p1 = points(k), points(k + 1)
+        if len(p0) < 60 or len(p1) < 60:
+            continue
+        prior = log.poses[k + 1]
+        field = likelihood_field(log.poses[k].transform_points(p0), (prior.x, prior.y), 8.8, 0.05, 0.05)
+        m = match(field, p1, prior, 0.3, 0.1)
+        if m.score < 0.5:
+            continue
+        u = np.linalg.eigh(m.covariance[:2, :2])[1][:, 0]
+        xy.append(abs(float(u @ np.array([m.pose.x - prior.x, m.pose.y - prior.y]))))
+        th.append(abs(math.degrees(math.remainder(m.pose.theta - prior.theta, 2 * math.pi))))
+    return (
+        f"| {name} | {len(xy)} | {np.median(xy):.3f} / {np.percentile(xy, 90):.3f} | "
+        f"{np.median(th):.2f} / {np.percentile(th, 90):.2f} |"
+    )
+
+
 def profile_log(name: str) -> None:
     """Per-keyframe cost of scan matching, the likelihood fields, the graph and the map on one log."""
     file, opts = RUNS[(name, "synthetic")] if (name, "synthetic") in RUNS else RUNS[(name, "real")]
@@ -185,6 +224,7 @@ def main() -> None:
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--sim", action="store_true", help="also drive the simulated warehouse loop")
     ap.add_argument("--profile", default=None, help="per-keyframe cost on this log")
+    ap.add_argument("--check-references", action="store_true", help="each reference against its own scans")
     args = ap.parse_args()
     if args.sim:
         run_sim(1)
@@ -200,6 +240,11 @@ def main() -> None:
         if n in wanted
         for seed in (range(1, args.seeds + 1) if o == "synthetic" else [1])
     ]
+    if args.check_references:
+        print("| reference | scan pairs | correction median / p90 (m) | heading median / p90 (deg) |")
+        print("| --- | --- | --- | --- |")
+        for name in wanted:
+            print(check_reference(name))
     t0 = time.perf_counter()
     with ProcessPoolExecutor(max(1, args.jobs)) as pool:
         futures = [pool.submit(one_run, *j) for j in jobs]

@@ -1,12 +1,12 @@
 """``sarbot sweep``: many missions from one spec, on a local process pool or a Ray cluster, resumable.
 
 A spec (:class:`SweepSpec`, YAML, read strictly: unknown keys are errors) crosses ``scenarios`` (built-in names,
-files relative to the spec, ``random:A-B`` for generated buildings) x ``strategies`` x ``configs`` (named
-override trees of the mission config) x ``seeds`` (a list, or ``"1-20"``). Each mission writes its full run folder
-to ``OUT/<scenario>/<strategy>/<config>/<seed>/``. A mission whose ``report.json`` says it finished is skipped when
-the sweep runs again (resume); one that fails is recorded there as ``error.json`` and the sweep goes on.
-Everything a spec names is checked before the first mission starts. The tables and figures are
-:mod:`sarbot.runners.sweep_summary`'s.
+files relative to the spec, ``random:A-B`` or ``<layout>:A-B`` for generated buildings) x ``strategies`` x
+``configs`` (named override trees of the mission config) x ``seeds`` (a list, or ``"1-20"``). Each mission writes
+its full run folder to ``OUT/<scenario>/<strategy>/<config>/<seed>/``. A mission whose ``report.json`` says it
+finished is skipped when the sweep runs again (resume); one that fails is recorded there as ``error.json`` and
+the sweep goes on. Everything a spec names is checked before the first mission starts. The tables and figures
+are :mod:`sarbot.runners.sweep_summary`'s.
 
 Backends: a local process pool (``jobs`` processes; each mission in its own worker, as ``sarbot run`` would run
 it) or Ray (:func:`run_ray`: one task per mission with one CPU; the worker returns the run folder's files, which the
@@ -136,26 +136,30 @@ def load_spec(path: Path) -> SweepSpec:
 
 
 def _scenario_sources(spec: SweepSpec, spec_dir: Path, out: Path) -> list[tuple[str, str, int | None]]:
-    """(label, source, building seed or None) per scenario entry; ``random:A-B`` writes buildings A..B into
-    ``out/_scenarios``."""
+    """(label, source, building seed or None) per scenario entry; ``random:A-B`` (or ``offices:``, ``hall:``,
+    ``rubble:`` for one layout) writes buildings A..B into ``out/_scenarios``."""
     import numpy as np
 
-    from sarbot.world.generate import random_building
+    from sarbot.world.generate import LAYOUTS, random_building
     from sarbot.world.scenario import builtin_names, scenario_yaml
 
     out_list: list[tuple[str, str, int | None]] = []
     for k, entry in enumerate(spec.scenarios):
-        if entry.startswith("random:"):
+        kind = entry.split(":", 1)[0]
+        if ":" in entry and kind in ("random", *LAYOUTS):
             try:
-                seeds = parse_ints(entry.removeprefix("random:"))
+                seeds = parse_ints(entry.split(":", 1)[1])
             except ValueError as exc:
                 raise SweepError(f"scenarios.{k}: {exc}") from None
+            layout = None if kind == "random" else kind
+            stem = "building" if layout is None else layout
             for s in seeds:
-                f = out / "_scenarios" / f"building{s}.yaml"
+                f = out / "_scenarios" / f"{stem}{s}.yaml"
                 if not f.is_file():
-                    building = random_building(np.random.default_rng(s), f"building{s}")
-                    atomic_write_text(f, scenario_yaml(building, f"sarbot make-scenario --seed {s}"))
-                out_list.append((f"building{s}", str(f), s))
+                    building = random_building(np.random.default_rng(s), f"{stem}{s}", layout)
+                    how = f"sarbot make-scenario --seed {s}" + (f" --layout {layout}" if layout else "")
+                    atomic_write_text(f, scenario_yaml(building, how))
+                out_list.append((f"{stem}{s}", str(f), s))
         elif entry in builtin_names():
             out_list.append((entry, entry, None))
         else:
