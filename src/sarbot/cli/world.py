@@ -33,21 +33,28 @@ def make_scenario(
             "a round room, rubble at any angle), or random"
         ),
     ] = "random",
+    size: Annotated[
+        tuple[float, float] | None,
+        typer.Option(help="the building's width and height (m, 8-120 each; default: drawn, 10-18 x 8-13)"),
+    ] = None,
 ) -> None:
     """Write a random building (offices, a hall with racks, or rubble; clutter, fires, smoke, victims) as a
     scenario YAML for run --scenario."""
     import numpy as np
 
     from sarbot.core.atomic import atomic_write_text
-    from sarbot.world.generate import LAYOUTS, random_building
+    from sarbot.world.generate import LAYOUTS, MAX_GENERATED_SIDE_M, MIN_SIDE_M, random_building
     from sarbot.world.scenario import scenario_yaml
 
     if layout not in (*LAYOUTS, "random"):
         fail(f"--layout: '{layout}' is not one of {', '.join(LAYOUTS)}, random")
+    if size is not None and not all(MIN_SIDE_M <= v <= MAX_GENERATED_SIDE_M for v in size):
+        fail(f"--size {size[0]:g} {size[1]:g}: each side must lie in {MIN_SIDE_M:g}-{MAX_GENERATED_SIDE_M:g} m")
     output_file(out, "--out")
-    scn = random_building(np.random.default_rng(seed), out.stem, None if layout == "random" else layout)
+    scn = random_building(np.random.default_rng(seed), out.stem, None if layout == "random" else layout, size)
+    how = f"sarbot make-scenario --seed {seed} --layout {layout}" + (f" --size {size[0]:g} {size[1]:g}" if size else "")
     try:
-        atomic_write_text(out, scenario_yaml(scn, f"sarbot make-scenario --seed {seed} --layout {layout}"))
+        atomic_write_text(out, scenario_yaml(scn, how))
     except OSError as exc:
         fail(f"{out}: cannot write: {exc}")
     console.print(

@@ -44,16 +44,32 @@ class Reachability:
     hazard_distance_m: list[float]  # per fire and victim: distance from its surface to the nearest reachable cell
 
 
-def random_building(rng: np.random.Generator, name: str = "random", layout: str | None = None) -> Scenario:
-    """A random building (``layout``: one of :data:`LAYOUTS`, drawn when None: offices 70 %, hall 30 %)."""
+MIN_SIDE_M, MAX_GENERATED_SIDE_M = 8.0, 120.0
+
+
+def random_building(
+    rng: np.random.Generator, name: str = "random", layout: str | None = None, size: tuple[float, float] | None = None
+) -> Scenario:
+    """A random building (``layout``: one of :data:`LAYOUTS`, drawn when None: offices 70 %, hall 30 %) of a
+    drawn size (10-18 x 8-13 m) or of ``size`` (m): a larger building gets proportionally more racks, rubble,
+    clutter and hazards, and offices taller than 14 m get several corridors off a spine along the west wall."""
     kind = layout or ("offices" if rng.random() < 0.7 else "hall")
     if kind not in LAYOUTS:
         raise ValueError(f"layout: '{kind}' is not one of {', '.join(LAYOUTS)}")
     w = round(float(rng.uniform(10.0, 18.0)) * 2) / 2
     h = round(float(rng.uniform(8.0, 13.0)) * 2) / 2
+    if size is not None:
+        if not all(MIN_SIDE_M <= v <= MAX_GENERATED_SIDE_M for v in size):
+            raise ValueError(f"size: sides must lie in {MIN_SIDE_M:g}-{MAX_GENERATED_SIDE_M:g} m, not {size}")
+        w, h = float(size[0]), float(size[1])
+    more = max(1.0, w * h / 150.0)  # how many default-sized buildings this one holds
     hx, hy = w / 2 - OUTER_T_M / 2, h / 2 - OUTER_T_M / 2  # inner faces of the outer walls
     walls: list[Wall] = []
-    if kind == "offices":
+    if kind == "offices" and h > 14.0:
+        cw = float(rng.uniform(1.6, 2.4))
+        walls = _office_wings(rng, hx, hy, cw)
+        start = (-hx + 1.0, 0.0, math.pi / 2)
+    elif kind == "offices":
         cw = float(rng.uniform(1.6, 2.4))
         walls = _office_walls(rng, hx, hy, cw)
         start = (-hx + 1.0, 0.0, 0.0)
@@ -65,7 +81,7 @@ def random_building(rng: np.random.Generator, name: str = "random", layout: str 
     place = _Placer(scn, rng)
     obstacles: list[BoxObstacle | CylinderObstacle] = []
     if kind == "rubble":
-        for _ in range(int(rng.integers(5, 11))):  # rubble: slabs and blocks at any angle
+        for _ in range(round(int(rng.integers(5, 11)) * more)):  # rubble: slabs and blocks at any angle
             sx, sy = float(rng.uniform(0.3, 1.4)), float(rng.uniform(0.2, 0.7))
             c = place.spot(math.hypot(sx, sy) / 2, 1.0)
             if c is not None:
@@ -75,14 +91,14 @@ def random_building(rng: np.random.Generator, name: str = "random", layout: str 
                 )
                 place.add(obstacles=obstacles)
     if kind == "hall":
-        for _ in range(int(rng.integers(3, 9))):  # racks: long boxes along either axis, aisles >= 1.4 m
+        for _ in range(round(int(rng.integers(3, 9)) * more)):  # racks: long boxes along either axis, aisles >= 1.4 m
             length, depth = float(rng.uniform(1.5, 4.0)), float(rng.uniform(0.5, 1.0))
             yaw = 0.0 if rng.random() < 0.5 else math.pi / 2
             c = place.spot(math.hypot(length, depth) / 2, 1.4)
             if c is not None:
                 obstacles.append(BoxObstacle(shape="box", center=c, size=(length, depth), height=1.2, yaw=yaw))
                 place.add(obstacles=obstacles)
-    for _ in range(int(rng.integers(2, 7))):  # clutter: furniture, crates, pillars
+    for _ in range(round(int(rng.integers(2, 7)) * more)):  # clutter: furniture, crates, pillars
         if rng.random() < 0.65:
             sx, sy = float(rng.uniform(0.4, 1.2)), float(rng.uniform(0.3, 0.8))
             c = place.spot(math.hypot(sx, sy) / 2, 0.8)
@@ -99,7 +115,8 @@ def random_building(rng: np.random.Generator, name: str = "random", layout: str 
             place.add(obstacles=obstacles)
     fires: list[Fire] = []
     smoke: list[Smoke] = []
-    for n in range(int(rng.integers(1, 3))):
+    hazards = math.ceil(more / 4)  # a few more fires and victims per four default buildings' floor
+    for n in range(int(rng.integers(1, 3)) * hazards):
         s = float(rng.uniform(0.4, 0.8))
         c = place.spot_at_least(s / math.sqrt(2), (1.2, 1.0, 0.8, 0.6) if n == 0 else (1.2,))
         if c is None:
@@ -111,7 +128,7 @@ def random_building(rng: np.random.Generator, name: str = "random", layout: str 
             smoke.append(Smoke(center=c, radius=radius, height=1.8, density=float(rng.uniform(0.25, 0.5))))
         place.add(fires=fires)
     victims: list[Victim] = []
-    for n in range(int(rng.integers(1, 4))):
+    for n in range(int(rng.integers(1, 4)) * hazards):
         c = place.spot_at_least(0.3, (1.0, 0.8, 0.6) if n == 0 else (1.0,))
         if c is not None:
             victims.append(Victim(center=c))
@@ -154,6 +171,38 @@ def _rubble_walls(rng: np.random.Generator, hx: float, hy: float, start: tuple[f
                 walls.append(Wall(start=ends[0], end=ends[2], thickness=WALL_T_M))
                 keep.extend((x, y, 1.3) for x, y in ends)
                 break
+    return walls
+
+
+def _office_wings(rng: np.random.Generator, hx: float, hy: float, cw: float) -> list[Wall]:
+    """A tall office floor: a spine corridor along the west wall and east-west wings, each a corridor with rooms
+    on both sides (as :func:`_office_walls`), the wings back to back; each wing's corridor opens on the spine."""
+    walls: list[Wall] = []
+    spine_x = -hx + cw + 0.4  # the spine's east wall
+    n = max(2, round(2 * hy / 11.0))
+    bounds = np.linspace(-hy, hy, n + 1)
+    openings = []
+    for lo, hi in itertools.pairwise(bounds):
+        yc = float((lo + hi) / 2)
+        half = float((hi - lo) / 2)
+        wing = _office_walls(rng, (hx - spine_x) / 2, half, cw)
+        dx = (hx + spine_x) / 2  # the wing's local frame: centred between the spine and the east wall
+        for wl in wing:
+            walls.append(
+                Wall(
+                    start=(wl.start[0] + dx, wl.start[1] + yc),
+                    end=(wl.end[0] + dx, wl.end[1] + yc),
+                    thickness=wl.thickness,
+                )
+            )
+        openings.append((yc - cw / 2, yc + cw / 2))
+        if hi < hy:  # the wall between this wing's north rooms and the next wing's south rooms
+            walls.append(Wall(start=(spine_x, float(hi)), end=(hx + OUTER_T_M / 2, float(hi)), thickness=WALL_T_M))
+    y = -hy - OUTER_T_M / 2
+    for lo, hi in openings:  # the spine's east wall, open where each corridor meets it
+        walls.append(Wall(start=(spine_x, y), end=(spine_x, lo), thickness=WALL_T_M))
+        y = hi
+    walls.append(Wall(start=(spine_x, y), end=(spine_x, hy + OUTER_T_M / 2), thickness=WALL_T_M))
     return walls
 
 

@@ -226,11 +226,18 @@ def rasterize(scenario: Scenario, resolution_m: float = 0.05, margin_m: float = 
     for s in scenario_shapes(scenario):
         if not s.solid:
             continue
+        # only the cells under the shape's bounding box (a large building has hundreds of shapes)
         x0, y0, x1, y1 = s.bounds()
-        box = (x >= x0) & (x <= x1) & (y >= y0) & (y <= y1)
+        lo, hi = grid.world_to_cell(x0, y0), grid.world_to_cell(x1, y1)
+        i0, j0 = max(int(lo[0]) - 1, 0), max(int(lo[1]) - 1, 0)
+        i1, j1 = min(int(hi[0]) + 2, grid.width), min(int(hi[1]) + 2, grid.height)
+        if i0 >= i1 or j0 >= j1:
+            continue
+        wx, wy = x[j0:j1, i0:i1], y[j0:j1, i0:i1]
+        box = (wx >= x0) & (wx <= x1) & (wy >= y0) & (wy <= y1)
         inside = np.zeros_like(box)
-        inside[box] = s.distances(x[box], y[box]) <= 0.0
-        data[inside] = OCCUPIED
+        inside[box] = s.distances(wx[box], wy[box]) <= 0.0
+        data[j0:j1, i0:i1][inside] = OCCUPIED
     # Everything outside the outer walls is unreachable: mark it occupied too, so free space = the interior.
     hw, hh = W / 2, H / 2
     data[(np.abs(x) > hw) | (np.abs(y) > hh)] = OCCUPIED
