@@ -13,7 +13,7 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from acceptance import mission  # benchmarks/ is on the path when this script runs
+from missions import mission  # benchmarks/ is on the path when this script runs
 
 MODES = ("yolo", "hsv", "none")  # camera with YOLO, camera with the HSV fire rule, no camera
 

@@ -223,14 +223,17 @@ def main() -> None:
     ap.add_argument("--seeds", type=int, default=1, help="seeds 1..N of the synthetic odometry")
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--sim", action="store_true", help="also drive the simulated warehouse loop")
+    ap.add_argument("--sim-seed", type=int, default=1)
     ap.add_argument("--profile", default=None, help="per-keyframe cost on this log")
     ap.add_argument("--check-references", action="store_true", help="each reference against its own scans")
     args = ap.parse_args()
     if args.sim:
-        run_sim(1)
+        run_sim(args.sim_seed)
     if args.profile:
         profile_log(args.profile)
     wanted = names if "all" in args.logs else args.logs
+    if not wanted:
+        return
     if not DATA.is_dir():
         print(f"skipped: {DATA} not found (../shared/data/carmen)")
         return

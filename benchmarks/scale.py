@@ -1,0 +1,106 @@
+"""Scale benchmark: the cost of a mission as the building grows, without camera.
+
+Run: ``.venv/bin/python benchmarks/scale.py [--sizes 16 32 48 64] [--layout offices] [--seed 1] [--figure F.png]``.
+Each size S writes the building ``sarbot make-scenario --size S S --layout L --seed N`` and runs the default mission
+in it without camera, in its own process. Prints, per size: floor area, mission (sim) time, wall time, real-time
+factor, CPU seconds per sim second of each component (sim, SLAM, nav, explore), peak RSS, coverage, SLAM error,
+hazards. Targets: the 40 x 40 m class at >= 15x real time, 64 x 64 m at >= 10x; the CPU per sim second grows at
+most 1.5x from 16 to 64 m sides; coverage >= 99 %, SLAM <= 2 cm and hazards within 5 cm at every size.
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from missions import mission  # benchmarks/ is on the path when this script runs
+from sarbot.core.atomic import atomic_write_text
+from sarbot.world.generate import random_building
+from sarbot.world.scenario import scenario_yaml
+
+COMPONENTS = ("sim", "slam", "nav", "explore")
+
+
+def run_size(size: float, layout: str, seed: int, work: Path) -> dict[str, Any]:
+    f = work / f"{layout}{size:g}.yaml"
+    scn = random_building(np.random.default_rng(seed), f.stem, layout, (size, size))
+    atomic_write_text(f, scenario_yaml(scn, f"sarbot make-scenario --size {size:g} {size:g} --layout {layout}"))
+    max_time = min(20000.0, 900.0 * (size / 16.0) ** 2)
+    return mission(str(f), seed, work / f.stem, max_time, ["--no-camera"])
+
+
+def row(size: float, r: dict[str, Any]) -> str:
+    sim, wall = float(r["sim_time_s"]), float(r["wall_time_s"])
+    cpu = r["resources"]["cpu_s"]
+    per = " / ".join(f"{cpu[k] / sim:.3f}" for k in COMPONENTS)
+    hs = r["hazard_summary"]
+    worst = max((hs[k]["max_error_m"] or 0.0) for k in ("fire", "victim"))
+    found = hs["fire"]["found"] + hs["victim"]["found"]
+    truth = hs["fire"]["truth"] + hs["victim"]["truth"]
+    return (
+        f"| {size:g} x {size:g} | {size * size:.0f} | {sim:.0f} | {wall:.0f} | {sim / wall:.1f}x | "
+        f"{sum(cpu[k] for k in COMPONENTS) / sim:.3f} ({per}) | {r['resources']['peak_rss_mb']:.0f} | "
+        f"{r['coverage']:.4f} | {100 * r['slam']['ate_mean_m']:.1f} | {found} / {truth}, {100 * worst:.0f} cm | "
+        f"{r['termination']} |"
+    )
+
+
+def figure(path: Path, rows: list[tuple[float, dict[str, Any]]]) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from sarbot.viz.maps import save_figure
+
+    area = [s * s for s, _ in rows]
+    fig, ax = plt.subplots(figsize=(6, 3.5))
+    bottom = np.zeros(len(rows))
+    for k in COMPONENTS:
+        v = np.array([r["resources"]["cpu_s"][k] / r["sim_time_s"] for _, r in rows])
+        ax.bar([str(int(a)) for a in area], v, bottom=bottom, label=k)
+        bottom += v
+    ax.set_xlabel("floor area (m^2)")
+    ax.set_ylabel("CPU s per sim s")
+    ax.set_title("mission cost against building size (no camera)")
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    save_figure(fig, path)
+    plt.close(fig)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--sizes", type=float, nargs="+", default=[16.0, 32.0, 48.0, 64.0])
+    ap.add_argument("--layout", default="offices", choices=["offices", "hall", "rubble"])
+    ap.add_argument("--seed", type=int, default=1)
+    ap.add_argument("--figure", type=Path, default=None, help="write the cost-against-area figure here")
+    args = ap.parse_args()
+    print(
+        "| building (m) | area (m^2) | mission (s) | wall (s) | x real time | CPU per sim s (sim / SLAM / nav / "
+        "explore) | peak RSS (MB) | coverage | SLAM (cm) | hazards, worst error | end |"
+    )
+    print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for size in args.sizes:
+            r = run_size(size, args.layout, args.seed, Path(tmp))
+            rows.append((size, r))
+            print(row(size, r), flush=True)
+    if len(rows) >= 2:
+        first, last = rows[0][1], rows[-1][1]
+
+        def cost(r: dict[str, Any]) -> float:
+            return sum(r["resources"]["cpu_s"][k] for k in COMPONENTS) / float(r["sim_time_s"])
+
+        print(f"CPU per sim second grows {cost(last) / cost(first):.2f}x from {rows[0][0]:g} to {rows[-1][0]:g} m")
+    if args.figure is not None:
+        figure(args.figure, rows)
+
+
+if __name__ == "__main__":
+    main()
