@@ -102,6 +102,12 @@ def test_bad_carmen_logs(tmp_path: Path, lines: str, needle: str) -> None:
     one_clean_line(sarbot("slam-log", str(g), "--out", str(tmp_path / "o")), "x.log.gz")
 
 
+def test_make_scenario_size_limits(tmp_path: Path) -> None:
+    res = sarbot("make-scenario", "--out", str(tmp_path / "b.yaml"), "--size", "200", "20")
+    one_clean_line(res, "--size 200 20", "8-120 m")
+    assert not (tmp_path / "b.yaml").exists()
+
+
 def test_slam_log_option_errors(tmp_path: Path) -> None:
     log = write(tmp_path / "x.log", "FLASER 2 1 1 0 0 0 0 0 0 1.0 h 1.0\nFLASER 2 1 1 0.1 0 0 0 0 0 2.0 h 2.0\n")
     o = str(tmp_path / "o")

@@ -79,3 +79,23 @@ def test_rubble_has_nothing_at_right_angles_inside(seed: int) -> None:
     assert all(min(a, 90.0 - a) > 4.0 for a in angles)
     box_yaws = [o.yaw % (math.pi / 2) for o in scn.obstacles if isinstance(o, BoxObstacle)]
     assert box_yaws and any(0.05 < y < math.pi / 2 - 0.05 for y in box_yaws)
+
+
+@pytest.mark.parametrize(
+    ("layout", "size"), [("offices", (20.0, 30.0)), ("hall", (30.0, 20.0)), ("rubble", (24.0, 24.0))]
+)
+def test_a_building_of_a_given_size_is_valid_and_fuller(layout: str, size: tuple[float, float]) -> None:
+    scn = random_building(np.random.default_rng(2), "b", layout, size)
+    assert scn.size == size and check_geometry(scn) == []
+    r = reachability(scn)
+    assert r.reachable_m2 > 0.5 * size[0] * size[1] and r.unreachable_free_m2 == 0.0
+    assert max(r.hazard_distance_m) <= 0.5
+    small = random_building(np.random.default_rng(2), "b", layout)
+    assert len(scn.obstacles) > len(small.obstacles)  # more floor, more clutter
+    if layout == "offices":  # wings off a spine: several corridors' worth of walls
+        assert len(scn.walls) > 2 * len(small.walls)
+
+
+def test_size_limits() -> None:
+    with pytest.raises(ValueError, match="size: sides must lie in 8-120 m"):
+        random_building(np.random.default_rng(1), "b", "hall", (4.0, 40.0))
