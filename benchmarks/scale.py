@@ -5,12 +5,14 @@ Each size S writes the building ``sarbot make-scenario --size S S --layout L --s
 in it without camera, in its own process. Prints, per size: floor area, mission (sim) time, wall time, real-time
 factor, CPU seconds per sim second of each component (sim, SLAM, nav, explore), peak RSS, coverage, SLAM error,
 hazards. Targets: the 40 x 40 m class at >= 15x real time, 64 x 64 m at >= 10x; the CPU per sim second grows at
-most 1.5x from 16 to 64 m sides; coverage >= 99 %, SLAM <= 2 cm and hazards within 5 cm at every size.
+most 1.5x from 16 to 64 m sides; coverage >= 99 %, SLAM <= 2 cm at every size (hazards need the camera: the
+acceptance runs, not this benchmark). ``--keep DIR`` keeps the missions and resumes.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import tempfile
 from pathlib import Path
 from typing import Any
@@ -27,6 +29,10 @@ COMPONENTS = ("sim", "slam", "nav", "explore")
 
 def run_size(size: float, layout: str, seed: int, work: Path) -> dict[str, Any]:
     f = work / f"{layout}{size:g}.yaml"
+    done = work / f.stem / "report.json"
+    if done.is_file():  # a kept folder: the mission ran already
+        data: dict[str, Any] = json.loads(done.read_text())
+        return data
     scn = random_building(np.random.default_rng(seed), f.stem, layout, (size, size))
     atomic_write_text(f, scenario_yaml(scn, f"sarbot make-scenario --size {size:g} {size:g} --layout {layout}"))
     max_time = min(20000.0, 900.0 * (size / 16.0) ** 2)
@@ -38,13 +44,12 @@ def row(size: float, r: dict[str, Any]) -> str:
     cpu = r["resources"]["cpu_s"]
     per = " / ".join(f"{cpu[k] / sim:.3f}" for k in COMPONENTS)
     hs = r["hazard_summary"]
-    worst = max((hs[k]["max_error_m"] or 0.0) for k in ("fire", "victim"))
     found = hs["fire"]["found"] + hs["victim"]["found"]
     truth = hs["fire"]["truth"] + hs["victim"]["truth"]
     return (
         f"| {size:g} x {size:g} | {size * size:.0f} | {sim:.0f} | {wall:.0f} | {sim / wall:.1f}x | "
         f"{sum(cpu[k] for k in COMPONENTS) / sim:.3f} ({per}) | {r['resources']['peak_rss_mb']:.0f} | "
-        f"{r['coverage']:.4f} | {100 * r['slam']['ate_mean_m']:.1f} | {found} / {truth}, {100 * worst:.0f} cm | "
+        f"{r['coverage']:.4f} | {100 * r['slam']['ate_mean_m']:.1f} | {found} / {truth} | "
         f"{r['termination']} |"
     )
 
@@ -79,16 +84,19 @@ def main() -> None:
     ap.add_argument("--layout", default="offices", choices=["offices", "hall", "rubble"])
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--figure", type=Path, default=None, help="write the cost-against-area figure here")
+    ap.add_argument("--keep", type=Path, default=None, help="keep the missions here (running again resumes)")
     args = ap.parse_args()
     print(
         "| building (m) | area (m^2) | mission (s) | wall (s) | x real time | CPU per sim s (sim / SLAM / nav / "
-        "explore) | peak RSS (MB) | coverage | SLAM (cm) | hazards, worst error | end |"
+        "explore) | peak RSS (MB) | coverage | SLAM (cm) | hazards found (no camera: none) | end |"
     )
     print("| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |")
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
+        work = args.keep or Path(tmp)
+        work.mkdir(parents=True, exist_ok=True)
         for size in args.sizes:
-            r = run_size(size, args.layout, args.seed, Path(tmp))
+            r = run_size(size, args.layout, args.seed, work)
             rows.append((size, r))
             print(row(size, r), flush=True)
     if len(rows) >= 2:
