@@ -143,5 +143,6 @@ def test_odometry_file_paired_by_ranges(tmp_path: Path) -> None:
     m = run_carmen(log, tmp_path / "out", odometry_file=f)
     assert m["odometry"] == {"source": "odo.json", "paired": len(truth) - 1, "method": "ranges"}
     assert m["scans"] == len(truth) - 1 and any("1 scans without odometry" in w for w in m["warnings"])
+    assert m["reference"]["paired"] == m["reference"]["of"] == len(truth) - 1
     with pytest.raises(CarmenFormatError, match="exclude each other"):
         run_carmen(log, tmp_path / "o2", odometry="synthetic", odometry_file=f)

@@ -117,6 +117,9 @@ def prepare_inputs(
     else:
         inputs.odometry = list(log.poses)
         inputs.odometry_info = {"source": f"{path.name} (its poses)", "paired": n}
+    # scans left out for want of odometry are left out of the reference's count too
+    inputs.reference_info["paired"] = sum(r is not None for r in inputs.reference)
+    inputs.reference_info["of"] = len(log.scans)
     return inputs
 
 
