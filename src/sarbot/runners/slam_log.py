@@ -278,7 +278,7 @@ def _error_figure(out: Path, inputs: LogInputs, est: list[Pose2D], slam: SlamNod
     dist = np.concatenate([[0.0], np.cumsum([a.distance_to(b) for a, b in itertools.pairwise(ref)])])
     fig, ax = plt.subplots(figsize=(8, 3.2))
     for name, poses, color in (("SLAM", est, "tab:red"), ("odometry", inputs.odometry, "tab:gray")):
-        e = position_errors([poses[k] for k in paired], ref)
+        e = np.maximum(position_errors([poses[k] for k in paired], ref), 1e-3)  # a log axis: 1 mm floor
         ax.plot(dist, e, color=color, lw=1, label=f"{name} (mean {e.mean():.3f} m, max {e.max():.3f} m)")
     stamp_to_dist = dict(zip((inputs.log.scans[k].stamp_s for k in paired), dist, strict=True))
     first = True
@@ -288,7 +288,7 @@ def _error_figure(out: Path, inputs: LogInputs, est: list[Pose2D], slam: SlamNod
                 stamp_to_dist[a.stamp_s], color="tab:green", lw=0.5, alpha=0.5, label="closure" if first else None
             )
             first = False
-    ax.set_yscale("symlog", linthresh=0.1)
+    ax.set_yscale("log")
     ax.set_xlabel("distance along the reference path (m)")
     ax.set_ylabel("position error after alignment (m)")
     ax.set_title(inputs.log.path.name)
