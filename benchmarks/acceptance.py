@@ -38,7 +38,7 @@ def main() -> None:
     ap.add_argument("--config", type=Path, default=None, help="a sarbot run --config file for every mission")
     ap.add_argument("--strategy", default=None, help="exploration strategy (default: sarbot run's)")
     ap.add_argument("--keep", type=Path, default=None, help="keep the sweep's folder here (resumable)")
-    ap.add_argument("--results", type=Path, default=Path("results"), help="folder of the table files ('' for none)")
+    ap.add_argument("--results", default="results", help="folder of the table files ('' for none)")
     ap.add_argument("--plugin", action="append", default=[], help="a plugin for every mission (sarbot run --plugin)")
     args = ap.parse_args()
     min_cov = 0.995 if args.scenario == "warehouse" else 0.99
@@ -105,12 +105,13 @@ def main() -> None:
         ["| " + " | ".join(header) + " |", "|" + " --- |" * len(header)] + ["| " + " | ".join(r) + " |" for r in rows]
     )
     print(md + "\n\n" + verdict)
-    if str(args.results):
+    if args.results:  # a str: Path("") would be "." and write into the working directory
+        results = Path(args.results)
         name = f"acceptance-{Path(args.scenario).stem}" + (f"-{args.strategy}" if args.strategy else "")
         command = "benchmarks/acceptance.py " + " ".join(sys.argv[1:])
-        atomic_write_text(args.results / f"{name}.md", f"# {name}\n\n`{command}`\n\n{md}\n\n{verdict}\n")
+        atomic_write_text(results / f"{name}.md", f"# {name}\n\n`{command}`\n\n{md}\n\n{verdict}\n")
         csv = "\n".join(",".join(x.replace(",", ";") for x in r) for r in [header, *rows]) + "\n"
-        atomic_write_text(args.results / f"{name}.csv", csv)
+        atomic_write_text(results / f"{name}.csv", csv)
 
 
 if __name__ == "__main__":

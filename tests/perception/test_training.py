@@ -39,3 +39,27 @@ def test_compute_adds_up_over_resumed_calls(tmp_path: Path) -> None:
 def test_a_pretrained_checkpoint_is_passed_on() -> None:
     args = train_args(TrainSpec(Path("d.yaml"), Path("r"), pretrained="coco.pt"))
     assert args["pretrained"] == "coco.pt"  # ultralytics transfers the matching tensors from this file
+
+
+def test_warm_up_is_the_specs() -> None:
+    assert train_args(TrainSpec(Path("d.yaml"), Path("r")))["warmup_epochs"] == 3.0  # ultralytics' own
+    assert train_args(TrainSpec(Path("d.yaml"), Path("r"), warmup_epochs=0.5))["warmup_epochs"] == 0.5
+
+
+def test_cpu_training_takes_every_core() -> None:
+    import os
+
+    import pytest
+
+    torch = pytest.importorskip("torch", reason="the optional 'train' extra (torch, ultralytics) is not installed")
+    pytest.importorskip("ultralytics", reason="the optional 'train' extra is not installed")
+    from ultralytics.utils import torch_utils
+
+    from sarbot.perception.training import _use_every_core
+
+    before = torch.get_num_threads()
+    try:
+        _use_every_core()
+        assert torch_utils.NUM_THREADS == len(os.sched_getaffinity(0)) == torch.get_num_threads()
+    finally:
+        torch.set_num_threads(before)

@@ -60,6 +60,9 @@ def train_detector_cmd(
     export: Annotated[Path | None, typer.Option(help="also export the best weights to this ONNX file")] = None,
     fresh: Annotated[bool, typer.Option("--fresh", help="start over instead of resuming")] = False,
     close_mosaic: Annotated[int, typer.Option("--close-mosaic", min=0, help="last N epochs without mosaic")] = 10,
+    warmup_epochs: Annotated[
+        float, typer.Option("--warmup-epochs", min=0.0, help="learning-rate warm-up, in epochs")
+    ] = 3.0,
     pretrained: Annotated[
         Path | None,
         typer.Option(help="initial weights: an ultralytics .pt, or a YOLOv8 ONNX export (int8 or float) to rebuild"),
@@ -104,7 +107,7 @@ def train_detector_cmd(
         fail(str(exc))
     spec = TrainSpec(
         data_yaml, out, name, model, epochs, imgsz, batch, device=device, seed=seed, close_mosaic=close_mosaic,
-        pretrained=start,
+        warmup_epochs=warmup_epochs, pretrained=start,
     )  # fmt: skip
     try:
         best = train(spec, resume=not fresh)

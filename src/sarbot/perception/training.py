@@ -48,6 +48,7 @@ class TrainSpec:
     patience: int = 30
     fraction: float = 1.0  # share of the train split to use (quick runs)
     close_mosaic: int = 10  # the last N epochs train without mosaic (ultralytics default)
+    warmup_epochs: float = 3.0  # learning-rate warm-up (ultralytics default); a fine-tune from a start needs less
     pretrained: str | None = None  # a checkpoint whose matching tensors initialise ``model`` (pretrained.py)
 
 
@@ -79,6 +80,7 @@ def train_args(spec: TrainSpec) -> dict[str, Any]:
         "patience": spec.patience,
         "fraction": spec.fraction,
         "close_mosaic": spec.close_mosaic,
+        "warmup_epochs": spec.warmup_epochs,
         "optimizer": "Adam",
         "lr0": 0.001,
         "project": str(spec.out.resolve()),
@@ -137,8 +139,23 @@ def train(spec: TrainSpec, resume: bool = True) -> Path:
             record_compute(spec.out / spec.name, time.perf_counter() - t0, cpu_seconds() - c0, spec.device)
 
 
+def _use_every_core() -> None:
+    """ultralytics trains on the CPU with one core fewer than the machine has (``NUM_THREADS``), which on a
+    two-core machine halves the speed; a training run here is the machine's main job, so it takes them all."""
+    import os
+
+    import torch
+    from ultralytics.utils import torch_utils
+
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    torch_utils.NUM_THREADS = max(1, cores)
+    torch.set_num_threads(torch_utils.NUM_THREADS)
+
+
 def _train(spec: TrainSpec, resume: bool) -> Path:
     ul = _ultralytics()
+    if spec.device == "cpu":
+        _use_every_core()
     last = last_weights(spec)
     if resume and last.is_file():
         model = ul.YOLO(str(last))
