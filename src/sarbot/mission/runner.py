@@ -36,7 +36,7 @@ from sarbot.mission.config import (
 )
 from sarbot.mission.inspect import CameraCoverage, Inspector
 from sarbot.mission.metrics import CoverageMeter
-from sarbot.nav.costmap import Costmap, build_costmap
+from sarbot.nav.costmap import Costmap, CostmapUpdater
 from sarbot.nav.navigator import STALLED, GoalStatus, Navigator
 from sarbot.perception.node import DetectionEvent, FrameResult, PerceptionNode
 from sarbot.sim.backend import MujocoRobot, TruthSource
@@ -135,6 +135,8 @@ class Mission:
         self._worker_cpu_s = 0.0
         self._costmap_cache: Costmap | None = None
         self._costmap_of: OccupancyGrid | None = None
+        np_ = self.nav.p
+        self._costmaps = CostmapUpdater(np_.inscribed_radius_m, np_.inflation_radius_m, np_.cost_scaling)
         self.inspector = Inspector(
             coverage=CameraCoverage(math.radians(self.cfg.sim.camera.hfov_deg)) if pc.visual_sweep else None,
             max_visits=pc.max_inspections if pc.inspect_partial or pc.visual_sweep else 0,
@@ -348,13 +350,10 @@ class Mission:
         return self.log
 
     def _costmap(self) -> Costmap:
-        """The inflated costmap of the current map, built once per map refresh (building one costs up to 70 ms)."""
+        """The inflated costmap of the current map, updated once per map refresh where the map changed."""
         assert self.grid is not None
         if self._costmap_of is not self.grid:
-            np_ = self.nav.p
-            self._costmap_cache = build_costmap(
-                self.grid, np_.inscribed_radius_m, np_.inflation_radius_m, np_.cost_scaling
-            )
+            self._costmap_cache = self._costmaps.build(self.grid)
             self._costmap_of = self.grid
         assert self._costmap_cache is not None
         return self._costmap_cache

@@ -4,12 +4,20 @@ layers, Lu et al. "Layered costmaps", IROS 2014).
 Inflation (Nav2 ``InflationLayer``): 254 on obstacles, 253 within the inscribed radius of the footprint,
 ``252 exp(-k (d - r_inscribed))`` beyond it up to the inflation radius, 0 farther; d from a Euclidean distance
 transform. Unknown cells get a configurable cost (free for optimistic planning into the unknown, or lethal).
+
+:class:`CostmapUpdater` keeps the last costmap and recomputes it only in the tiles whose obstacles changed, plus
+the margin within which a change can reach (Nav2's layers likewise update only their bounds): between two maps a
+second apart, what changed lies within the LiDAR's range of the robot, so the work per update stays the same as
+the building grows. Distances are kept up to :data:`CLEARANCE_RANGE_M` (inf beyond: nothing near), which is what
+bounds that margin; the result is the full build's, cell for cell.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 import numpy.typing as npt
 
@@ -20,6 +28,9 @@ INSCRIBED = np.uint8(253)
 MAX_NON_OBSTACLE = 252
 
 CostArray = npt.NDArray[np.uint8]
+# distances to the nearest obstacle are kept up to here (inf beyond): the inflation radius, and the clearance a
+# recovery compares over its 0.4 m rollouts (nav/dwa.py), lie well within it
+CLEARANCE_RANGE_M = 1.5
 
 
 def inflate(
@@ -93,6 +104,32 @@ class Costmap:
         return out
 
 
+def obstacle_mask(
+    grid: OccupancyGrid, scan_points_xy: npt.NDArray[np.float64] | None = None, unknown_is_lethal: bool = False
+) -> npt.NDArray[np.bool_]:
+    """The map's occupied cells, plus scan end points (world frame) inside the map, plus unknown cells if lethal."""
+    obstacles = grid.data == OCCUPIED
+    if scan_points_xy is not None and len(scan_points_xy):
+        i, j = grid.world_to_cell(scan_points_xy[:, 0], scan_points_xy[:, 1])
+        ok = grid.in_bounds(i, j)
+        obstacles[j[ok], i[ok]] = True
+    if unknown_is_lethal:
+        obstacles |= grid.data == UNKNOWN
+    return obstacles
+
+
+def _clearance(obstacles: npt.NDArray[np.bool_], resolution_m: float, range_m: float) -> npt.NDArray[np.float64]:
+    """Distance (m) to the nearest obstacle cell, inf beyond ``range_m``. The transform's float32 result can differ
+    in its last bit with the window it ran on; squared cell distances are integers, so rounding them gives every
+    window the same, exact, value."""
+    d = distance_to(obstacles)
+    finite = np.isfinite(d)
+    d[finite] = np.sqrt(np.rint(np.square(d[finite])))
+    d *= resolution_m
+    d[d > range_m] = np.inf
+    return d
+
+
 def build_costmap(
     grid: OccupancyGrid,
     inscribed_radius_m: float,
@@ -102,14 +139,104 @@ def build_costmap(
     unknown_is_lethal: bool = False,
 ) -> Costmap:
     """Inflated costs of the map's occupied cells plus scan end points (world frame) falling inside the map."""
-    obstacles = grid.data == OCCUPIED
-    if scan_points_xy is not None and len(scan_points_xy):
-        i, j = grid.world_to_cell(scan_points_xy[:, 0], scan_points_xy[:, 1])
-        ok = grid.in_bounds(i, j)
-        obstacles = obstacles.copy()
-        obstacles[j[ok], i[ok]] = True
-    if unknown_is_lethal:
-        obstacles = obstacles | (grid.data == UNKNOWN)
-    d = distance_to(obstacles) * grid.resolution_m
-    costs = inflate_distance(d, inscribed_radius_m, inflation_radius_m, cost_scaling)
+    return _from_obstacles(
+        obstacle_mask(grid, scan_points_xy, unknown_is_lethal), grid, inscribed_radius_m, inflation_radius_m,
+        cost_scaling,
+    )  # fmt: skip
+
+
+def _from_obstacles(
+    obstacles: npt.NDArray[np.bool_], grid: OccupancyGrid, inscribed_m: float, inflation_m: float, scaling: float
+) -> Costmap:
+    d = _clearance(obstacles, grid.resolution_m, max(CLEARANCE_RANGE_M, inflation_m))
+    costs = inflate_distance(d, inscribed_m, inflation_m, scaling)
     return Costmap(costs, grid.resolution_m, grid.origin_x_m, grid.origin_y_m, d.astype(np.float32))
+
+
+Box = tuple[int, int, int, int]  # rows j0:j1, columns i0:i1
+
+
+def changed_boxes(changed: npt.NDArray[np.bool_], tile: int, margin: int) -> list[Box]:
+    """Boxes covering every changed cell grown by ``margin`` cells: the changed tiles (``tile`` cells a side) are
+    grown by the margin in tiles and split into 8-connected groups, one box per group."""
+    h, w = changed.shape
+    th, tw = -(-h // tile), -(-w // tile)
+    padded = np.zeros((th * tile, tw * tile), dtype=bool)
+    padded[:h, :w] = changed
+    tiles = padded.reshape(th, tile, tw, tile).any(axis=(1, 3)).astype(np.uint8)
+    m = -(-margin // tile)
+    grown = cv2.dilate(tiles, np.ones((2 * m + 1, 2 * m + 1), np.uint8), borderType=cv2.BORDER_CONSTANT, borderValue=0)
+    n, _, stats, _ = cv2.connectedComponentsWithStats(grown, connectivity=8)
+    boxes = []
+    for x, y, bw, bh, _area in stats[1:n]:
+        boxes.append((int(y) * tile, min(h, int(y + bh) * tile), int(x) * tile, min(w, int(x + bw) * tile)))
+    return boxes
+
+
+class CostmapUpdater:
+    """Builds costmaps of successive maps, recomputing only where the obstacles changed (see the module
+    docstring); a map of another shape or origin (it grew) is built whole, and so is one that changed over more
+    than ``whole_fraction`` of its area (a map rebuilt after a loop closure)."""
+
+    def __init__(
+        self,
+        inscribed_radius_m: float,
+        inflation_radius_m: float,
+        cost_scaling: float,
+        tile_cells: int = 16,
+        whole_fraction: float = 0.5,
+    ) -> None:
+        self.inscribed_m, self.inflation_m, self.scaling = inscribed_radius_m, inflation_radius_m, cost_scaling
+        self.tile, self.whole_fraction = tile_cells, whole_fraction
+        self._last: Costmap | None = None
+        self._obstacles: npt.NDArray[np.bool_] | None = None
+        self.full_builds = 0
+        self.updated_cells = 0  # cells recomputed by partial updates, in all
+
+    def build(
+        self,
+        grid: OccupancyGrid,
+        scan_points_xy: npt.NDArray[np.float64] | None = None,
+        unknown_is_lethal: bool = False,
+    ) -> Costmap:
+        obstacles = obstacle_mask(grid, scan_points_xy, unknown_is_lethal)
+        last, before = self._last, self._obstacles
+        same_frame = (
+            last is not None
+            and before is not None
+            and before.shape == obstacles.shape
+            and (last.resolution_m, last.origin_x_m, last.origin_y_m)
+            == (grid.resolution_m, grid.origin_x_m, grid.origin_y_m)
+        )
+        if not same_frame:
+            return self._keep(
+                obstacles, _from_obstacles(obstacles, grid, self.inscribed_m, self.inflation_m, self.scaling), True
+            )
+        assert last is not None and before is not None
+        changed = obstacles != before
+        if not changed.any():
+            return last
+        range_m = max(CLEARANCE_RANGE_M, self.inflation_m)
+        margin = math.ceil(range_m / grid.resolution_m) + 1
+        boxes = changed_boxes(changed, self.tile, margin)
+        area = sum((j1 - j0) * (i1 - i0) for j0, j1, i0, i1 in boxes)
+        if area > self.whole_fraction * obstacles.size:
+            return self._keep(
+                obstacles, _from_obstacles(obstacles, grid, self.inscribed_m, self.inflation_m, self.scaling), True
+            )
+        h, w = obstacles.shape
+        d, costs = last.clearance_m.copy(), last.costs.copy()
+        for j0, j1, i0, i1 in boxes:
+            # the source window: every obstacle within range of the box's cells
+            sj0, sj1, si0, si1 = max(0, j0 - margin), min(h, j1 + margin), max(0, i0 - margin), min(w, i1 + margin)
+            sub = _clearance(obstacles[sj0:sj1, si0:si1], grid.resolution_m, range_m)
+            sub = sub[j0 - sj0 : j1 - sj0, i0 - si0 : i1 - si0]
+            d[j0:j1, i0:i1] = sub
+            costs[j0:j1, i0:i1] = inflate_distance(sub, self.inscribed_m, self.inflation_m, self.scaling)
+        self.updated_cells += area
+        return self._keep(obstacles, Costmap(costs, grid.resolution_m, grid.origin_x_m, grid.origin_y_m, d), False)
+
+    def _keep(self, obstacles: npt.NDArray[np.bool_], costmap: Costmap, whole: bool) -> Costmap:
+        self._last, self._obstacles = costmap, obstacles
+        self.full_builds += whole
+        return costmap

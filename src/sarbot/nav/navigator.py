@@ -24,7 +24,7 @@ from sarbot.core.grid import OccupancyGrid
 from sarbot.core.messages import Twist
 from sarbot.core.transforms import Pose2D, wrap_angle
 from sarbot.nav.controllers import make_controller
-from sarbot.nav.costmap import Costmap, build_costmap
+from sarbot.nav.costmap import Costmap, CostmapUpdater
 from sarbot.nav.dwa import DwaParams, clearing_twist
 from sarbot.nav.planner import Path, PlanningError, plan
 
@@ -126,6 +126,7 @@ class Navigator:
         self.goal: GoalHandle | None = None
         self.path: Path | None = None
         self.costmap: Costmap | None = None
+        self._costmaps = CostmapUpdater(self.p.inscribed_radius_m, self.p.inflation_radius_m, self.p.cost_scaling)
         self._last_plan_s = -math.inf
         self._progress_ref: tuple[float, Pose2D] | None = None
         self._recovery: _Recovery | None = None
@@ -240,14 +241,7 @@ class Navigator:
         assert self.goal is not None
         use_scan = None if self._clear_scan else scan_xy
         self._clear_scan = False
-        self.costmap = build_costmap(
-            grid,
-            self.p.inscribed_radius_m,
-            self.p.inflation_radius_m,
-            self.p.cost_scaling,
-            use_scan,
-            self.p.unknown_is_lethal,
-        )
+        self.costmap = self._costmaps.build(grid, use_scan, self.p.unknown_is_lethal)
         self._last_plan_s = now_s
         self.stats.plans += 1
         keep_out = self._keep_out_mask(now_s)
