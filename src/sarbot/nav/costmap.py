@@ -115,7 +115,7 @@ def obstacle_mask(
         obstacles[j[ok], i[ok]] = True
     if unknown_is_lethal:
         obstacles |= grid.data == UNKNOWN
-    return obstacles
+    return np.asarray(obstacles)
 
 
 def _clearance(obstacles: npt.NDArray[np.bool_], resolution_m: float, range_m: float) -> npt.NDArray[np.float64]:
@@ -163,7 +163,7 @@ def changed_boxes(changed: npt.NDArray[np.bool_], tile: int, margin: int) -> lis
     th, tw = -(-h // tile), -(-w // tile)
     padded = np.zeros((th * tile, tw * tile), dtype=bool)
     padded[:h, :w] = changed
-    tiles = padded.reshape(th, tile, tw, tile).any(axis=(1, 3)).astype(np.uint8)
+    tiles = np.asarray(padded.reshape(th, tile, tw, tile).any(axis=(1, 3)), dtype=np.uint8)
     m = -(-margin // tile)
     grown = cv2.dilate(tiles, np.ones((2 * m + 1, 2 * m + 1), np.uint8), borderType=cv2.BORDER_CONSTANT, borderValue=0)
     n, _, stats, _ = cv2.connectedComponentsWithStats(grown, connectivity=8)

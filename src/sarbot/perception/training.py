@@ -142,10 +142,12 @@ def train(spec: TrainSpec, resume: bool = True) -> Path:
 def _use_every_core() -> None:
     """ultralytics trains on the CPU with one core fewer than the machine has (``NUM_THREADS``), which on a
     two-core machine halves the speed; a training run here is the machine's main job, so it takes them all."""
+    import importlib
     import os
 
     import torch
-    from ultralytics.utils import torch_utils
+
+    torch_utils: Any = importlib.import_module("ultralytics.utils.torch_utils")
 
     cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
     torch_utils.NUM_THREADS = max(1, cores)
