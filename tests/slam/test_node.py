@@ -187,3 +187,52 @@ def test_a_match_edge_knows_the_heading_at_least_as_well_as_the_odometry() -> No
     tight = loose.copy()
     tight[2, 2] = 0.5 * odom
     assert np.array_equal(slam._no_looser_than(tight, step), tight)
+
+
+def _same_map(a, b) -> None:  # type: ignore[no-untyped-def]
+    """Two log-odds maps hold the same cells (world-aligned; cells one lacks are unobserved zeros)."""
+    i0, j0 = min(a.origin_i, b.origin_i), min(a.origin_j, b.origin_j)
+    i1 = max(a.origin_i + a.logodds.shape[1], b.origin_i + b.logodds.shape[1])
+    j1 = max(a.origin_j + a.logodds.shape[0], b.origin_j + b.logodds.shape[0])
+    out = []
+    for m in (a, b):
+        lo = np.zeros((j1 - j0, i1 - i0), np.float32)
+        ob = np.zeros(lo.shape, bool)
+        h, w = m.logodds.shape
+        lo[m.origin_j - j0 : m.origin_j - j0 + h, m.origin_i - i0 : m.origin_i - i0 + w] = m.logodds
+        ob[m.origin_j - j0 : m.origin_j - j0 + h, m.origin_i - i0 : m.origin_i - i0 + w] = m.observed
+        out.append((lo, ob))
+    np.testing.assert_array_equal(out[0][0], out[1][0])
+    np.testing.assert_array_equal(out[0][1], out[1][1])
+
+
+@pytest.mark.parametrize("threaded", [False, True])
+def test_a_local_rebuild_is_the_whole_rebuild_from_the_poses_it_holds(threaded: bool) -> None:
+    """After closures rebuilt in tiles (slam/map_patch.py), the map is cell for cell the map built whole from
+    every keyframe at the pose the map holds for it (each moved one's optimised pose); those poses are all
+    within the tolerance of the optimised ones."""
+    base = SlamConfig(
+        manhattan_heading=False,
+        loop_max_sigma_xy_m=100.0,
+        loop_max_ambiguity=1.0,
+        map_rebuild_min_keyframes=2,
+        odom_trans_frac=0.05,
+        odom_sigma_floor_xy_m=0.005,
+        map_rebuild_async=threaded,
+    )
+    slam = drive(base, map_every=3)
+    slam.map()
+    slam._take_rebuild()
+    assert slam.rebuilds >= 2 and slam.local_rebuilds >= 1
+    held = [Pose2D(*p) for p in slam._in_map]  # type: ignore[misc]
+    _same_map(slam._map, slam._build(held, slam.keyframes))
+    slam.graph.refresh()
+    tol = base.map_rebuild_tolerance_cells * base.resolution_m
+    reach = max(slam.config.max_range_m, slam.config.free_range_m) + base.resolution_m
+    for k, p in enumerate(held[: slam._rebuilt_at]):
+        q = slam._sensor_pose(k)
+        assert math.hypot(q.x - p.x, q.y - p.y) + reach * abs(q.theta - p.theta) <= tol + 1e-12
+    # the whole rebuild and the local one end in the same fresh map
+    whole = drive(base.model_copy(update={"map_rebuild_local": False}), map_every=3)
+    assert whole.local_rebuilds == 0 and whole.pose == slam.pose
+    assert np.array_equal(whole.map(fresh=True).data, slam.map(fresh=True).data)

@@ -85,6 +85,10 @@ class SlamConfig(BaseModel):
     # next map() call (a fixed point in sim time, so the mission stays deterministic), with the keyframes that
     # came meanwhile added on top
     map_rebuild_async: bool = True
+    # rebuild only the tiles the moved keyframes reach (slam/map_patch.py); a keyframe has moved when its beams'
+    # far ends shift by more than this many cells
+    map_rebuild_local: bool = True
+    map_rebuild_tolerance_cells: Pos = 0.25
     # loop closure
     loop_search_radius_m: Pos = 2.0
     loop_min_travel_m: Pos = 6.0  # a candidate must lie this much path length back

@@ -121,6 +121,10 @@ class LogOddsMap:
     def origin_xy(self) -> tuple[float, float]:
         return self.origin_i * self.resolution_m, self.origin_j * self.resolution_m
 
+    def cover(self, i0: int, j0: int, i1: int, j1: int) -> None:
+        """Grow so that world cells [i0, i1] x [j0, j1] are inside."""
+        self._ensure(i0, j0, i1, j1)
+
     def _ensure(self, i0: int, j0: int, i1: int, j1: int) -> None:
         """Grow so that world cells [i0, i1] x [j0, j1] are inside."""
         h, w = self.logodds.shape

@@ -33,6 +33,7 @@ from sarbot.slam.grid_map import LogOddsMap
 from sarbot.slam.heading_bias import HeadingBiasEstimator
 from sarbot.slam.loop_closure import LoopCloser
 from sarbot.slam.manhattan import WallAxes
+from sarbot.slam.map_patch import LocalRebuild, plan_local_rebuild
 from sarbot.slam.matcher import MatchResult, likelihood_field, match
 from sarbot.slam.odometry_scale import OdometryNoiseScale
 
@@ -69,7 +70,10 @@ class SlamNode:
         self._map = LogOddsMap(self.config.resolution_m)
         self._map_dirty = False
         self._rebuilt_at = 0  # keyframe count at the last map rebuild
-        self._rebuild: tuple[threading.Thread, list[LogOddsMap], int] | None = None  # running on a second thread
+        # running on a second thread: the thread, its result box, the keyframe count of its snapshot, its plan
+        self._rebuild: tuple[threading.Thread, list[LogOddsMap], int, LocalRebuild | None] | None = None
+        self._in_map: list[tuple[float, float, float] | None] = []  # each keyframe's sensor pose in the map
+        self.local_rebuilds = 0
         self._from_snapshot = False  # the map came from a rebuild on the second thread (poses of its snapshot)
         self._cpu_box: list[float] = []  # CPU seconds of each rebuild on the second thread
         self.rebuilds = 0
@@ -146,7 +150,7 @@ class SlamNode:
         self._take_rebuild()
         due = len(self.keyframes) - self._rebuilt_at >= self.config.map_rebuild_min_keyframes
         if fresh and (self._map_dirty or self._from_snapshot):
-            self._rebuild_map()  # the final map: every keyframe at its final pose
+            self._rebuild_map(whole=True)  # the final map: every keyframe at its final pose
         elif self._map_dirty and due:
             if self.config.map_rebuild_async:
                 self._start_rebuild()
@@ -338,17 +342,21 @@ class SlamNode:
         if not self._map_dirty or self.config.map_rebuild_min_keyframes > 0:
             self._integrate(k)
 
-    def _integrate(self, k: int) -> None:
+    def _integrate(self, k: int, pose: Pose2D | None = None, into: LogOddsMap | None = None) -> None:
+        """Keyframe ``k`` into the map (or ``into``) at its current sensor pose (or ``pose``)."""
         cfg = self.config
         kf = self.keyframes[k]
-        self._map.integrate(
-            self._sensor_pose(k),
-            kf.angles_rad,
-            kf.ranges_m.astype(np.float64),
-            cfg.max_range_m,
-            cfg.free_range_m,
-            cfg.no_return,
-        )
+        sensor = self._sensor_pose(k) if pose is None else pose
+        target = self._map if into is None else into
+        ranges = kf.ranges_m.astype(np.float64)
+        target.integrate(sensor, kf.angles_rad, ranges, cfg.max_range_m, cfg.free_range_m, cfg.no_return)
+        if into is None:
+            self._record(k, sensor)
+
+    def _record(self, k: int, sensor: Pose2D) -> None:
+        while len(self._in_map) <= k:
+            self._in_map.append(None)
+        self._in_map[k] = (sensor.x, sensor.y, sensor.theta)
 
     def _sensor_pose(self, k: int) -> Pose2D:
         return self.graph.pose(k).compose(Pose2D(self.base_T_scan.x, self.base_T_scan.y, 0.0))
@@ -362,21 +370,48 @@ class SlamNode:
             out.integrate(sensor, kf.angles_rad, ranges, cfg.max_range_m, cfg.free_range_m, cfg.no_return)
         return out
 
-    def _snapshot(self) -> tuple[list[Pose2D], list[Keyframe]]:
-        """Every keyframe with its optimised sensor pose, as a rebuild starts (and marks the map rebuilt)."""
+    def _snapshot(self, whole: bool) -> tuple[list[Pose2D], list[Keyframe], LocalRebuild | None]:
+        """What a rebuild integrates: every keyframe at its optimised sensor pose, or (a local rebuild, unless
+        ``whole``) the keyframes of the tiles that moved (slam/map_patch.py); marks the map rebuilt."""
         self.graph.refresh()
         n = len(self.keyframes)
         self._map_dirty = False
         self._rebuilt_at = n
         self.rebuilds += 1
-        return [self._sensor_pose(k) for k in range(n)], self.keyframes[:n]
+        sensors = [self._sensor_pose(k) for k in range(n)]
+        plan = None if whole else self._plan(sensors)
+        if plan is None:
+            for k, sensor in enumerate(sensors):
+                self._record(k, sensor)
+            return sensors, self.keyframes[:n], None
+        self.local_rebuilds += 1
+        for k in plan.indices.tolist():
+            x, y, th = plan.poses[k]
+            self._record(k, Pose2D(float(x), float(y), float(th)))
+        keyframes = [self.keyframes[k] for k in plan.indices.tolist()]
+        return [Pose2D(*(float(v) for v in plan.poses[k])) for k in plan.indices.tolist()], keyframes, plan
 
-    def _rebuild_map(self) -> None:
-        self._map = self._build(*self._snapshot())
+    def _plan(self, sensors: list[Pose2D]) -> LocalRebuild | None:
+        cfg = self.config
+        held = self._in_map[: len(sensors)]
+        if not cfg.map_rebuild_local or len(held) < len(sensors) or any(p is None for p in held):
+            return None
+        reach = max(cfg.max_range_m, cfg.free_range_m) + cfg.resolution_m
+        return plan_local_rebuild(
+            np.array(held, dtype=np.float64),
+            np.array([(p.x, p.y, p.theta) for p in sensors], dtype=np.float64),
+            reach,
+            cfg.resolution_m,
+            cfg.map_rebuild_tolerance_cells * cfg.resolution_m,
+        )
+
+    def _rebuild_map(self, whole: bool = False) -> None:
+        sensors, keyframes, plan = self._snapshot(whole)
+        self._apply(self._build(sensors, keyframes), len(self.keyframes), plan)
         self._from_snapshot = False
 
     def _start_rebuild(self) -> None:
-        sensors, keyframes = self._snapshot()
+        sensors, keyframes, plan = self._snapshot(False)
         box: list[LogOddsMap] = []
 
         def work() -> None:
@@ -386,17 +421,35 @@ class SlamNode:
 
         job = threading.Thread(target=work, daemon=True)
         job.start()
-        self._rebuild = (job, box, len(keyframes))
+        self._rebuild = (job, box, len(self.keyframes), plan)
 
     def _take_rebuild(self) -> None:
         """Swap in the map rebuilt on the second thread, plus the keyframes that came since its snapshot."""
         if self._rebuild is None:
             return
-        job, box, n = self._rebuild
+        job, box, n, plan = self._rebuild
         job.join()
         self._rebuild = None
         if not box:
             raise RuntimeError("the map rebuild failed on its thread")
-        self._map, self._from_snapshot = box[0], True
+        self._apply(box[0], n, plan)
+        self._from_snapshot = True
+
+    def _apply(self, built: LogOddsMap, n: int, plan: LocalRebuild | None) -> None:
+        """A rebuild's map (the first ``n`` keyframes) takes the current one's place: whole, or its dirty tiles
+        (the keyframes that came since its snapshot added in both, as they are in the current map)."""
+        if plan is None:
+            self._map = built
+            for k in range(n, len(self.keyframes)):
+                self._integrate(k)
+            return
+        if plan.tiles is None:
+            return  # nothing moved
         for k in range(n, len(self.keyframes)):
-            self._integrate(k)
+            held = self._in_map[k] if k < len(self._in_map) else None
+            if held is None:
+                self._integrate(k)  # not yet in the map (a rebuild was due): in now, tiles first
+            pose = self._in_map[k]
+            assert pose is not None
+            self._integrate(k, Pose2D(*pose), into=built)
+        plan.tiles.paste(built, self._map)
