@@ -17,7 +17,7 @@ import numpy as np
 from sarbot.core.grid import OccupancyGrid
 from sarbot.core.trajectory import path_length_m
 from sarbot.core.transforms import Pose2D
-from sarbot.nav.costmap import build_costmap
+from sarbot.nav.costmap import CostmapUpdater, build_costmap
 from sarbot.nav.dwa import DwaParams, dwa_step
 from sarbot.nav.navigator import GoalStatus, NavParams
 from sarbot.nav.planner import PlanningError, plan
@@ -49,6 +49,26 @@ def cluttered(size_m: float, boxes: int, seed: int) -> OccupancyGrid:
     return OccupancyGrid(data, 0.05, -size_m / 2, -size_m / 2)
 
 
+def local_update_ms(grid: OccupancyGrid, at_xy: tuple[float, float], p: NavParams, repeats: int = 10) -> float:
+    """One costmap update after what a second of driving changes: the map within 3.5 m of the robot and the scan's
+    end points there (``CostmapUpdater``: recomputed in the tiles that changed)."""
+    rng = np.random.default_rng(0)
+    up = CostmapUpdater(p.inscribed_radius_m, p.inflation_radius_m, p.cost_scaling)
+    up.build(grid)
+    i, j = (int(v) for v in grid.world_to_cell(*at_xy))
+    total = 0.0
+    for k in range(repeats):
+        data = grid.data.copy()
+        data[max(0, j - 40) : j + 40 : 9, max(0, i - 40) : i + 40] = 100 if k % 2 else 0
+        a, r = rng.uniform(0, 2 * np.pi, 360), rng.uniform(0.3, 3.5, 360)
+        scan = np.stack([at_xy[0] + r * np.cos(a), at_xy[1] + r * np.sin(a)], axis=1)
+        changed = OccupancyGrid(data, grid.resolution_m, grid.origin_x_m, grid.origin_y_m)
+        t0 = time.perf_counter()
+        up.build(changed, scan)
+        total += time.perf_counter() - t0
+    return 1000.0 * total / repeats
+
+
 def timing() -> None:
     p = NavParams()
     small = rasterize(load_scenario("warehouse"))  # 17 m x 17 m with margins
@@ -65,7 +85,8 @@ def timing() -> None:
         for planner in ("dijkstra", "astar"):
             t = ms(lambda c=cm, pl=planner, s0=start, gl=goal: plan(c, s0, gl, pl, max_cost=p.plan_max_cost), 3)
             print(f"plan {name} map ({grid.width}x{grid.height} cells) {planner:8s}: {t:8.1f} ms")
-        print(f"costmap update {name} map:                      {cm_ms:8.1f} ms")
+        print(f"costmap build {name} map:                       {cm_ms:8.1f} ms")
+        print(f"costmap update {name} map (a scan's changes):   {local_update_ms(grid, start, p):8.1f} ms")
     cm = build_costmap(small, p.inscribed_radius_m, p.inflation_radius_m, p.cost_scaling)
     path = plan(cm, (0.0, 0.0), (6.0, 6.0), max_cost=p.plan_max_cost).points_xy
     scan = np.stack([np.full(60, 1.2), np.linspace(-1, 1, 60)], axis=1)
