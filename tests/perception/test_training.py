@@ -47,19 +47,22 @@ def test_warm_up_is_the_specs() -> None:
 
 
 def test_cpu_training_takes_every_core() -> None:
-    import os
+    """ultralytics would keep a core free; a training run takes them all (in a child process: importing
+    ultralytics patches PIL's Image.open for the whole process)."""
+    import importlib.util
+    import subprocess
+    import sys
 
     import pytest
 
-    torch = pytest.importorskip("torch", reason="the optional 'train' extra (torch, ultralytics) is not installed")
-    pytest.importorskip("ultralytics", reason="the optional 'train' extra is not installed")
-    from ultralytics.utils import torch_utils
-
-    from sarbot.perception.training import _use_every_core
-
-    before = torch.get_num_threads()
-    try:
-        _use_every_core()
-        assert torch_utils.NUM_THREADS == len(os.sched_getaffinity(0)) == torch.get_num_threads()
-    finally:
-        torch.set_num_threads(before)
+    if importlib.util.find_spec("torch") is None or importlib.util.find_spec("ultralytics") is None:
+        pytest.skip("the optional 'train' extra (torch, ultralytics) is not installed")
+    code = (
+        "import os, torch\n"
+        "from sarbot.perception.training import _use_every_core\n"
+        "from ultralytics.utils import torch_utils\n"
+        "_use_every_core()\n"
+        "assert torch_utils.NUM_THREADS == len(os.sched_getaffinity(0)) == torch.get_num_threads()\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
+    assert done.returncode == 0, done.stderr[-2000:]
