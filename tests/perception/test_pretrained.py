@@ -95,3 +95,55 @@ def test_the_coco_int8_export_reads_back_as_yolov8n_layers() -> None:
     assert by_name["model.22.cv3.0.2"].weight.shape == (80, 80, 1, 1)  # the 80 COCO classes
     assert all(np.isfinite(c.weight).all() and c.weight.std() > 0 for c in convs)
     assert by_name["model.0.conv"].bias is not None  # batch norm folded: every conv has a bias
+
+
+SHIPPED = Path(__file__).resolve().parents[2] / "src" / "sarbot" / "perception" / "models" / "fire_smoke_yolov8n.onnx"
+
+
+def test_a_two_class_export_is_rebuilt_with_its_classes(tmp_path: Path) -> None:
+    """The shipped (float, two-class) model rebuilt as a checkpoint computes what the ONNX file computes, so a
+    later training run can go on from it (in a child process: importing ultralytics patches PIL's Image.open)."""
+    import importlib.util
+    import subprocess
+    import sys
+
+    from sarbot.perception.pretrained import export_classes
+
+    assert export_classes(SHIPPED) == {0: "fire", 1: "smoke"}
+    if importlib.util.find_spec("torch") is None or importlib.util.find_spec("ultralytics") is None:
+        pytest.skip("the optional 'train' extra (torch, ultralytics) is not installed")
+    code = f"""
+import numpy as np, onnxruntime as ort, torch
+from sarbot.perception.pretrained import save_checkpoint
+from ultralytics import YOLO
+save_checkpoint({str(SHIPPED)!r}, {str(tmp_path / "start.pt")!r})
+yolo = YOLO({str(tmp_path / "start.pt")!r})
+assert yolo.names == {{0: "fire", 1: "smoke"}}, yolo.names
+model = yolo.model.float().eval()
+x = np.random.default_rng(0).random((1, 3, 320, 320), dtype=np.float32)
+ref = ort.InferenceSession({str(SHIPPED)!r}).run(None, {{"images": x}})[0]
+with torch.no_grad():
+    out = model(torch.from_numpy(x))[0].numpy()
+assert out.shape == ref.shape and np.allclose(out, ref, atol=1e-2 * float(np.abs(ref).max()))
+"""
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600)
+    assert done.returncode == 0, done.stderr[-2000:]
+
+
+def test_classes_of_an_export_without_names_are_unknown(tmp_path: Path) -> None:
+    onnx = pytest.importorskip("onnx")
+    from onnx import TensorProto, helper
+
+    from sarbot.perception.pretrained import export_classes
+
+    graph = helper.make_graph(
+        [helper.make_node("Identity", ["x"], ["y"])],
+        "g",
+        [helper.make_tensor_value_info("x", TensorProto.FLOAT, [1])],
+        [helper.make_tensor_value_info("y", TensorProto.FLOAT, [1])],
+    )
+    onnx.save(helper.make_model(graph), str(tmp_path / "bare.onnx"))
+    assert export_classes(tmp_path / "bare.onnx") is None
+    (tmp_path / "junk.onnx").write_bytes(b"not a model")
+    with pytest.raises(PretrainedFormatError, match=r"junk\.onnx"):
+        export_classes(tmp_path / "junk.onnx")

@@ -127,14 +127,40 @@ def _assign(target: Any, array: FloatArray) -> None:
     target.copy_(torch.from_numpy(np.ascontiguousarray(array)).to(target.dtype))
 
 
+def export_classes(path: str | Path) -> dict[int, str] | None:
+    """The class names an ultralytics export records in its metadata (``names``), or None without them."""
+    import ast
+
+    import onnx
+
+    try:
+        props = {p.key: p.value for p in onnx.load(str(path), load_external_data=False).metadata_props}
+        names = ast.literal_eval(props["names"]) if "names" in props else None
+    except (KeyError, ValueError, SyntaxError):
+        return None
+    except Exception as exc:  # onnx's DecodeError and others: not a model
+        raise PretrainedFormatError(f"{path}: not an ONNX model ({exc})") from exc
+    if not isinstance(names, dict) or not all(isinstance(k, int) for k in names):
+        return None
+    return {int(k): str(v) for k, v in names.items()}
+
+
 def save_checkpoint(onnx_path: str | Path, dest: str | Path, architecture: str = "yolov8n.yaml") -> dict[str, int]:
-    """Build ``architecture`` (80 classes, as the export), fill it from ``onnx_path`` and save an ultralytics
-    checkpoint at ``dest`` to fine-tune from. Returns counts: tensors written, layers left out."""
+    """Build ``architecture`` with the export's classes (its metadata's ``names``; 80 without them), fill it
+    from ``onnx_path`` and save an ultralytics checkpoint at ``dest`` to fine-tune from: the COCO export, or one
+    of sarbot's own two-class models (to go on training it). Returns counts: tensors written, convolutions."""
     from sarbot.perception.training import _ultralytics
 
     ul = _ultralytics()
     convs = fused_convolutions(onnx_path)
+    names = export_classes(onnx_path)
     yolo = ul.YOLO(architecture)
+    if names is not None and len(names) != len(yolo.model.names):
+        import importlib
+
+        tasks: Any = importlib.import_module("ultralytics.nn.tasks")
+        yolo.model = tasks.DetectionModel(architecture, nc=len(names), verbose=False)
+        yolo.model.names = names
     state = yolo.model.state_dict()
     written, skipped = unfold_into(state, convs)
     if skipped:
