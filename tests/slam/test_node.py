@@ -219,6 +219,7 @@ def test_a_local_rebuild_is_the_whole_rebuild_from_the_poses_it_holds(threaded: 
         odom_trans_frac=0.05,
         odom_sigma_floor_xy_m=0.005,
         map_rebuild_async=threaded,
+        map_rebuild_local=True,
     )
     slam = drive(base, map_every=3)
     slam.map()

@@ -86,8 +86,10 @@ class SlamConfig(BaseModel):
     # came meanwhile added on top
     map_rebuild_async: bool = True
     # rebuild only the tiles the moved keyframes reach (slam/map_patch.py); a keyframe has moved when its beams'
-    # far ends shift by more than this many cells
-    map_rebuild_local: bool = True
+    # far ends shift by more than this many cells. Off by default: the map it gives is within a quarter cell of
+    # the whole rebuild's, which changes the robot's routes, and on two of 20 warehouse seeds the new routes met
+    # a look-alike place whose wrong closure the gates let in (SLAM 18 and 21 cm)
+    map_rebuild_local: bool = False
     map_rebuild_tolerance_cells: Pos = 0.25
     # loop closure
     loop_search_radius_m: Pos = 2.0

@@ -85,7 +85,6 @@ class LoopCloser:
         self.unconfirmed = 0
         self._since_try = 0
         self._pending: list[Hypothesis] = []
-        self._pinned: list[int] = []  # keyframes whose small-correction closures were added, latest last
 
     def _log(self, k: int, i: int, d: float, outcome: str, reason: str = "", **fields: float) -> None:
         base = dict.fromkeys(("score", "ambiguity", "sigma_xy_m", "chi2", "correction_m", "correction_deg"), math.nan)
@@ -193,23 +192,18 @@ class LoopCloser:
         chi2 = self._chi2(best, k, measured, cov)
         within = chi2 <= cfg.loop_chi2_gate
         small = math.hypot(corr[0], corr[1]) <= cfg.loop_direct_xy_m and abs(corr[2]) <= cfg.loop_direct_theta_rad
-        hyp = (best, k, measured, cov, within)
         if within and (cfg.loop_confirmations <= 1 or small):
             node.graph.add_edge("loop", best, k, measured, cov)  # a small correction: the drift this SLAM has
-            self._pinned.append(k)
             log("accepted", chi2=chi2)
             return True
-        horizon = 3 * cfg.loop_every_keyframes + 3
-        if self._contradicts_recent(k, corr, horizon):
-            self.rejected += 1
-            log("rejected", "contradicts the closures just added", chi2=chi2)
-            return False
         if not within and cfg.loop_confirmations <= 1:
             self.rejected += 1
             log("rejected", "beyond the drift", chi2=chi2)
             return False
         # a large correction, or one beyond the drift the chain should have: it needs attempts that agree with
         # it (each a loop i1 -> k1 -> k2 -> i2 -> i1 that closes): one more within the drift, two beyond it
+        hyp = (best, k, measured, cov, within)
+        horizon = 3 * cfg.loop_every_keyframes + 3
         recent = [h for h in self._pending if k - h[1] <= 2 * horizon]
         # the group it joins: earlier attempts that agree with it, and those that agree with them (a chain of
         # agreeing neighbours: each pair of successive attempts closes its loop)
@@ -237,23 +231,6 @@ class LoopCloser:
         self._pending = []
         log("accepted", f"confirmed by {needed} earlier attempt" + ("s" if needed > 1 else ""), chi2=chi2)
         return True
-
-    def _contradicts_recent(self, k: int, corr: tuple[float, float, float], horizon: int) -> bool:
-        """A large correction of keyframe ``k`` that a small-correction closure of a keyframe just before it rules
-        out: that closure held the robot where its estimate was, and the short chain since can have drifted only
-        ``loop_confirm_*`` plus 1 cm and 0.1 degree per metre. (Consecutive keyframes matched to one look-alike
-        place agree with each other, so confirmation alone does not catch this.)"""
-        cfg, kf = self.node.config, self.node.keyframes
-        for ka in reversed(self._pinned[-3:]):
-            if k - ka > 2 * horizon:
-                break
-            travel = kf[k].travelled_m - kf[ka].travelled_m
-            if (
-                math.hypot(corr[0], corr[1]) > cfg.loop_confirm_xy_m + 0.01 * travel
-                or abs(corr[2]) > cfg.loop_confirm_theta_rad + 0.00175 * travel
-            ):
-                return True
-        return False
 
     def _agree(self, a: Hypothesis, b: Hypothesis) -> bool:
         """Two closures agree when the loop they form with the graph's chains closes: z_a, then the chain
