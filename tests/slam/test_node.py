@@ -93,19 +93,25 @@ def test_rate_limited_rebuilds_end_in_the_same_fresh_map() -> None:
     assert stale.data.shape[0] > 0
 
 
-def test_rebuilds_on_a_second_thread_end_in_the_same_fresh_map() -> None:
-    """Rebuilt on a second thread, the map swaps in at the next read; the SLAM itself (its poses) does not
-    depend on it, and the final map is the same grid as with rebuilds on the main thread."""
-    # loose wheel odometry (5 % of the distance): the look-alike closures come far enough apart for two rebuilds
-    # (the corridor's walls would hold the heading and make them fewer: off)
-    base = SlamConfig(
+def rebuilding_config(**more: bool) -> SlamConfig:
+    """Closures that rebuild the map: the corridor's look-alike ones, let in, with loose wheel odometry (5 % of the
+    distance) so that they come far enough apart for two rebuilds (the corridor's walls would hold the heading and
+    make them fewer: off)."""
+    return SlamConfig(
         manhattan_heading=False,
         loop_max_sigma_xy_m=100.0,
         loop_max_ambiguity=1.0,
         map_rebuild_min_keyframes=2,
         odom_trans_frac=0.05,
         odom_sigma_floor_xy_m=0.005,
+        **more,
     )
+
+
+def test_rebuilds_on_a_second_thread_end_in_the_same_fresh_map() -> None:
+    """Rebuilt on a second thread, the map swaps in at the next read; the SLAM itself (its poses) does not
+    depend on it, and the final map is the same grid as with rebuilds on the main thread."""
+    base = rebuilding_config()
     sync = drive(base.model_copy(update={"map_rebuild_async": False}), map_every=3)
     threaded = drive(base.model_copy(update={"map_rebuild_async": True}), map_every=3)
     assert threaded.rebuilds >= 2 and threaded.rebuilds == sync.rebuilds
@@ -211,16 +217,7 @@ def test_a_local_rebuild_is_the_whole_rebuild_from_the_poses_it_holds(threaded: 
     """After closures rebuilt in tiles (slam/map_patch.py), the map is cell for cell the map built whole from
     every keyframe at the pose the map holds for it (each moved one's optimised pose); those poses are all
     within the tolerance of the optimised ones."""
-    base = SlamConfig(
-        manhattan_heading=False,
-        loop_max_sigma_xy_m=100.0,
-        loop_max_ambiguity=1.0,
-        map_rebuild_min_keyframes=2,
-        odom_trans_frac=0.05,
-        odom_sigma_floor_xy_m=0.005,
-        map_rebuild_async=threaded,
-        map_rebuild_local=True,
-    )
+    base = rebuilding_config(map_rebuild_async=threaded, map_rebuild_local=True)
     slam = drive(base, map_every=3)
     slam.map()
     slam._take_rebuild()
