@@ -209,9 +209,7 @@ class CostmapUpdater:
             == (grid.resolution_m, grid.origin_x_m, grid.origin_y_m)
         )
         if not same_frame:
-            return self._keep(
-                obstacles, _from_obstacles(obstacles, grid, self.inscribed_m, self.inflation_m, self.scaling), True
-            )
+            return self._whole(obstacles, grid)
         assert last is not None and before is not None
         changed = obstacles != before
         if not changed.any():
@@ -221,9 +219,7 @@ class CostmapUpdater:
         boxes = changed_boxes(changed, self.tile, margin)
         area = sum((j1 - j0) * (i1 - i0) for j0, j1, i0, i1 in boxes)
         if area > self.whole_fraction * obstacles.size:
-            return self._keep(
-                obstacles, _from_obstacles(obstacles, grid, self.inscribed_m, self.inflation_m, self.scaling), True
-            )
+            return self._whole(obstacles, grid)
         h, w = obstacles.shape
         d, costs = last.clearance_m.copy(), last.costs.copy()
         for j0, j1, i0, i1 in boxes:
@@ -235,6 +231,10 @@ class CostmapUpdater:
             costs[j0:j1, i0:i1] = inflate_distance(sub, self.inscribed_m, self.inflation_m, self.scaling)
         self.updated_cells += area
         return self._keep(obstacles, Costmap(costs, grid.resolution_m, grid.origin_x_m, grid.origin_y_m, d), False)
+
+    def _whole(self, obstacles: npt.NDArray[np.bool_], grid: OccupancyGrid) -> Costmap:
+        built = _from_obstacles(obstacles, grid, self.inscribed_m, self.inflation_m, self.scaling)
+        return self._keep(obstacles, built, True)
 
     def _keep(self, obstacles: npt.NDArray[np.bool_], costmap: Costmap, whole: bool) -> Costmap:
         self._last, self._obstacles = costmap, obstacles
