@@ -145,8 +145,9 @@ def test_behind_walls_is_the_unknown_space_past_a_seen_wall() -> None:
     plain, skipping = make_strategy("gain"), make_strategy("gain", {"behind_walls_weight": 0.0})
     g_plain, _, _ = plain.gain_and_frontiers(ctx)  # type: ignore[attr-defined]
     g_skip, _, _ = skipping.gain_and_frontiers(ctx)  # type: ignore[attr-defined]
-    assert g_skip[20, 38] < 0.3 * g_plain[20, 38]  # beside the wall: its far side no longer counts
-    assert g_skip[90, 38] > 0.5 * g_plain[90, 38]  # by the open part: most of it still does
+    wall, open_part = np.array([[38, 20]]), np.array([[38, 90]])
+    assert g_skip.at(wall)[0] < 0.3 * g_plain.at(wall)[0]  # beside the wall: its far side no longer counts
+    assert g_skip.at(open_part)[0] > 0.5 * g_plain.at(open_part)[0]  # by the open part: most of it still does
 
 
 def _random_scene(seed: int) -> tuple[OccupancyGrid, Pose2D]:
@@ -241,18 +242,33 @@ def test_strategy_options_come_from_the_config() -> None:
     assert not hasattr(nearest, "hysteresis")
 
 
-@settings(max_examples=30, deadline=None)
-@given(st.integers(5, 90), st.integers(5, 90), st.integers(1, 20), st.integers(0, 2**31 - 1))
-def test_convolve_same_is_scipy_fftconvolve(h: int, w: int, r: int, seed: int) -> None:
-    """Oracle: the gain map's convolution equals scipy.signal.fftconvolve(..., "same") bit for bit."""
+@settings(max_examples=40, deadline=None)
+@given(
+    st.integers(1, 90),
+    st.integers(1, 90),
+    st.integers(1, 20),
+    st.sampled_from([1.0, 0.25, 0.0]),
+    st.integers(0, 2**31 - 1),
+)
+def test_disc_gain_is_the_disc_convolution(h: int, w: int, r: int, behind: float, seed: int) -> None:
+    """Oracle: the disc count at any cell equals scipy.signal.fftconvolve(weights, disc, "same") there (to the
+    FFT's rounding; the prefix sums are exact), at the grid's edges too."""
     from scipy import signal
 
-    from sarbot.explore.gain_map import convolve_same
+    from sarbot.explore.gain_map import DiscGain
 
-    image = (np.random.default_rng(seed).random((h, w)) < 0.4).astype(np.float32)
+    rng = np.random.default_rng(seed)
+    weights = (rng.random((h, w)) < 0.4).astype(np.float32)
+    weights[(weights > 0) & (rng.random((h, w)) < 0.3)] = behind  # some cells weighted, as behind walls
     yy, xx = np.mgrid[-r : r + 1, -r : r + 1]
     disc = (xx**2 + yy**2 <= r * r).astype(np.float32)
-    np.testing.assert_array_equal(convolve_same(image, disc), signal.fftconvolve(image, disc, mode="same"))
+    want = signal.fftconvolve(weights.astype(np.float64), disc.astype(np.float64), mode="same") * 0.0025
+    jj, ii = np.mgrid[0:h, 0:w]
+    cells = np.stack([ii.ravel(), jj.ravel()], axis=1).astype(np.int64)
+    got = DiscGain.of(weights, r, 0.0025).at(cells).reshape(h, w)
+    np.testing.assert_allclose(got, want, atol=1e-9)
+    counts = DiscGain.of(weights, r, 1.0).at(cells)
+    assert np.array_equal(np.round(counts * 4), counts * 4)  # exact quarters
 
 
 def test_a_blacklisted_goal_leaves_the_rest_of_its_frontier() -> None:
@@ -308,3 +324,33 @@ def test_clusters_are_scipys_in_the_same_order(h: int, w: int, density: float, m
     mask = np.random.default_rng(seed).random((h, w)) < density
     got = [(c.size, c.centroid_ij, c.cells_ij.tolist()) for c in clusters(mask, min_size)]
     assert got == _clusters_by_scipy(mask, min_size)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 2**31 - 1), st.sampled_from([0.0, 4.0, 10.0]))
+def test_frontier_tracker_equals_the_whole_computation(seed: int, d_safe: float) -> None:
+    """Oracle: over a sequence of maps changed in patches (and now and then grown, or changed everywhere), the
+    tracker's clusters are find_frontiers' of each map, cell for cell, while most updates stay partial."""
+    from sarbot.explore.frontier import FrontierTracker, find_frontiers
+
+    rng = np.random.default_rng(seed)
+    data = np.full((120, 150), U, dtype=np.int8)
+    data[40:80, 50:100] = F
+    tracker = FrontierTracker(d_safe, min_size=3, tile_cells=8)
+    origin = (0.0, 0.0)
+    for step in range(12):
+        if step == 6:  # the map grows: another shape and origin
+            data = np.pad(data, ((5, 0), (0, 7)), constant_values=U)
+            origin = (0.0, -0.25)
+        for _ in range(int(rng.integers(1, 4))):  # a few patches of new free space and walls
+            j, i = int(rng.integers(0, data.shape[0] - 12)), int(rng.integers(0, data.shape[1] - 12))
+            data[j : j + int(rng.integers(2, 12)), i : i + int(rng.integers(2, 12))] = F
+            if rng.random() < 0.5:
+                data[j, i : i + int(rng.integers(1, 12))] = OCC
+        grid = OccupancyGrid(data.copy(), 0.05, *origin)
+        want, got = find_frontiers(grid, d_safe, 3), tracker.find(grid)
+        assert len(got) == len(want)
+        for a, b in zip(got, want, strict=True):
+            np.testing.assert_array_equal(a.cells_ij, b.cells_ij)
+            assert a.centroid_ij == b.centroid_ij
+    assert tracker.whole_updates <= 4  # the first map, the grown one, and the odd change over half the area

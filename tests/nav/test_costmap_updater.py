@@ -4,8 +4,8 @@ import numpy as np
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sarbot.core.grid import OCCUPIED, UNKNOWN, OccupancyGrid
-from sarbot.nav.costmap import CLEARANCE_RANGE_M, CostmapUpdater, build_costmap, changed_boxes
+from sarbot.core.grid import OCCUPIED, UNKNOWN, OccupancyGrid, changed_boxes
+from sarbot.nav.costmap import CLEARANCE_RANGE_M, CostmapUpdater, build_costmap
 
 ARGS = (0.23, 0.8, 4.0)
 

@@ -51,6 +51,26 @@ def within(mask: npt.NDArray[np.bool_], radius_cells: float) -> npt.NDArray[np.b
     return np.asarray(out > 0)
 
 
+Box = tuple[int, int, int, int]  # rows j0:j1, columns i0:i1
+
+
+def changed_boxes(changed: npt.NDArray[np.bool_], tile: int, margin: int) -> list[Box]:
+    """Boxes covering every changed cell grown by ``margin`` cells: the changed tiles (``tile`` cells a side) are
+    grown by the margin in tiles and split into 8-connected groups, one box per group."""
+    h, w = changed.shape
+    th, tw = -(-h // tile), -(-w // tile)
+    padded = np.zeros((th * tile, tw * tile), dtype=bool)
+    padded[:h, :w] = changed
+    tiles = np.asarray(padded.reshape(th, tile, tw, tile).any(axis=(1, 3)), dtype=np.uint8)
+    m = -(-margin // tile)
+    grown = cv2.dilate(tiles, np.ones((2 * m + 1, 2 * m + 1), np.uint8), borderType=cv2.BORDER_CONSTANT, borderValue=0)
+    n, _, stats, _ = cv2.connectedComponentsWithStats(grown, connectivity=8)
+    boxes = []
+    for x, y, bw, bh, _area in stats[1:n]:
+        boxes.append((int(y) * tile, min(h, int(y + bh) * tile), int(x) * tile, min(w, int(x + bw) * tile)))
+    return boxes
+
+
 def world_to_cell(
     x_m: npt.ArrayLike, y_m: npt.ArrayLike, origin_x_m: float, origin_y_m: float, resolution_m: float
 ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:

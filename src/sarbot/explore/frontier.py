@@ -5,17 +5,22 @@
   that radius: the distance transform's threshold, cell for cell);
 - clusters: 8-connected components (OpenCV's labelling), those under ``min_size`` cells dropped;
 - centroid -> world: x = x_origin + (i + 0.5) r, y = y_origin + (j + 0.5) r.
+
+``FrontierTracker`` keeps the safe frontier of successive maps up to date where the map changed only (frontiers
+change only where the map does: incremental frontier detection, Keidar and Kaminka 2014), so that the per-second
+work follows the area the LiDAR touched, not the building's.
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import cv2
 import numpy as np
 import numpy.typing as npt
 
-from sarbot.core.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid, within
+from sarbot.core.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid, changed_boxes, within
 
 BoolGrid = npt.NDArray[np.bool_]
 
@@ -54,10 +59,11 @@ def clusters(mask: BoolGrid, min_size: int = 5) -> list[Cluster]:
     n, labels = cv2.connectedComponents(mask.astype(np.uint8), connectivity=8, ltype=cv2.CV_32S)
     if n <= 1:
         return []
-    jj, ii = np.nonzero(labels)
-    lab = labels[jj, ii]
+    flat = np.flatnonzero(mask)  # raster order; a scan of the mask is cheaper than one of the labels
+    lab = labels.ravel()[flat]
     order = np.argsort(lab, kind="stable")
-    lab, jj, ii = lab[order], jj[order], ii[order]
+    lab, flat = lab[order], flat[order]
+    jj, ii = np.divmod(flat, mask.shape[1])
     bounds = np.flatnonzero(np.diff(lab)) + 1
     out = []
     for j_part, i_part in zip(np.split(jj, bounds), np.split(ii, bounds), strict=True):
@@ -76,7 +82,58 @@ def to_world(grid: OccupancyGrid, i: float, j: float) -> tuple[float, float]:
 
 def find_frontiers(grid: OccupancyGrid, d_safe_cells: float = 10, min_size: int = 5) -> list[Cluster]:
     """The reference's whole pipeline: frontier cells -> safety filter -> clusters."""
-    return clusters(safe(frontier_cells(grid.data), grid.data, d_safe_cells), min_size)
+    return clusters(safe_frontier(grid.data, d_safe_cells), min_size)
+
+
+def safe_frontier(data: npt.NDArray[np.int8], d_safe_cells: float) -> BoolGrid:
+    """Frontier cells after the safety filter."""
+    return safe(frontier_cells(data), data, d_safe_cells)
+
+
+class FrontierTracker:
+    """:func:`find_frontiers` of successive maps: the safe frontier is recomputed in the tiles where the map
+    changed, grown by the reach of a change (the safety radius and the 4-neighbourhood), and kept elsewhere; a map
+    of another shape or origin (it grew), or one that changed over more than ``whole_fraction`` of its area (a map
+    rebuilt after a loop closure), is done whole. The clusters are those of the whole computation, cell for cell."""
+
+    def __init__(self, d_safe_cells: float, min_size: int = 5, tile_cells: int = 16, whole_fraction: float = 0.5):
+        self.d_safe_cells, self.min_size = d_safe_cells, min_size
+        self.tile, self.whole_fraction = tile_cells, whole_fraction
+        self._frame: tuple[float, float, float, tuple[int, ...]] | None = None
+        self._data: npt.NDArray[np.int8] | None = None
+        self._mask: BoolGrid | None = None
+        self.whole_updates = 0
+
+    def find(self, grid: OccupancyGrid) -> list[Cluster]:
+        self._mask = self._update(grid)
+        self._data = grid.data.copy()  # the caller may change its map in place
+        return clusters(self._mask, self.min_size)
+
+    def _update(self, grid: OccupancyGrid) -> BoolGrid:
+        data = grid.data
+        frame = (grid.origin_x_m, grid.origin_y_m, grid.resolution_m, data.shape)
+        if frame != self._frame or self._data is None or self._mask is None:
+            self._frame = frame
+            return self._whole(data)
+        changed = data != self._data
+        if not changed.any():
+            return self._mask
+        margin = math.floor(max(self.d_safe_cells, 0.0)) + 2
+        boxes = changed_boxes(changed, self.tile, margin)
+        if sum((j1 - j0) * (i1 - i0) for j0, j1, i0, i1 in boxes) > self.whole_fraction * data.size:
+            return self._whole(data)
+        h, w = data.shape
+        mask = self._mask.copy()
+        for j0, j1, i0, i1 in boxes:
+            # the source window holds every cell within a change's reach of the box's cells
+            sj0, sj1, si0, si1 = max(0, j0 - margin), min(h, j1 + margin), max(0, i0 - margin), min(w, i1 + margin)
+            sub = safe_frontier(data[sj0:sj1, si0:si1], self.d_safe_cells)
+            mask[j0:j1, i0:i1] = sub[j0 - sj0 : j1 - sj0, i0 - si0 : i1 - si0]
+        return mask
+
+    def _whole(self, data: npt.NDArray[np.int8]) -> BoolGrid:
+        self.whole_updates += 1
+        return safe_frontier(data, self.d_safe_cells)
 
 
 def visible_unknown_m2(

@@ -1,47 +1,55 @@
-"""Map kernels of the information-gain strategies: the unknown area around each cell (a disc count by FFT
-convolution, ``convolve_same``) and the unknown space behind the walls seen so far (``behind_walls``)."""
+"""Map kernels of the information-gain strategies: the unknown area around cells (a disc count, ``DiscGain``:
+row prefix sums, evaluated only at the cells asked for) and the unknown space behind the walls seen so far
+(``behind_walls``)."""
 
 from __future__ import annotations
 
-from collections.abc import Hashable
+import math
+from dataclasses import dataclass
 from typing import Any
 
 import cv2
 import numpy as np
 import numpy.typing as npt
-from scipy import fft
 
 from sarbot.core.grid import FREE, OCCUPIED, UNKNOWN, distance_to
 
 
-def convolve_same(
-    image: npt.NDArray[np.float32], kernel: npt.NDArray[np.float32], kernel_key: Hashable | None = None
-) -> npt.NDArray[np.float64]:
-    """2-D convolution by FFT, the central part of the image's size: ``scipy.signal.fftconvolve(image, kernel,
-    "same")`` to the last bit (the same transforms and padding), without importing scipy.signal (some 36 MB of
-    memory in a mission process for this one function). With a ``kernel_key`` (which names the kernel) the
-    kernel's transform is kept for the next call of that padded size: a third of the work, once per second."""
-    shape = [image.shape[k] + kernel.shape[k] - 1 for k in range(2)]
-    fshape = [fft.next_fast_len(n, True) for n in shape]
-    spectrum = _kernel_spectrum(kernel, kernel_key, tuple(fshape))
-    full = fft.irfftn(fft.rfftn(image, fshape) * spectrum, fshape)[: shape[0], : shape[1]]
-    j0, i0 = ((shape[k] - image.shape[k]) // 2 for k in range(2))
-    return np.array(full[j0 : j0 + image.shape[0], i0 : i0 + image.shape[1]])
+@dataclass(frozen=True, slots=True)
+class DiscGain:
+    """The weighted count of cells within a disc of ``radius_cells`` (x^2 + y^2 <= r^2) around a cell, times
+    ``cell_area_m2``: the unknown area (m^2) in a sensor's range, asked for at the frontier's cells only.
 
+    A disc is 2r + 1 rows, each a run of cells; a run's sum is the difference of two row prefix sums, so one cell
+    costs 2r + 1 look-ups and the map only one cumulative sum (linear in its area, a few ms on a 64 m map) where
+    a convolution of the whole map by FFT costs tens of times more, once a second. Cells beyond the grid count 0
+    (a convolution's zero padding); with weights on a 1/2^k lattice (0/1, quarters) the sums are exact."""
 
-_SPECTRA: dict[tuple[Hashable, tuple[int, ...]], npt.NDArray[np.complexfloating[Any, Any]]] = {}
+    prefix: npt.NDArray[np.float64]  # (h, w + 1): prefix[j, i] = sum of weights[j, :i]
+    radius_cells: int
+    cell_area_m2: float
 
+    @classmethod
+    def of(cls, weights: npt.NDArray[np.floating[Any]], radius_cells: int, cell_area_m2: float) -> DiscGain:
+        # OpenCV's integral image (a zero row and column first), differenced over rows: the row prefix sums, with
+        # their zero column, several times faster than numpy's cumulative sum into a padded array
+        integral = cv2.integral(np.ascontiguousarray(weights, dtype=np.float32), sdepth=cv2.CV_64F)
+        return cls(np.asarray(integral[1:] - integral[:-1]), int(radius_cells), float(cell_area_m2))
 
-def _kernel_spectrum(
-    kernel: npt.NDArray[np.float32], key: Hashable | None, fshape: tuple[int, ...]
-) -> npt.NDArray[np.complexfloating[Any, Any]]:
-    if key is None:
-        return np.asarray(fft.rfftn(kernel, fshape))
-    if (key, fshape) not in _SPECTRA:
-        if len(_SPECTRA) >= 8:  # a map that grows changes the padded size now and then
-            _SPECTRA.clear()
-        _SPECTRA[(key, fshape)] = np.asarray(fft.rfftn(kernel, fshape))
-    return _SPECTRA[(key, fshape)]
+    def at(self, cells_ij: npt.NDArray[np.int64]) -> npt.NDArray[np.float64]:
+        """The area (m^2) at each cell of an (N, 2) array of (i column, j row)."""
+        r = self.radius_cells
+        h, w1 = self.prefix.shape
+        dy = np.arange(-r, r + 1)
+        half = np.array([math.isqrt(r * r - int(d) * int(d)) for d in dy])
+        rows = cells_ij[:, 1, None] + dy[None, :]
+        inside = (rows >= 0) & (rows < h)
+        base = np.clip(rows, 0, h - 1) * w1
+        lo = base + np.clip(cells_ij[:, 0, None] - half[None, :], 0, w1 - 1)
+        hi = base + np.clip(cells_ij[:, 0, None] + half[None, :] + 1, 0, w1 - 1)
+        flat = self.prefix.ravel()
+        runs = np.where(inside, flat[hi] - flat[lo], 0.0)
+        return np.asarray(runs.sum(axis=1) * self.cell_area_m2, dtype=np.float64)
 
 
 def behind_walls(data: npt.NDArray[np.int8], pocket_cells: int = 15) -> npt.NDArray[np.bool_]:

@@ -4,7 +4,7 @@
 - ``nearest`` (baseline): the frontier cluster with the smallest path cost from the robot.
 - ``random`` (baseline): a random reachable free cell 1-4 m away (a seeded random walk).
 - ``gain`` (sarbot): for each cluster, the reachable frontier cell with the best information gain per metre:
-  gain = unknown area within 80 % of the sensor range of the cell (a disc count by FFT convolution; optionally
+  gain = unknown area within 80 % of the sensor range of the cell (a disc count by row prefix sums; optionally
   the area a sensor there could see, by rays over the map that stop at occupied cells), cost = path length from
   the robot + a turn penalty; goals that failed are blacklisted for a while; the current goal is kept unless
   another is clearly better (hysteresis), and dropped as soon as the area around it has become known.
@@ -16,7 +16,7 @@
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -27,8 +27,8 @@ from skimage.graph import MCP_Geometric
 from sarbot.core.grid import FREE, UNKNOWN, OccupancyGrid
 from sarbot.core.registry import Registry
 from sarbot.core.transforms import Pose2D, wrap_angles
-from sarbot.explore.frontier import Cluster, find_frontiers, to_world, visible_unknown_m2
-from sarbot.explore.gain_map import behind_walls, convolve_same
+from sarbot.explore.frontier import Cluster, FrontierTracker, find_frontiers, to_world, visible_unknown_m2
+from sarbot.explore.gain_map import DiscGain, behind_walls
 from sarbot.explore.tour import open_tour, tour_cost
 from sarbot.nav.costmap import Costmap
 from sarbot.nav.planner import reachable_from
@@ -278,27 +278,39 @@ class InformationGain(StrategyBase):
     behind_walls_weight = 1.0
     pocket_m = 0.75  # unknown pockets up to twice this wide, known on both sides, are not behind a wall
 
-    # Path costs are searched in a window of these half-sizes around the robot first, and over the whole map only
-    # when the window cannot prove its best goal (most searches end in the first window: a full-map search was
-    # the largest single cost of a mission)
+    # Path costs are searched in a window of these half-sizes around the robot first, then in windows twice as
+    # large each time, and over the whole map only when no window can prove its best goal (most searches end in
+    # the first window; a full-map search was the largest single cost of a mission, and in a large building the
+    # best goal is mostly far nearer than the map's far end)
     window_radii_m = (4.0, 8.0)
+    window_growth = 2.0  # <= 1: after the listed windows, the whole map
+    _tracker: FrontierTracker | None = None  # the frontier of this mission's successive maps
 
-    def gain_and_frontiers(self, ctx: Context) -> tuple[npt.NDArray[np.float64], list[Cluster], int]:
-        """The unknown area (m^2) within range of every cell (the unknown mask convolved with a disc, by FFT), the
+    def _windows(self, grid: OccupancyGrid) -> Iterator[float]:
+        radii = () if self.ray_cast_gain else self.window_radii_m
+        yield from radii
+        extent_m = max(grid.data.shape) * grid.resolution_m
+        radius_m = radii[-1] if radii else math.inf
+        while self.window_growth > 1.0 and radius_m < extent_m:
+            radius_m *= self.window_growth
+            yield radius_m
+        yield math.inf
+
+    def gain_and_frontiers(self, ctx: Context) -> tuple[DiscGain, list[Cluster], int]:
+        """The unknown area (m^2) within range of a cell (a disc count, evaluated at the cells asked for), the
         frontier clusters, and the disc's radius in cells; no clusters when nothing is unknown."""
         grid = ctx.grid
         res = grid.resolution_m
         unknown_mask = grid.data == UNKNOWN
         r = max(1, round(ctx.sensor_range_m * self.range_fraction / res))
         if not unknown_mask.any():
-            return np.zeros(grid.data.shape), [], r
+            return DiscGain.of(np.zeros(grid.data.shape), r, res * res), [], r
         unknown = unknown_mask.astype(np.float32)
         if self.behind_walls_weight != 1.0:
             unknown[behind_walls(grid.data, round(self.pocket_m / res))] = self.behind_walls_weight
-        yy, xx = np.mgrid[-r : r + 1, -r : r + 1]
-        disc = (xx**2 + yy**2 <= r * r).astype(np.float32)
-        gain_map = convolve_same(unknown, disc, ("disc", r)) * res * res
-        return gain_map, find_frontiers(grid, self.d_safe_cells, min_size=5), r
+        if self._tracker is None or self._tracker.d_safe_cells != self.d_safe_cells:
+            self._tracker = FrontierTracker(self.d_safe_cells, min_size=5)
+        return DiscGain.of(unknown, r, res * res), self._tracker.find(grid), r
 
     def choose(self, ctx: Context) -> Goal | None:
         grid = ctx.grid
@@ -306,19 +318,19 @@ class InformationGain(StrategyBase):
         gain_map, frontiers, r = self.gain_and_frontiers(ctx)
         if not frontiers:
             return None
+        gains = [gain_map.at(c.cells_ij) for c in frontiers]
         # what bounds a cell's score without its path length: its gain, its turn, and the straight line to it
         cells = np.concatenate([c.cells_ij for c in frontiers])
-        cells = cells[ctx.costmap.costs[cells[:, 1], cells[:, 0]] < min(200, ctx.plan_max_cost)]
-        gain = gain_map[cells[:, 1], cells[:, 0]]
+        keep = ctx.costmap.costs[cells[:, 1], cells[:, 0]] < min(200, ctx.plan_max_cost)
+        cells, gain = cells[keep], np.concatenate(gains)[keep]
         x = grid.origin_x_m + (cells[:, 0] + 0.5) * res - ctx.pose.x
         y = grid.origin_y_m + (cells[:, 1] + 0.5) * res - ctx.pose.y
         line_m = np.hypot(x, y)
         turn_m = self.turn_cost_m_per_rad * np.abs(wrap_angles(np.arctan2(y, x) - ctx.pose.theta))
         margin = self.hysteresis if ctx.current is not None else 1.0
-        radii = () if self.ray_cast_gain else self.window_radii_m
-        for radius_m in (*radii, math.inf):
+        for radius_m in self._windows(grid):
             dist, bound_m = ctx.path_cost_within(radius_m)
-            best, current_score = self._rank(ctx, frontiers, gain_map, dist, r)
+            best, current_score = self._rank(ctx, frontiers, gains, dist, r)
             if math.isinf(bound_m):
                 break
             # A cell whose path length the window does not know has one >= bound and >= the straight line, so
@@ -340,25 +352,22 @@ class InformationGain(StrategyBase):
         self,
         ctx: Context,
         frontiers: list[Cluster],
-        gain_map: npt.NDArray[np.float64],
+        gains: list[npt.NDArray[np.float64]],
         dist: npt.NDArray[np.float64],
         r: int,
     ) -> tuple[Goal | None, float]:
-        """The best goal (each cluster's best cell by gain per metre) and the current goal's score (-inf when no
-        cluster's best cell lies within 1 m of it)."""
+        """The best goal (each cluster's best cell by gain per metre; ``gains``: the clusters' cells' gains) and
+        the current goal's score (-inf when no cluster's best cell lies within 1 m of it)."""
         grid = ctx.grid
         res = grid.resolution_m
         best: Goal | None = None
         current_score = -math.inf
-        for c in frontiers:
-            cells, d = _reachable_cells(ctx, c, dist)
-            if not len(cells):
+        for c, cluster_gain in zip(frontiers, gains, strict=True):
+            d = dist[c.cells_ij[:, 1], c.cells_ij[:, 0]]
+            ok = np.isfinite(d) & (ctx.costmap.costs[c.cells_ij[:, 1], c.cells_ij[:, 0]] < min(200, ctx.plan_max_cost))
+            if not ok.any():
                 continue
-            ok = ctx.costmap.costs[cells[:, 1], cells[:, 0]] < min(200, ctx.plan_max_cost)
-            cells, d = cells[ok], d[ok]
-            if not len(cells):
-                continue
-            upper = gain_map[cells[:, 1], cells[:, 0]]
+            cells, d, upper = c.cells_ij[ok], d[ok], cluster_gain[ok]
             g = upper
             if self.ray_cast_gain:
                 # the disc count preselects; rays cast over the map then measure what a sensor there could see.
@@ -440,7 +449,7 @@ class FrontierTour(InformationGain):
                 continue
             x = grid.origin_x_m + (cells[:, 0] + 0.5) * res
             y = grid.origin_y_m + (cells[:, 1] + 0.5) * res
-            g = gain_map[cells[:, 1], cells[:, 0]]
+            g = gain_map.at(cells)
             turn = self.turn_cost_m_per_rad * np.abs(
                 wrap_angles(np.arctan2(y - ctx.pose.y, x - ctx.pose.x) - ctx.pose.theta)
             )

@@ -38,14 +38,23 @@ class CoverageMeter:
         self._pts = (map_T_world or Pose2D.identity()).transform_points(pts)
         self.reachable_cells = len(pts)
         self.reachable_area_m2 = self.reachable_cells * truth.resolution_m**2
+        # the map cell (flat index) of each truth point inside the map, kept while the map's geometry holds:
+        # a map grows now and then, and is read once a second
+        self._geometry: tuple[float, float, float, tuple[int, ...]] | None = None
+        self._cells = np.zeros(0, dtype=np.int64)
 
     def measure(self, slam_map: OccupancyGrid) -> float:
         """Fraction of reachable truth cells that the map marks known."""
-        i, j = slam_map.world_to_cell(self._pts[:, 0], self._pts[:, 1])
-        inside = slam_map.in_bounds(i, j)
-        known = np.zeros(len(self._pts), dtype=bool)
-        known[inside] = slam_map.data[j[inside], i[inside]] != UNKNOWN
-        return float(known.mean()) if len(known) else 0.0
+        if not self.reachable_cells:
+            return 0.0
+        geometry = (slam_map.origin_x_m, slam_map.origin_y_m, slam_map.resolution_m, slam_map.data.shape)
+        if geometry != self._geometry:
+            i, j = slam_map.world_to_cell(self._pts[:, 0], self._pts[:, 1])
+            inside = slam_map.in_bounds(i, j)
+            self._cells = j[inside] * slam_map.width + i[inside]
+            self._geometry = geometry
+        known = np.count_nonzero(slam_map.data.ravel()[self._cells] != UNKNOWN)
+        return float(known / self.reachable_cells)
 
 
 def time_to(samples: Sequence[tuple[float, float]], level: float) -> float | None:

@@ -17,11 +17,18 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import cv2
 import numpy as np
 import numpy.typing as npt
 
-from sarbot.core.grid import OCCUPIED, UNKNOWN, OccupancyGrid, cell_to_world, distance_to, world_to_cell
+from sarbot.core.grid import (
+    OCCUPIED,
+    UNKNOWN,
+    OccupancyGrid,
+    cell_to_world,
+    changed_boxes,
+    distance_to,
+    world_to_cell,
+)
 
 LETHAL = np.uint8(254)
 INSCRIBED = np.uint8(253)
@@ -151,26 +158,6 @@ def _from_obstacles(
     d = _clearance(obstacles, grid.resolution_m, max(CLEARANCE_RANGE_M, inflation_m))
     costs = inflate_distance(d, inscribed_m, inflation_m, scaling)
     return Costmap(costs, grid.resolution_m, grid.origin_x_m, grid.origin_y_m, d.astype(np.float32))
-
-
-Box = tuple[int, int, int, int]  # rows j0:j1, columns i0:i1
-
-
-def changed_boxes(changed: npt.NDArray[np.bool_], tile: int, margin: int) -> list[Box]:
-    """Boxes covering every changed cell grown by ``margin`` cells: the changed tiles (``tile`` cells a side) are
-    grown by the margin in tiles and split into 8-connected groups, one box per group."""
-    h, w = changed.shape
-    th, tw = -(-h // tile), -(-w // tile)
-    padded = np.zeros((th * tile, tw * tile), dtype=bool)
-    padded[:h, :w] = changed
-    tiles = np.asarray(padded.reshape(th, tile, tw, tile).any(axis=(1, 3)), dtype=np.uint8)
-    m = -(-margin // tile)
-    grown = cv2.dilate(tiles, np.ones((2 * m + 1, 2 * m + 1), np.uint8), borderType=cv2.BORDER_CONSTANT, borderValue=0)
-    n, _, stats, _ = cv2.connectedComponentsWithStats(grown, connectivity=8)
-    boxes = []
-    for x, y, bw, bh, _area in stats[1:n]:
-        boxes.append((int(y) * tile, min(h, int(y + bh) * tile), int(x) * tile, min(w, int(x + bw) * tile)))
-    return boxes
 
 
 class CostmapUpdater:
