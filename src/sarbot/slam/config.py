@@ -110,6 +110,9 @@ class SlamConfig(BaseModel):
     loop_chi2_gate: Pos = 7.81  # chi-square, 3 degrees of freedom, 95 %
     loop_drift_frac: Pos = 0.005  # expected drift between the ends of a loop, per metre of path
     loop_drift_rad_per_m: Pos = 0.003
+    # the drift a closure is gated against grows with the shortest chain of the graph between its two keyframes
+    # (through the loops closed so far), not with the path the robot drove between them
+    loop_drift_over_graph: bool = False
     # a closure whose match has a clearly different rival pose scoring this close to it is ambiguous (a look-alike
     # place): rejected (1: off)
     loop_max_ambiguity: Annotated[float, Field(ge=0, le=1)] = 0.95
@@ -120,6 +123,9 @@ class SlamConfig(BaseModel):
     loop_direct_xy_m: Pos = 0.15
     loop_direct_theta_rad: Pos = 0.026
     loop_confirm_xy_m: Pos = 0.08
+    # confirming attempts must match the old place from distinct viewpoints (old keyframes a keyframe spacing of
+    # path apart)
+    loop_confirm_other_views: bool = False
     loop_confirm_theta_rad: Pos = 0.026
 
     def for_sensor(self, range_max_m: float, beams: int) -> SlamConfig:

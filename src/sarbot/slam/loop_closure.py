@@ -102,18 +102,44 @@ class LoopCloser:
         """The old keyframe nearest the estimate in units of its search radius: ``loop_search_radius_m``, or
         three drift SDs of the path back to it where that is larger (a long loop may have drifted farther)."""
         cfg, keyframes = self.node.config, self.node.keyframes
-        poses = self.node.graph.poses
-        best, best_d, best_q = -1, math.inf, math.inf
-        travelled = keyframes[k].travelled_m
-        for i in range(k):
-            gap = travelled - keyframes[i].travelled_m
-            if gap < cfg.loop_min_travel_m:
-                break  # keyframes are in travel order: the rest are too recent
-            d = poses[i].distance_to(pose)
-            q = d / max(cfg.loop_search_radius_m, 3.0 * self._drift_sd(gap)[0])
-            if q < best_q:
-                best, best_d, best_q = i, d, q
-        return (best, best_d) if best_q <= 1.0 else (-1, math.inf)
+        travelled = np.fromiter((kf.travelled_m for kf in keyframes[:k]), dtype=np.float64, count=k)
+        gap = keyframes[k].travelled_m - travelled
+        n = int(np.count_nonzero(gap >= cfg.loop_min_travel_m))  # keyframes are in travel order
+        if n == 0:
+            return -1, math.inf
+        xy = np.array([(p.x, p.y) for p in self.node.graph.poses[:n]])
+        d = np.hypot(xy[:, 0] - pose.x, xy[:, 1] - pose.y)
+        q = d / np.maximum(cfg.loop_search_radius_m, 3.0 * (cfg.loop_drift_frac * gap[:n] + 0.05))
+        best = int(np.argmin(q))
+        return (best, float(d[best])) if q[best] <= 1.0 else (-1, math.inf)
+
+    def _chain_m(self, i: int, k: int) -> float:
+        """The path length (m) of the shortest chain of the graph between keyframes i and k: along the keyframes,
+        or through the loops closed so far, each of which ties its two ends together. What the relative pose of i
+        and k can have drifted grows with this chain, not with the robot's path between them: a robot that closed
+        a loop to a place a minute ago is not 80 m of drift away from it, whatever its path since."""
+        node = self.node
+        travelled = np.fromiter((kf.travelled_m for kf in node.keyframes[: k + 1]), dtype=np.float64, count=k + 1)
+        loops = [(e.i, e.j) for e in node.graph.edges if e.kind == "loop" and e.i <= k and e.j <= k]
+        direct = float(travelled[k] - travelled[i])
+        if not loops:
+            return direct
+        from scipy.sparse import coo_matrix
+        from scipy.sparse.csgraph import dijkstra
+
+        a = np.sort(np.array(loops, dtype=np.int64), axis=1)
+        rows = np.concatenate([np.arange(k), a[:, 0]])
+        cols = np.concatenate([np.arange(1, k + 1), a[:, 1]])
+        # a loop edge's length: a millimetre (zero-weight entries would vanish from the sparse matrix)
+        weights = np.concatenate([np.maximum(np.diff(travelled), 1e-6), np.full(len(a), 1e-3)])
+        # one entry per pair of keyframes, the shortest (a sparse matrix would add up duplicates)
+        order = np.lexsort((weights, cols, rows))
+        rows, cols, weights = rows[order], cols[order], weights[order]
+        first = np.ones(len(rows), dtype=bool)
+        first[1:] = (np.diff(rows) != 0) | (np.diff(cols) != 0)
+        graph = coo_matrix((weights[first], (rows[first], cols[first])), shape=(k + 1, k + 1)).tocsr()
+        dist = dijkstra(graph, directed=False, indices=k, limit=direct + 1e-9)
+        return float(min(direct, dist[i]))
 
     def try_close(self, k: int, pose: Pose2D) -> bool:
         """Try to close a loop from keyframe ``k`` at ``pose``; True when loop edges were added."""
@@ -225,12 +251,27 @@ class LoopCloser:
             else:
                 log("pending", "awaits confirmation" + ("" if within else " (beyond the drift)"), chi2=chi2)
             return False
+        if cfg.loop_confirm_other_views and self._views([h[0] for h in agreeing] + [best]) <= needed:
+            # matches against one viewpoint of the old place (keyframes a robot made turning on the spot) repeat
+            # one match's error, a look-alike's too: a confirmation must see the old place from elsewhere
+            log("pending", "awaits confirmation from another view of the old place", chi2=chi2)
+            return False
         for h in agreeing[-needed:]:
             node.graph.add_edge("loop", h[0], h[1], h[2], h[3])
         node.graph.add_edge("loop", best, k, measured, cov)
         self._pending = []
         log("accepted", f"confirmed by {needed} earlier attempt" + ("s" if needed > 1 else ""), chi2=chi2)
         return True
+
+    def _views(self, candidates: list[int]) -> int:
+        """How many distinct viewpoints the old keyframes give: along their path, keyframes less than a keyframe
+        spacing (``keyframe_distance_m``) from the last one counted are the same view."""
+        cfg, keyframes = self.node.config, self.node.keyframes
+        views, last = 0, -math.inf
+        for t in sorted(keyframes[i].travelled_m for i in candidates):
+            if t >= last + cfg.keyframe_distance_m - 1e-9:
+                views, last = views + 1, t
+        return views
 
     def _agree(self, a: Hypothesis, b: Hypothesis) -> bool:
         """Two closures agree when the loop they form with the graph's chains closes: z_a, then the chain
@@ -262,5 +303,8 @@ class LoopCloser:
                 math.remainder(measured.theta - predicted.theta, 2 * math.pi),
             ]
         )
-        sxy, sth = self._drift_sd(node.keyframes[k].travelled_m - node.keyframes[i].travelled_m)
+        chain_m = self._chain_m(i, k) if node.config.loop_drift_over_graph else None
+        sxy, sth = self._drift_sd(
+            chain_m if chain_m is not None else node.keyframes[k].travelled_m - node.keyframes[i].travelled_m
+        )
         return float(nu @ np.linalg.solve(np.diag([sxy**2, sxy**2, sth**2]) + cov, nu))
