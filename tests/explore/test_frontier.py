@@ -185,7 +185,7 @@ def test_gain_windowed_search_equals_whole_map_search(with_current: bool) -> Non
     (the bound's proof in ``InformationGain.choose``), while most choices end inside a window."""
     windowed, whole = make_strategy("gain"), make_strategy("gain")
     windowed.window_radii_m = (1.0, 2.5)  # type: ignore[attr-defined]
-    whole.window_radii_m = ()  # type: ignore[attr-defined]
+    whole.window_radii_m = (math.inf,)  # type: ignore[attr-defined]  # the whole map at once
     early = compared = 0
     for seed in range(40):
         grid, pose = _random_scene(seed)

@@ -72,3 +72,13 @@ def test_the_candidate_is_the_nearest_old_keyframe_in_units_of_its_search_radius
     assert closer._candidate(99, Pose2D(50.0, 50.0, 0.0)) == (-1, math.inf)  # nothing within reach
     assert closer._candidate(31, Pose2D(0.0, 0.0, 0.0))[0] == 0  # keyframe 0 lies 6.2 m of path back
     assert closer._candidate(25, Pose2D(4.9, 0.0, 0.0)) == (-1, math.inf)  # too recent: within 6 m of path
+
+
+def test_old_keyframes_less_than_a_keyframe_spacing_apart_are_one_view() -> None:
+    # a robot that turned on the spot at 46.4 m of path (keyframes by angle), then drove on
+    travelled = [46.35, 46.37, 46.39, 46.44, 46.51, 46.71, 46.91, 47.6]
+    closer = LoopCloser(_node(travelled, []))  # type: ignore[arg-type]
+    assert closer._views([2, 2, 2]) == 1  # the same keyframe three times
+    assert closer._views([0, 1, 2, 3]) == 1  # turning on the spot: one viewpoint
+    assert closer._views([2, 5]) == 2  # 0.32 m of path apart
+    assert closer._views([0, 4, 5, 6, 7]) == 4  # 46.35, (46.51 is the same view), 46.71, 46.91, 47.6

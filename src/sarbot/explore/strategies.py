@@ -41,6 +41,37 @@ class Goal:
     reason: str = ""
 
 
+@dataclass(frozen=True, slots=True)
+class WindowCosts:
+    """Path lengths (m) from the robot over a window of the map (rows from ``j0``, columns from ``i0``); every
+    cell outside the window is inf."""
+
+    lengths: npt.NDArray[np.float64]
+    j0: int
+    i0: int
+
+    def at(self, cells_ij: npt.NDArray[np.int64]) -> npt.NDArray[np.float64]:
+        """The length at each cell of an (N, 2) array of (i column, j row) map cells."""
+        h, w = self.lengths.shape
+        jj, ii = cells_ij[:, 1] - self.j0, cells_ij[:, 0] - self.i0
+        inside = (jj >= 0) & (jj < h) & (ii >= 0) & (ii < w)
+        out = np.full(len(cells_ij), np.inf)
+        out[inside] = self.lengths[jj[inside], ii[inside]]
+        return out
+
+
+def _max_pool(fine: npt.NDArray[np.bool_], s: int) -> npt.NDArray[np.bool_]:
+    """The coarse lattice: a cell True where any of its ``s`` x ``s`` cells is (an OR of the strided views: a
+    max-pool without numpy's slow any(axis))."""
+    fh, fw = fine.shape
+    coarse = np.zeros((-(-fh // s), -(-fw // s)), dtype=bool)
+    for dj in range(s):
+        for di in range(s):
+            part = fine[dj::s, di::s]
+            coarse[: part.shape[0], : part.shape[1]] |= part
+    return coarse
+
+
 @dataclass
 class Context:
     """What a strategy may look at: the map, the costmap, the pose, time, a seeded generator, and the explorer's
@@ -56,88 +87,59 @@ class Context:
     current: Goal | None = None
     plan_max_cost: int = 220  # the navigator's planner keeps out of cells at or above this cost
     path_stride: int = 2  # path lengths are searched on a lattice this many cells coarse
-    _dist: npt.NDArray[np.float64] | None = None
-    _coarse: npt.NDArray[np.bool_] | None = None
-    _reach: npt.NDArray[np.bool_] | None = None
+    _dist: WindowCosts | None = None
 
     def path_cost(self) -> npt.NDArray[np.float64]:
         """Path length (m) from the robot to every cell over traversable space (inf where unreachable)."""
         if self._dist is None:
             self._dist, _ = self.path_cost_within(math.inf)
-        return self._dist
+        return self._dist.lengths
 
-    def path_cost_within(self, radius_m: float) -> tuple[npt.NDArray[np.float64], float]:
+    def path_cost_within(self, radius_m: float) -> tuple[WindowCosts, float]:
         """Path lengths (m) up to a bound, and that bound: the search runs in the square window of half-size
-        ``radius_m`` around the robot. Every path shorter than the distance R from the robot to the window's
-        nearest inner edge stays inside the window (each step costs at least its length), so lengths below R are
-        what the whole-map search gives; cells at R or more, or outside, get inf, and their length is >= R.
-        R is inf when the window holds the whole map (then this is :meth:`path_cost`).
+        ``radius_m`` around the robot, on that window alone. Every path shorter than the distance R from the robot
+        to the window's nearest inner edge stays inside the window (each step costs at least its length), so
+        lengths below R are what the whole-map search gives; cells at R or more, or outside, or reachable only by
+        leaving the window, get inf, and their length is >= R. R is inf when the window holds the whole map (then
+        this is :meth:`path_cost`).
 
         The search runs on a lattice ``path_stride`` cells coarse (0.1 m on the 0.05 m map: a quarter of the
         cells, the largest single cost of a mission otherwise); a coarse cell is passable where any of its cells
         is (a blocked stretch here is an inflated obstacle, several cells thick, so this opens no wall), and each
-        fine cell takes its coarse cell's length: goals are ranked, not driven to, so 0.1 m is plenty."""
+        fine cell takes its coarse cell's length: goals are ranked, not driven to, so 0.1 m is plenty. Fine cells
+        not 8-connected to the robot's at the map's own resolution get inf (a cell that shares a coarse cell with
+        reachable ones may itself lie in a pocket the planner cannot enter: it would snap the goal to the nearest
+        reachable cell, reach that, and the frontier would stay, chosen again forever)."""
         if self._dist is not None:
             return self._dist, math.inf
         s = max(1, int(self.path_stride))
-        passable = self._passable()
-        h, w = passable.shape
+        fh, fw = self.costmap.shape
+        h, w = -(-fh // s), -(-fw // s)
         res = self.grid.resolution_m * s
-        i, j = (int(v) for v in self.costmap.world_to_cell(self.pose.x, self.pose.y))
-        j, i = min(max(j // s, 0), h - 1), min(max(i // s, 0), w - 1)
+        fi, fj = (int(v) for v in self.costmap.world_to_cell(self.pose.x, self.pose.y))
+        j, i = min(max(fj // s, 0), h - 1), min(max(fi // s, 0), w - 1)
         n = h + w if math.isinf(radius_m) else max(1, int(radius_m / res))
         j0, j1, i0, i1 = max(0, j - n), min(h, j + n + 1), max(0, i - n), min(w, i + n + 1)
         inner = [
             k for k, edge in ((j - j0, j0 > 0), (j1 - 1 - j, j1 < h), (i - i0, i0 > 0), (i1 - 1 - i, i1 < w)) if edge
         ]
         bound_m = min(inner) * res if inner else math.inf
-        window = np.where(passable[j0:j1, i0:i1], 1.0, np.inf)
+        fj0, fj1, fi0, fi1 = j0 * s, min(fh, j1 * s), i0 * s, min(fw, i1 * s)
+        fine = np.asarray(self.costmap.costs[fj0:fj1, fi0:fi1] < self.plan_max_cost)
+        window = np.where(_max_pool(fine, s), 1.0, np.inf)
         start = (j - j0, i - i0)
         window[start] = 1.0  # a robot standing in the inscribed zone still starts its paths here
         d, _ = MCP_Geometric(window, fully_connected=True).find_costs([start])
         coarse = np.asarray(d, dtype=np.float64) * res
         if not math.isinf(bound_m):
             coarse[coarse >= bound_m] = np.inf
-        # each fine cell of the window takes its coarse cell's length; every cell outside the window is inf
-        fh, fw = self.costmap.shape
-        fj0, fj1, fi0, fi1 = j0 * s, min(fh, j1 * s), i0 * s, min(fw, i1 * s)
-        fine = np.repeat(np.repeat(coarse, s, axis=0), s, axis=1)[: fj1 - fj0, : fi1 - fi0]
-        dist = np.full((fh, fw), np.inf)
-        dist[fj0:fj1, fi0:fi1] = np.where(self._fine_reach()[fj0:fj1, fi0:fi1], fine, np.inf)
+        lengths = np.repeat(np.repeat(coarse, s, axis=0), s, axis=1)[: fj1 - fj0, : fi1 - fi0]
+        robot = (min(max(fj, fj0), fj1 - 1) - fj0, min(max(fi, fi0), fi1 - 1) - fi0)
+        reach = reachable_from(np.where(fine, 1.0, np.inf), robot, max(1, round(0.3 / self.grid.resolution_m)))
+        costs = WindowCosts(np.where(fine if reach is None else reach, lengths, np.inf), fj0, fi0)
         if math.isinf(bound_m):
-            self._dist = dist
-        return dist, bound_m
-
-    def _fine_passable(self) -> npt.NDArray[np.bool_]:
-        return np.asarray(self.costmap.costs < self.plan_max_cost)
-
-    def _fine_reach(self) -> npt.NDArray[np.bool_]:
-        """Passable cells 8-connected to the robot's at the map's own resolution: a cell that shares a coarse cell
-        with reachable ones may itself lie in a pocket the planner cannot enter (it would snap the goal to the
-        nearest reachable cell, reach that, and the frontier would stay: chosen again, forever)."""
-        if self._reach is None:
-            fine = self._fine_passable()
-            i, j = (int(v) for v in self.costmap.world_to_cell(self.pose.x, self.pose.y))
-            h, w = fine.shape
-            j, i = min(max(j, 0), h - 1), min(max(i, 0), w - 1)
-            reach = reachable_from(np.where(fine, 1.0, np.inf), (j, i), max(1, round(0.3 / self.grid.resolution_m)))
-            self._reach = fine if reach is None else reach
-        return self._reach
-
-    def _passable(self) -> npt.NDArray[np.bool_]:
-        """The coarse lattice: a cell passable where any of its ``path_stride`` x ``path_stride`` cells is."""
-        if self._coarse is None:
-            s = max(1, int(self.path_stride))
-            fine = self._fine_passable()
-            fh, fw = fine.shape
-            h, w = -(-fh // s), -(-fw // s)
-            coarse = np.zeros((h, w), dtype=bool)
-            for dj in range(s):  # an OR of the s x s strided views: a max-pool without numpy's slow any(axis)
-                for di in range(s):
-                    part = fine[dj::s, di::s]
-                    coarse[: part.shape[0], : part.shape[1]] |= part
-            self._coarse = coarse
-        return self._coarse
+            self._dist = costs
+        return costs, bound_m
 
     def blacklisted_many(
         self, x_m: npt.NDArray[np.floating[Any]], y_m: npt.NDArray[np.floating[Any]], radius_m: float = 0.6
@@ -212,10 +214,9 @@ class LargestFrontier(StrategyBase):
 
 
 def _reachable_cells(
-    ctx: Context, c: Cluster, dist: npt.NDArray[np.float64] | None = None
+    ctx: Context, c: Cluster, dist: WindowCosts | None = None
 ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.float64]]:
-    dist = ctx.path_cost() if dist is None else dist
-    d = dist[c.cells_ij[:, 1], c.cells_ij[:, 0]]
+    d = (dist if dist is not None else ctx.path_cost_within(math.inf)[0]).at(c.cells_ij)
     ok = np.isfinite(d)
     return c.cells_ij[ok], d[ok]
 
@@ -278,19 +279,23 @@ class InformationGain(StrategyBase):
     behind_walls_weight = 1.0
     pocket_m = 0.75  # unknown pockets up to twice this wide, known on both sides, are not behind a wall
 
-    # Path costs are searched in a window of these half-sizes around the robot first, then in windows twice as
-    # large each time, and over the whole map only when no window can prove its best goal (most searches end in
-    # the first window; a full-map search was the largest single cost of a mission, and in a large building the
-    # best goal is mostly far nearer than the map's far end)
-    window_radii_m = (4.0, 8.0)
-    window_growth = 2.0  # <= 1: after the listed windows, the whole map
+    # Path costs are searched in a window around the robot first, then in windows twice as large each time, and
+    # over the whole map only when no window can prove its best goal (a full-map search was the largest single
+    # cost of a mission, and in a large building the best goal is mostly far nearer than the map's far end). The
+    # first window's half-size is twice the sensor range: frontiers lie about a range from where the robot has
+    # been, and a smaller window's bound (its inner edge) lies short of them, so it can rarely prove anything
+    window_radii_m: tuple[float, ...] = ()  # the windows' half-sizes instead (then doubling on)
+    window_growth = 2.0  # <= 1: after the first windows, the whole map
     _tracker: FrontierTracker | None = None  # the frontier of this mission's successive maps
 
-    def _windows(self, grid: OccupancyGrid) -> Iterator[float]:
-        radii = () if self.ray_cast_gain else self.window_radii_m
+    def _windows(self, ctx: Context) -> Iterator[float]:
+        if self.ray_cast_gain:
+            yield math.inf
+            return
+        radii = self.window_radii_m or (2.0 * ctx.sensor_range_m,)
         yield from radii
-        extent_m = max(grid.data.shape) * grid.resolution_m
-        radius_m = radii[-1] if radii else math.inf
+        extent_m = max(ctx.grid.data.shape) * ctx.grid.resolution_m
+        radius_m = radii[-1]
         while self.window_growth > 1.0 and radius_m < extent_m:
             radius_m *= self.window_growth
             yield radius_m
@@ -328,7 +333,7 @@ class InformationGain(StrategyBase):
         line_m = np.hypot(x, y)
         turn_m = self.turn_cost_m_per_rad * np.abs(wrap_angles(np.arctan2(y, x) - ctx.pose.theta))
         margin = self.hysteresis if ctx.current is not None else 1.0
-        for radius_m in self._windows(grid):
+        for radius_m in self._windows(ctx):
             dist, bound_m = ctx.path_cost_within(radius_m)
             best, current_score = self._rank(ctx, frontiers, gains, dist, r)
             if math.isinf(bound_m):
@@ -337,7 +342,7 @@ class InformationGain(StrategyBase):
             # it scores at most gain / (max(bound, line) + turn + 0.5). When the best goal inside beats every such
             # bound (by the hysteresis margin while a goal runs), no cell outside can change the choice, nor the
             # kept goal's score: the windowed answer is the whole-map answer.
-            out = ~np.isfinite(dist[cells[:, 1], cells[:, 0]])
+            out = ~np.isfinite(dist.at(cells))
             upper = gain[out] / (np.maximum(bound_m, line_m[out]) + turn_m[out] + 0.5)
             if best is not None and (not len(upper) or best.score > margin * float(upper.max())):
                 break
@@ -353,7 +358,7 @@ class InformationGain(StrategyBase):
         ctx: Context,
         frontiers: list[Cluster],
         gains: list[npt.NDArray[np.float64]],
-        dist: npt.NDArray[np.float64],
+        dist: WindowCosts,
         r: int,
     ) -> tuple[Goal | None, float]:
         """The best goal (each cluster's best cell by gain per metre; ``gains``: the clusters' cells' gains) and
@@ -363,7 +368,7 @@ class InformationGain(StrategyBase):
         best: Goal | None = None
         current_score = -math.inf
         for c, cluster_gain in zip(frontiers, gains, strict=True):
-            d = dist[c.cells_ij[:, 1], c.cells_ij[:, 0]]
+            d = dist.at(c.cells_ij)
             ok = np.isfinite(d) & (ctx.costmap.costs[c.cells_ij[:, 1], c.cells_ij[:, 0]] < min(200, ctx.plan_max_cost))
             if not ok.any():
                 continue
@@ -439,7 +444,7 @@ class FrontierTour(InformationGain):
             return []
         grid = ctx.grid
         res = grid.resolution_m
-        dist = ctx.path_cost()
+        dist, _ = ctx.path_cost_within(math.inf)
         out = []
         for c in frontiers:
             cells, d = _reachable_cells(ctx, c, dist)

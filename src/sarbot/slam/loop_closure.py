@@ -251,9 +251,9 @@ class LoopCloser:
             else:
                 log("pending", "awaits confirmation" + ("" if within else " (beyond the drift)"), chi2=chi2)
             return False
-        if cfg.loop_confirm_other_views and self._views([h[0] for h in agreeing] + [best]) <= needed:
+        if not within and cfg.loop_confirm_other_views and self._views([h[0] for h in agreeing] + [best]) <= needed:
             # matches against one viewpoint of the old place (keyframes a robot made turning on the spot) repeat
-            # one match's error, a look-alike's too: a confirmation must see the old place from elsewhere
+            # one match's error, a look-alike's too: a correction beyond the drift must be confirmed from elsewhere
             log("pending", "awaits confirmation from another view of the old place", chi2=chi2)
             return False
         for h in agreeing[-needed:]:
