@@ -122,3 +122,10 @@ def test_yaml_12_booleans_only() -> None:
         "c": "yes",
         "d": "off",
     }
+
+
+def test_a_key_with_a_line_break_is_quoted_in_one_line() -> None:
+    with pytest.raises(ScenarioError) as exc:
+        parse_scenario({"walls": [{"\n": None}]}, "fuzz.yaml")
+    message = str(exc.value)
+    assert "\n" not in message and "walls.0.'\\n': unknown key" in message

@@ -117,11 +117,26 @@ def validate_strict(model: type[M], data: Any) -> M:
     return model.model_validate_json(text, strict=True)
 
 
+def field_path(loc: tuple[int | str, ...]) -> str:
+    """A validation error's location as ``walls.0.start``; a key that is empty or holds line breaks or other
+    unprintable characters is quoted (``walls.0.'\\n'``), so that an error stays one line."""
+    parts = []
+    for x in loc:
+        text = str(x)
+        parts.append(text if text and text.isprintable() and text.strip() == text else repr(text))
+    return ".".join(parts)
+
+
+def one_line(text: str) -> str:
+    """Line breaks and other unprintable characters escaped: an error message is one line."""
+    return text if text.isprintable() else "".join(c if c.isprintable() else repr(c)[1:-1] for c in text)
+
+
 def format_errors(source: str, exc: ValidationError) -> list[str]:
     """``source: field.path: reason`` for each error (an unknown key says so)."""
     out = []
     for e in exc.errors():
-        loc = ".".join(str(x) for x in e["loc"])
-        msg = "unknown key" if e["type"] == "extra_forbidden" else e["msg"]
+        loc = field_path(e["loc"])
+        msg = "unknown key" if e["type"] == "extra_forbidden" else one_line(e["msg"])
         out.append(f"{source}: {loc or '<root>'}: {msg}")
     return out

@@ -59,9 +59,11 @@ def changed_boxes(changed: npt.NDArray[np.bool_], tile: int, margin: int) -> lis
     grown by the margin in tiles and split into 8-connected groups, one box per group."""
     h, w = changed.shape
     th, tw = -(-h // tile), -(-w // tile)
-    padded = np.zeros((th * tile, tw * tile), dtype=bool)
-    padded[:h, :w] = changed
-    tiles = np.asarray(padded.reshape(th, tile, tw, tile).any(axis=(1, 3)), dtype=np.uint8)
+    # the changed cells' tiles from their indices: a scan of the mask and work per change (a reduction over
+    # every tile of the map costs ten times more)
+    jj, ii = np.divmod(np.flatnonzero(changed), w)
+    tiles = np.zeros((th, tw), dtype=np.uint8)
+    tiles[jj // tile, ii // tile] = 1
     m = -(-margin // tile)
     grown = cv2.dilate(tiles, np.ones((2 * m + 1, 2 * m + 1), np.uint8), borderType=cv2.BORDER_CONSTANT, borderValue=0)
     n, _, stats, _ = cv2.connectedComponentsWithStats(grown, connectivity=8)

@@ -16,7 +16,7 @@ from typing import Annotated, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, model_validator
 
-from sarbot.core.documents import DocumentError, parse_yaml, read_yaml, validate_strict
+from sarbot.core.documents import DocumentError, field_path, one_line, parse_yaml, read_yaml, validate_strict
 
 Vec2 = tuple[float, float]
 PositiveFloat = Annotated[float, Field(gt=0)]
@@ -139,11 +139,11 @@ def builtin_names() -> list[str]:
 def _format_validation(source: str, exc: ValidationError) -> str:
     lines = []
     for err in exc.errors():
-        loc = ".".join(str(p) for p in err["loc"] if p not in ("box", "cylinder"))
+        loc = field_path(tuple(p for p in err["loc"] if p not in ("box", "cylinder")))
         if err["type"] == "extra_forbidden":
             lines.append(f"{source}: {loc}: unknown key")
         else:
-            lines.append(f"{source}: {loc or '<root>'}: {err['msg']}")
+            lines.append(f"{source}: {loc or '<root>'}: {one_line(err['msg'])}")
     return "; ".join(lines)
 
 
