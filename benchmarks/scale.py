@@ -84,7 +84,8 @@ def figure(path: Path, rows: list[tuple[float, dict[str, Any]]]) -> None:
     plt.close(fig)
 
 
-def kernels(sizes: list[float], layout: str, seed: int) -> None:
+def kernel_row(size: float, layout: str, seed: int) -> None:
+    """One size's row of ``--kernels``."""
     import time
 
     from scipy import signal
@@ -105,56 +106,60 @@ def kernels(sizes: list[float], layout: str, seed: int) -> None:
             out.append(time.perf_counter() - t0)
         return 1000.0 * min(out)
 
+    scn = random_building(np.random.default_rng(seed), f"{layout}{size:g}", layout, (size, size))
+    truth = rasterize(scn)
+    res = truth.resolution_m
+    h, w = truth.data.shape
+    cut = w // 2
+    before = truth.data.copy()
+    before[:, cut:] = UNKNOWN
+    free = np.argwhere(truth.data[:, cut - 20 : cut - 10] == FREE)
+    j, i = free[len(free) // 2]
+    i += cut - 20
+    jj, ii = np.mgrid[0:h, 0:w]
+    seen = (jj - j) ** 2 + (ii - i - 6) ** 2 <= (3.5 / res) ** 2  # a second later, 0.3 m on, it sees further
+    after = before.copy()
+    after[seen] = truth.data[seen]
+    grids = [OccupancyGrid(d, res, truth.origin_x_m, truth.origin_y_m) for d in (before, after)]
+    tracker = FrontierTracker(4, 5)
+
+    def update() -> None:
+        tracker.find(grids[0])
+        tracker.find(grids[1])
+
+    t_update = best_ms(update) - best_ms(lambda: tracker.find(grids[0]))  # the second map's update alone
+    t_whole = best_ms(lambda: find_frontiers(grids[1], 4, 5))
+    cells = np.concatenate([c.cells_ij for c in find_frontiers(grids[1], 4, 5)])
+    unknown = (after == UNKNOWN).astype(np.float32)
+    r = round(3.5 * 0.8 / res)
+    disc = ((np.mgrid[-r : r + 1, -r : r + 1] ** 2).sum(axis=0) <= r * r).astype(np.float32)
+    t_gain = best_ms(lambda: DiscGain.of(unknown, r, res * res).at(cells))
+    t_fft = best_ms(lambda: signal.fftconvolve(unknown, disc, mode="same"), 2)
+    costmaps = CostmapUpdater(0.23, 0.8, 4.0)
+    cm = costmaps.build(grids[1])
+    pose = Pose2D(*grids[1].cell_to_world(i + 6, j), 0.0)
+    strategy = make_strategy("gain")
+    strategy.choose(Context(grids[0], cm, pose, 0.0, np.random.default_rng(0), 3.5))
+
+    def choose() -> None:
+        strategy.choose(Context(grids[1], cm, pose, 0.0, np.random.default_rng(0), 3.5))
+
+    t_choose = best_ms(choose)
+    print(
+        f"| {size:g} x {size:g} | {h * w:,} | {max(t_update, 0.0):.1f} / {t_whole:.1f} | {t_gain:.1f} / "
+        f"{t_fft:.1f} | {t_choose:.1f} |",
+        flush=True,
+    )
+
+
+def kernels(sizes: list[float], layout: str, seed: int) -> None:
     print(
         "| building (m) | map cells | frontier update / whole (ms) | gain at frontier cells / FFT of the map (ms) | "
         "gain strategy's choice (ms) |"
     )
     print("| --- | --- | --- | --- | --- |")
     for size in sizes:
-        scn = random_building(np.random.default_rng(seed), f"{layout}{size:g}", layout, (size, size))
-        truth = rasterize(scn)
-        res = truth.resolution_m
-        h, w = truth.data.shape
-        cut = w // 2
-        before = truth.data.copy()
-        before[:, cut:] = UNKNOWN
-        free = np.argwhere(truth.data[:, cut - 20 : cut - 10] == FREE)
-        j, i = free[len(free) // 2]
-        i += cut - 20
-        jj, ii = np.mgrid[0:h, 0:w]
-        seen = (jj - j) ** 2 + (ii - i - 6) ** 2 <= (3.5 / res) ** 2  # a second later, 0.3 m on, it sees further
-        after = before.copy()
-        after[seen] = truth.data[seen]
-        grids = [OccupancyGrid(d, res, truth.origin_x_m, truth.origin_y_m) for d in (before, after)]
-        tracker = FrontierTracker(4, 5)
-
-        def update() -> None:
-            tracker.find(grids[0])
-            tracker.find(grids[1])
-
-        t_update = best_ms(update) - best_ms(lambda: tracker.find(grids[0]))  # the second map's update alone
-        t_whole = best_ms(lambda: find_frontiers(grids[1], 4, 5))
-        cells = np.concatenate([c.cells_ij for c in find_frontiers(grids[1], 4, 5)])
-        unknown = (after == UNKNOWN).astype(np.float32)
-        r = round(3.5 * 0.8 / res)
-        disc = ((np.mgrid[-r : r + 1, -r : r + 1] ** 2).sum(axis=0) <= r * r).astype(np.float32)
-        t_gain = best_ms(lambda: DiscGain.of(unknown, r, res * res).at(cells))
-        t_fft = best_ms(lambda: signal.fftconvolve(unknown, disc, mode="same"), 2)
-        costmaps = CostmapUpdater(0.23, 0.8, 4.0)
-        cm = costmaps.build(grids[1])
-        pose = Pose2D(*grids[1].cell_to_world(i + 6, j), 0.0)
-        strategy = make_strategy("gain")
-        strategy.choose(Context(grids[0], cm, pose, 0.0, np.random.default_rng(0), 3.5))
-
-        def choose() -> None:
-            strategy.choose(Context(grids[1], cm, pose, 0.0, np.random.default_rng(0), 3.5))
-
-        t_choose = best_ms(choose)
-        print(
-            f"| {size:g} x {size:g} | {h * w:,} | {max(t_update, 0.0):.1f} / {t_whole:.1f} | {t_gain:.1f} / "
-            f"{t_fft:.1f} | {t_choose:.1f} |",
-            flush=True,
-        )
+        kernel_row(size, layout, seed)
 
 
 def main() -> None:
