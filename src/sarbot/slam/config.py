@@ -89,7 +89,7 @@ class SlamConfig(BaseModel):
     # far ends shift by more than this many cells. Off by default: the map it gives is within a quarter cell of
     # the whole rebuild's, which changes the robot's routes, and on two of 20 warehouse seeds the new routes met
     # a look-alike place whose wrong closure the gates let in (SLAM 18 and 21 cm)
-    map_rebuild_local: bool = False
+    map_rebuild_local: bool = True
     map_rebuild_tolerance_cells: Pos = 0.25
     # loop closure
     loop_search_radius_m: Pos = 2.0
@@ -112,7 +112,7 @@ class SlamConfig(BaseModel):
     loop_drift_rad_per_m: Pos = 0.003
     # the drift a closure is gated against grows with the shortest chain of the graph between its two keyframes
     # (through the loops closed so far), not with the path the robot drove between them
-    loop_drift_over_graph: bool = False
+    loop_drift_over_graph: bool = True
     # a closure whose match has a clearly different rival pose scoring this close to it is ambiguous (a look-alike
     # place): rejected (1: off)
     loop_max_ambiguity: Annotated[float, Field(ge=0, le=1)] = 0.95
@@ -125,7 +125,7 @@ class SlamConfig(BaseModel):
     loop_confirm_xy_m: Pos = 0.08
     # confirming attempts must match the old place from distinct viewpoints (old keyframes a keyframe spacing of
     # path apart)
-    loop_confirm_other_views: bool = False
+    loop_confirm_other_views: bool = True
     loop_confirm_theta_rad: Pos = 0.026
 
     def for_sensor(self, range_max_m: float, beams: int) -> SlamConfig:
