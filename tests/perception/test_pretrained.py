@@ -130,6 +130,39 @@ assert out.shape == ref.shape and np.allclose(out, ref, atol=1e-2 * float(np.abs
     assert done.returncode == 0, done.stderr[-2000:]
 
 
+def test_an_export_with_the_coco_heads_width_is_rebuilt(tmp_path: Path) -> None:
+    """A model fine-tuned from the COCO start keeps the COCO head's class-branch width (80) with two classes; it
+    too is rebuilt to compute what its ONNX export computes (ultralytics alone would size that branch 64)."""
+    import importlib.util
+    import subprocess
+    import sys
+
+    if importlib.util.find_spec("torch") is None or importlib.util.find_spec("ultralytics") is None:
+        pytest.skip("the optional 'train' extra (torch, ultralytics) is not installed")
+    code = f"""
+import numpy as np, onnxruntime as ort, torch
+from sarbot.perception.pretrained import _detection_model, save_checkpoint
+from ultralytics import YOLO
+torch.manual_seed(0)
+wide = YOLO("yolov8n.yaml")
+wide.model = _detection_model("yolov8n.yaml", {{0: "fire", 1: "smoke"}}, 80)
+assert wide.model.model[-1].cv3[0][0].conv.weight.shape[0] == 80
+wide.save({str(tmp_path / "wide.pt")!r})
+onnx_path = YOLO({str(tmp_path / "wide.pt")!r}).export(format="onnx", imgsz=320, opset=12, simplify=False)
+save_checkpoint(onnx_path, {str(tmp_path / "start.pt")!r})
+yolo = YOLO({str(tmp_path / "start.pt")!r})
+assert yolo.names == {{0: "fire", 1: "smoke"}}, yolo.names
+model = yolo.model.float().eval()
+x = np.random.default_rng(0).random((1, 3, 320, 320), dtype=np.float32)
+ref = ort.InferenceSession(onnx_path).run(None, {{"images": x}})[0]
+with torch.no_grad():
+    out = model(torch.from_numpy(x))[0].numpy()
+assert out.shape == ref.shape and np.allclose(out, ref, atol=1e-2 * float(np.abs(ref).max()))
+"""
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr[-2000:]
+
+
 def test_classes_of_an_export_without_names_are_unknown(tmp_path: Path) -> None:
     onnx = pytest.importorskip("onnx")
     from onnx import TensorProto, helper

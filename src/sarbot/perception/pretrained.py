@@ -145,6 +145,38 @@ def export_classes(path: str | Path) -> dict[int, str] | None:
     return {int(k): str(v) for k, v in names.items()}
 
 
+def _class_width(convs: list[FusedConv]) -> int | None:
+    """The width of the head's class branch (its first convolution's outputs), or None without one."""
+    for c in convs:
+        if c.name.endswith("cv3.0.0.conv"):
+            return int(c.weight.shape[0])
+    return None
+
+
+def _detection_model(architecture: str, names: dict[int, str], width: int | None) -> Any:
+    """``architecture`` with ``len(names)`` classes and the class branch ``width`` wide. Ultralytics sizes that
+    branch from the number of classes (max(channels, min(classes, 100))), but a model fine-tuned from the COCO
+    start keeps the COCO head's width (80) with two classes: such a model is built as for ``width`` classes and
+    its last class layers are cut to the classes it has."""
+    import importlib
+
+    import torch
+
+    tasks: Any = importlib.import_module("ultralytics.nn.tasks")
+    n = len(names)
+    model = tasks.DetectionModel(architecture, nc=n, verbose=False)
+    head = model.model[-1]
+    if width is not None and int(head.cv3[0][0].conv.weight.shape[0]) != width:
+        model = tasks.DetectionModel(architecture, nc=width, verbose=False)
+        head = model.model[-1]
+        for branch in head.cv3:
+            branch[-1] = torch.nn.Conv2d(branch[-1].in_channels, n, 1)
+        head.nc, head.no = n, n + 4 * head.reg_max
+        model.yaml["nc"] = n
+    model.names = names
+    return model
+
+
 def save_checkpoint(onnx_path: str | Path, dest: str | Path, architecture: str = "yolov8n.yaml") -> dict[str, int]:
     """Build ``architecture`` with the export's classes (its metadata's ``names``; 80 without them), fill it
     from ``onnx_path`` and save an ultralytics checkpoint at ``dest`` to fine-tune from: the COCO export, or one
@@ -156,11 +188,7 @@ def save_checkpoint(onnx_path: str | Path, dest: str | Path, architecture: str =
     names = export_classes(onnx_path)
     yolo = ul.YOLO(architecture)
     if names is not None and len(names) != len(yolo.model.names):
-        import importlib
-
-        tasks: Any = importlib.import_module("ultralytics.nn.tasks")
-        yolo.model = tasks.DetectionModel(architecture, nc=len(names), verbose=False)
-        yolo.model.names = names
+        yolo.model = _detection_model(architecture, names, _class_width(convs))
     state = yolo.model.state_dict()
     written, skipped = unfold_into(state, convs)
     if skipped:
