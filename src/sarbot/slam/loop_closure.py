@@ -5,11 +5,14 @@ scan against the map those keyframes made, and accept the match only when it sur
 2. it fixes position, not heading alone (a bare wall's closure constrains only one direction);
 3. it is consistent with the drift the chain between the two keyframes can have built up (a chi-square gate on
    the relative pose, Olson 2009 "Recognizing places using spectrally clustered local matches" uses the same
-   idea of checking a hypothesis against the odometry chain);
-4. a large correction must be confirmed by the next attempt, and one beyond the drift gate by the next two:
-   confirming attempts must form, with the graph's chains between them, a loop that closes (pairwise consistency
-   of hypotheses, as in Olson's group test), so a drift larger than modelled (real odometry) is still corrected
-   while a look-alike place, which gives corrections that do not agree, is not.
+   idea of checking a hypothesis against the odometry chain); the chain is the graph's shortest one between
+   them, through the loops closed so far, not the robot's whole path;
+4. a large correction must be confirmed by the next attempt, and one beyond the drift gate by the next two, seen
+   from another view of the old place: confirming attempts must form, with the graph's chains between them, a
+   loop that closes (pairwise consistency of hypotheses, as in Olson's group test), so a drift larger than
+   modelled (real odometry) is still corrected while a look-alike place, which gives corrections that do not
+   agree, is not, and matches against one spot (the keyframes a robot made turning there), which repeat one
+   error, do not confirm each other.
 
 Every attempt is logged (:class:`ClosureAttempt`), accepted or not, with the reason: ``closures.csv``.
 """
