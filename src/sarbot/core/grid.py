@@ -73,6 +73,22 @@ def changed_boxes(changed: npt.NDArray[np.bool_], tile: int, margin: int) -> lis
     return boxes
 
 
+def local_updates(
+    changed: npt.NDArray[np.bool_], tile: int, margin: int, whole_fraction: float
+) -> list[tuple[Box, Box]] | None:
+    """Where an incremental update recomputes: each of :func:`changed_boxes` with its source window (the box grown
+    by ``margin``, within the grid: every cell a change can reach from, for a kernel of that reach), or None when
+    the boxes cover more than ``whole_fraction`` of the grid (recompute it whole)."""
+    boxes = changed_boxes(changed, tile, margin)
+    if sum((j1 - j0) * (i1 - i0) for j0, j1, i0, i1 in boxes) > whole_fraction * changed.size:
+        return None
+    h, w = changed.shape
+    return [
+        ((j0, j1, i0, i1), (max(0, j0 - margin), min(h, j1 + margin), max(0, i0 - margin), min(w, i1 + margin)))
+        for j0, j1, i0, i1 in boxes
+    ]
+
+
 def world_to_cell(
     x_m: npt.ArrayLike, y_m: npt.ArrayLike, origin_x_m: float, origin_y_m: float, resolution_m: float
 ) -> tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]:

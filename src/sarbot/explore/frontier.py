@@ -20,7 +20,7 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
-from sarbot.core.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid, changed_boxes, within
+from sarbot.core.grid import FREE, OCCUPIED, UNKNOWN, OccupancyGrid, local_updates, within
 
 BoolGrid = npt.NDArray[np.bool_]
 
@@ -119,14 +119,12 @@ class FrontierTracker:
         if not changed.any():
             return self._mask
         margin = math.floor(max(self.d_safe_cells, 0.0)) + 2
-        boxes = changed_boxes(changed, self.tile, margin)
-        if sum((j1 - j0) * (i1 - i0) for j0, j1, i0, i1 in boxes) > self.whole_fraction * data.size:
+        updates = local_updates(changed, self.tile, margin, self.whole_fraction)
+        if updates is None:
             return self._whole(data)
-        h, w = data.shape
         mask = self._mask.copy()
-        for j0, j1, i0, i1 in boxes:
+        for (j0, j1, i0, i1), (sj0, sj1, si0, si1) in updates:
             # the source window holds every cell within a change's reach of the box's cells
-            sj0, sj1, si0, si1 = max(0, j0 - margin), min(h, j1 + margin), max(0, i0 - margin), min(w, i1 + margin)
             sub = safe_frontier(data[sj0:sj1, si0:si1], self.d_safe_cells)
             mask[j0:j1, i0:i1] = sub[j0 - sj0 : j1 - sj0, i0 - si0 : i1 - si0]
         return mask

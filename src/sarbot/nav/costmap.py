@@ -25,8 +25,8 @@ from sarbot.core.grid import (
     UNKNOWN,
     OccupancyGrid,
     cell_to_world,
-    changed_boxes,
     distance_to,
+    local_updates,
     world_to_cell,
 )
 
@@ -203,20 +203,17 @@ class CostmapUpdater:
             return last
         range_m = max(CLEARANCE_RANGE_M, self.inflation_m)
         margin = math.ceil(range_m / grid.resolution_m) + 1
-        boxes = changed_boxes(changed, self.tile, margin)
-        area = sum((j1 - j0) * (i1 - i0) for j0, j1, i0, i1 in boxes)
-        if area > self.whole_fraction * obstacles.size:
+        updates = local_updates(changed, self.tile, margin, self.whole_fraction)
+        if updates is None:
             return self._whole(obstacles, grid)
-        h, w = obstacles.shape
         d, costs = last.clearance_m.copy(), last.costs.copy()
-        for j0, j1, i0, i1 in boxes:
-            # the source window: every obstacle within range of the box's cells
-            sj0, sj1, si0, si1 = max(0, j0 - margin), min(h, j1 + margin), max(0, i0 - margin), min(w, i1 + margin)
+        for (j0, j1, i0, i1), (sj0, sj1, si0, si1) in updates:
+            # the source window holds every obstacle within range of the box's cells
             sub = _clearance(obstacles[sj0:sj1, si0:si1], grid.resolution_m, range_m)
             sub = sub[j0 - sj0 : j1 - sj0, i0 - si0 : i1 - si0]
             d[j0:j1, i0:i1] = sub
             costs[j0:j1, i0:i1] = inflate_distance(sub, self.inscribed_m, self.inflation_m, self.scaling)
-        self.updated_cells += area
+            self.updated_cells += (j1 - j0) * (i1 - i0)
         return self._keep(obstacles, Costmap(costs, grid.resolution_m, grid.origin_x_m, grid.origin_y_m, d), False)
 
     def _whole(self, obstacles: npt.NDArray[np.bool_], grid: OccupancyGrid) -> Costmap:

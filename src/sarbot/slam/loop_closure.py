@@ -105,7 +105,7 @@ class LoopCloser:
         """The old keyframe nearest the estimate in units of its search radius: ``loop_search_radius_m``, or
         three drift SDs of the path back to it where that is larger (a long loop may have drifted farther)."""
         cfg, keyframes = self.node.config, self.node.keyframes
-        travelled = np.fromiter((kf.travelled_m for kf in keyframes[:k]), dtype=np.float64, count=k)
+        travelled = self._travelled(k)
         gap = keyframes[k].travelled_m - travelled
         n = int(np.count_nonzero(gap >= cfg.loop_min_travel_m))  # keyframes are in travel order
         if n == 0:
@@ -116,13 +116,18 @@ class LoopCloser:
         best = int(np.argmin(q))
         return (best, float(d[best])) if q[best] <= 1.0 else (-1, math.inf)
 
+    def _travelled(self, n: int) -> FloatArray:
+        """The path length (m) to each of the first ``n`` keyframes."""
+        keyframes = self.node.keyframes
+        return np.fromiter((kf.travelled_m for kf in keyframes[:n]), dtype=np.float64, count=n)
+
     def _chain_m(self, i: int, k: int) -> float:
         """The path length (m) of the shortest chain of the graph between keyframes i and k: along the keyframes,
         or through the loops closed so far, each of which ties its two ends together. What the relative pose of i
         and k can have drifted grows with this chain, not with the robot's path between them: a robot that closed
         a loop to a place a minute ago is not 80 m of drift away from it, whatever its path since."""
         node = self.node
-        travelled = np.fromiter((kf.travelled_m for kf in node.keyframes[: k + 1]), dtype=np.float64, count=k + 1)
+        travelled = self._travelled(k + 1)
         loops = [(e.i, e.j) for e in node.graph.edges if e.kind == "loop" and e.i <= k and e.j <= k]
         direct = float(travelled[k] - travelled[i])
         if not loops:
