@@ -31,9 +31,12 @@ def cast(
     rotation: FloatArray,
     directions: FloatArray,
     cutoff_m: float,
+    groups: npt.NDArray[np.uint8] = LIDAR_GROUPS,
+    exclude_body: int = -1,
 ) -> FloatArray:
-    """Exact first-hit distances (m) of rays from ``origin`` along ``rotation @ directions`` against the LiDAR's
-    geom groups; +inf where nothing is hit within ``cutoff_m``."""
+    """Exact first-hit distances (m) of rays from ``origin`` along ``rotation @ directions`` against the geom
+    ``groups`` (the LiDAR's), the geoms of body ``exclude_body`` left out; +inf where nothing is hit within
+    ``cutoff_m``."""
     world_dirs = np.ascontiguousarray(directions @ rotation.T).reshape(-1)
     n = directions.shape[0]
     geomid = np.zeros(n, dtype=np.int32)
@@ -43,9 +46,9 @@ def cast(
         data,
         np.ascontiguousarray(origin, dtype=np.float64),
         world_dirs,
-        LIDAR_GROUPS,
+        groups,
         1,
-        -1,
+        exclude_body,
         geomid,
         dist,
         None,

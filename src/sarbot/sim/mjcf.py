@@ -2,7 +2,9 @@
 
 Geom groups: 0 structure (walls, obstacles), 1 hazards (fires, victims), 2 floor, 3 robot, 4 visual only
 (smoke, flames; no collisions). The LiDAR casts against groups 0 and 1 only, so it never sees the robot, the
-floor or smoke; the onboard camera shows every group but the robot's own.
+floor or smoke; the onboard camera shows every group but the robot's own. A world with a team holds one Waffle
+per robot: robot 0's names are the single robot's, robot k's carry the suffix ``_k`` (:func:`robot_name`); each
+LiDAR then also casts against group 3 with its own base body excluded, so it sees its teammates.
 """
 
 from __future__ import annotations
@@ -20,6 +22,7 @@ from sarbot.world.scenario import Scenario
 
 GROUP_STRUCTURE, GROUP_HAZARD, GROUP_FLOOR, GROUP_ROBOT, GROUP_VISUAL = 0, 1, 2, 3, 4
 LIDAR_GROUPS = np.array([1, 1, 0, 0, 0, 0], dtype=np.uint8)
+TEAM_LIDAR_GROUPS = np.array([1, 1, 0, 1, 0, 0], dtype=np.uint8)  # teammates too (the own base body excluded)
 
 BASE_BODY = "base_footprint"
 LEFT_WHEEL, RIGHT_WHEEL = "wheel_left_joint", "wheel_right_joint"
@@ -28,6 +31,11 @@ SCAN_SITE = "base_scan"
 
 VICTIM_RGBA = "0.08 0.18 0.78 1"  # HSV (OpenCV) about (115, 230, 200): inside the reference's victim range
 SKIN_RGBA = "0.87 0.67 0.53 1"
+
+
+def robot_name(name: str, index: int) -> str:
+    """The name of a robot's element in the model: robot 0 keeps the single robot's names."""
+    return name if index == 0 else f"{name}_{index}"
 
 
 @dataclass(frozen=True, slots=True)
@@ -85,12 +93,15 @@ def _shape_geom(
     return ET.SubElement(parent, "geom", attrs)
 
 
-def _robot(world: ET.Element, cfg: SimConfig) -> None:
+def _robot(world: ET.Element, cfg: SimConfig, index: int = 0) -> None:
+    def n(name: str) -> str:
+        return robot_name(name, index)
+
     rc = cfg.robot
     r, sep = rc.wheel_radius_m, rc.wheel_separation_m
     x_rear, x_front = rc.footprint_x_m
-    body = ET.SubElement(world, "body", {"name": BASE_BODY, "pos": "0 0 0"})
-    ET.SubElement(body, "freejoint", {"name": "base_free"})
+    body = ET.SubElement(world, "body", {"name": n(BASE_BODY), "pos": "0 0 0"})
+    ET.SubElement(body, "freejoint", {"name": n("base_free")})
     wheel_mass, caster_mass = 0.08, 0.02
     chassis_mass = rc.mass_kg - 2 * wheel_mass - 2 * caster_mass
     z_bottom = 0.02
@@ -98,7 +109,7 @@ def _robot(world: ET.Element, cfg: SimConfig) -> None:
         body,
         "geom",
         {
-            "name": "chassis",
+            "name": n("chassis"),
             "type": "box",
             "group": str(GROUP_ROBOT),
             "mass": _fmt(chassis_mass),
@@ -108,12 +119,12 @@ def _robot(world: ET.Element, cfg: SimConfig) -> None:
         },
     )
     for side, y in (("left", sep / 2), ("right", -sep / 2)):
-        wb = ET.SubElement(body, "body", {"name": f"wheel_{side}", "pos": _fmt(0, y, r)})
+        wb = ET.SubElement(body, "body", {"name": n(f"wheel_{side}"), "pos": _fmt(0, y, r)})
         ET.SubElement(
             wb,
             "joint",
             {
-                "name": f"wheel_{side}_joint",
+                "name": n(f"wheel_{side}_joint"),
                 "type": "hinge",
                 "axis": "0 1 0",
                 "armature": "0.0005",
@@ -126,7 +137,7 @@ def _robot(world: ET.Element, cfg: SimConfig) -> None:
             wb,
             "geom",
             {
-                "name": f"wheel_{side}_geom",
+                "name": n(f"wheel_{side}_geom"),
                 "type": "cylinder",
                 "zaxis": "0 1 0",
                 "size": _fmt(r, rc.tread_width_m / 2),
@@ -142,7 +153,7 @@ def _robot(world: ET.Element, cfg: SimConfig) -> None:
             wb,
             "geom",
             {
-                "name": f"wheel_{side}_tyre",
+                "name": n(f"wheel_{side}_tyre"),
                 "type": "cylinder",
                 "zaxis": "0 1 0",
                 "size": _fmt(r * 0.999, rc.wheel_width_m / 2),
@@ -161,7 +172,7 @@ def _robot(world: ET.Element, cfg: SimConfig) -> None:
         body,
         "geom",
         {
-            "name": "caster",
+            "name": n("caster"),
             "type": "sphere",
             "size": _fmt(caster_r),
             "pos": _fmt(-0.177, 0.0, caster_r),
@@ -175,12 +186,14 @@ def _robot(world: ET.Element, cfg: SimConfig) -> None:
         },
     )
     lx, ly, lz = rc.lidar_mount_m
-    ET.SubElement(body, "site", {"name": SCAN_SITE, "pos": _fmt(lx, ly, lz), "size": "0.02", "group": str(GROUP_ROBOT)})
+    ET.SubElement(
+        body, "site", {"name": n(SCAN_SITE), "pos": _fmt(lx, ly, lz), "size": "0.02", "group": str(GROUP_ROBOT)}
+    )
     ET.SubElement(
         body,
         "geom",
         {
-            "name": "lidar_housing",
+            "name": n("lidar_housing"),
             "type": "cylinder",
             "size": "0.035 0.01",
             "pos": _fmt(lx, ly, lz - 0.01),
@@ -198,12 +211,12 @@ def _robot(world: ET.Element, cfg: SimConfig) -> None:
     ET.SubElement(
         body,
         "camera",
-        {"name": ONBOARD_CAMERA, "pos": _fmt(cx, cy, cz), "xyaxes": "0 -1 0 0 0 1", "fovy": _fmt(fovy)},
+        {"name": n(ONBOARD_CAMERA), "pos": _fmt(cx, cy, cz), "xyaxes": "0 -1 0 0 0 1", "fovy": _fmt(fovy)},
     )
 
 
-def build_mjcf(scenario: Scenario, cfg: SimConfig) -> BuiltModel:
-    """MJCF text and assets for ``scenario`` with the Waffle placed at the scenario's start pose."""
+def build_mjcf(scenario: Scenario, cfg: SimConfig, robots: int = 1) -> BuiltModel:
+    """MJCF text and assets for ``scenario`` with ``robots`` Waffles (placed by the backend at their starts)."""
     W, H = scenario.size
     extent = max(W, H) / 2 + 1.0
     root = ET.Element("mujoco", {"model": f"sarbot_{scenario.name}"})
@@ -330,7 +343,8 @@ def build_mjcf(scenario: Scenario, cfg: SimConfig) -> BuiltModel:
             g.set("contype", "0")
             g.set("conaffinity", "0")
             g.set("mass", "0")
-    _robot(world, cfg)
+    for k in range(robots):
+        _robot(world, cfg, k)
     ET.SubElement(
         world,
         "camera",
@@ -346,13 +360,13 @@ def build_mjcf(scenario: Scenario, cfg: SimConfig) -> BuiltModel:
     rc = cfg.robot
     max_w = rc.max_linear_mps / rc.wheel_radius_m * 1.2
     act = ET.SubElement(root, "actuator")
-    for side in ("left", "right"):
+    for k, side in ((k, side) for k in range(robots) for side in ("left", "right")):
         ET.SubElement(
             act,
             "velocity",
             {
-                "name": f"motor_{side}",
-                "joint": f"wheel_{side}_joint",
+                "name": robot_name(f"motor_{side}", k),
+                "joint": robot_name(f"wheel_{side}_joint", k),
                 "kv": _fmt(rc.motor_gain_nm_per_radps),
                 "ctrlrange": _fmt(-max_w, max_w),
                 "forcerange": _fmt(-rc.motor_torque_limit_nm, rc.motor_torque_limit_nm),

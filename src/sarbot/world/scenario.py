@@ -95,6 +95,7 @@ class RobotSpec(_Model):
 MAX_SIDE_M = 150.0  # the top-down camera's orthographic view must stay below MuJoCo's 180 (length units)
 MAX_OBJECTS = 2000  # walls, obstacles, fires, smoke and victims together: beyond, a simulator of its own
 MAX_HEIGHT_M = 20.0
+MAX_ROBOTS = 16
 
 
 class Scenario(_Model):
@@ -108,6 +109,8 @@ class Scenario(_Model):
     smoke: list[Smoke] = Field(default_factory=list)
     victims: list[Victim] = Field(default_factory=list)
     robot: RobotSpec = Field(default_factory=RobotSpec)
+    # a team's starts (robot 0 first); ``robot`` is robot 0 when only ``robots`` is given
+    robots: list[RobotSpec] = Field(default_factory=list, max_length=MAX_ROBOTS)
 
     @model_validator(mode="after")
     def _consistent(self) -> Scenario:
@@ -120,6 +123,10 @@ class Scenario(_Model):
         heights = [self.wall_height, *(w.height or 0.0 for w in self.walls), *(o.height for o in self.obstacles)]
         if max(heights) > MAX_HEIGHT_M:
             raise ValueError(f"heights up to {MAX_HEIGHT_M:g} m (a building's storey), got {max(heights):g}")
+        if self.robots and "robot" not in self.model_fields_set:
+            object.__setattr__(self, "robot", self.robots[0])  # frozen: set once, while validating
+        if self.robots and self.robots[0] != self.robot:
+            raise ValueError("robot and robots.0 give different starts: give robots alone (robot 0 is its first)")
         return self
 
     @property
@@ -210,15 +217,34 @@ def check_geometry(scenario: Scenario) -> list[str]:
             continue
         if x0 < -hx - 1e-9 or x1 > hx + 1e-9 or y0 < -hy - 1e-9 or y1 > hy + 1e-9:
             problems.append(f"{shape.field}: lies outside the walls (interior is +-{hx:g} x +-{hy:g} m)")
-    sx, sy, _ = scenario.robot.start
+    starts = [(f"robots.{k}.start", rs.start) for k, rs in enumerate(scenario.robots)] or [
+        ("robot.start", scenario.robot.start)
+    ]
+    for field, start in starts:
+        problems += start_problems(field, start, scenario)
     r = ROBOT_CLEARANCE_RADIUS_M
+    for k, (field, (x, y, _)) in enumerate(starts):
+        for other, (ox, oy, _) in starts[:k]:
+            if math.hypot(x - ox, y - oy) < 2 * r:
+                problems.append(f"{field}: ({x:g}, {y:g}) collides with the robot at {other}")
+    return problems
+
+
+def start_problems(field: str, start: tuple[float, float, float], scenario: Scenario) -> list[str]:
+    """Why a robot cannot start at ``start`` (x, y, yaw): outside the walls, touching something, not finite."""
+    from sarbot.world.geometry import ROBOT_CLEARANCE_RADIUS_M, scenario_shapes
+
+    hx, hy = scenario.inner_half_extent
+    sx, sy, yaw = start
+    r = ROBOT_CLEARANCE_RADIUS_M
+    problems = []
     if abs(sx) > hx - r or abs(sy) > hy - r:
-        problems.append(f"robot.start: ({sx:g}, {sy:g}) is outside the walls or touching them")
-    for shape in shapes:
+        problems.append(f"{field}: ({sx:g}, {sy:g}) is outside the walls or touching them")
+    for shape in scenario_shapes(scenario, include_outer_walls=False):
         if shape.kind == "smoke":
             continue
         if shape.distance(sx, sy) < r:
-            problems.append(f"robot.start: ({sx:g}, {sy:g}) collides with {shape.field}")
-    if not math.isfinite(sx + sy + scenario.robot.start[2]):
-        problems.append("robot.start: must be finite")
+            problems.append(f"{field}: ({sx:g}, {sy:g}) collides with {shape.field}")
+    if not math.isfinite(sx + sy + yaw):
+        problems.append(f"{field}: must be finite")
     return problems
