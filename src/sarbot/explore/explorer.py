@@ -27,6 +27,7 @@ class ExplorerParams:
     return_to_start: bool = False
     plan_max_cost: int = 220  # as the navigator's planner, so that chosen goals are plannable
     strategy_options: dict[str, float | bool] = field(default_factory=dict)  # the strategy's own settings (by name)
+    claim_weight: float = 0.9  # a team: how much of a goal's value a teammate's goal there takes (Context)
 
 
 @dataclass
@@ -48,6 +49,7 @@ class Explorer:
         self._last_s = -math.inf
         self._sent_xy: tuple[float, float] | None = None  # where the robot stood when the current goal was sent
         self.returning = False
+        self.claims: tuple[tuple[float, float], ...] = ()  # a team's other robots' goals, as last heard
 
     @property
     def done(self) -> bool:
@@ -102,6 +104,8 @@ class Explorer:
             self.blacklist,
             self.current,
             self.p.plan_max_cost,
+            claims=self.claims,
+            claim_weight=self.p.claim_weight,
         )
         goal = self.strategy.choose(ctx)
         if goal is not None and not (

@@ -87,6 +87,9 @@ class Context:
     current: Goal | None = None
     plan_max_cost: int = 220  # the navigator's planner keeps out of cells at or above this cost
     path_stride: int = 2  # path lengths are searched on a lattice this many cells coarse
+    # a team's other robots' goals (map frame) and how much of a goal's value a claim takes at its centre
+    claims: tuple[tuple[float, float], ...] = ()
+    claim_weight: float = 0.9
     _dist: WindowCosts | None = None
 
     def path_cost(self) -> npt.NDArray[np.float64]:
@@ -149,6 +152,19 @@ class Context:
         for (bx, by), t in self.blacklist.items():
             if t > self.now_s:
                 out |= np.hypot(x_m - bx, y_m - by) < radius_m
+        return out
+
+    def claim_factor(
+        self, x_m: npt.NDArray[np.floating[Any]], y_m: npt.NDArray[np.floating[Any]]
+    ) -> npt.NDArray[np.float64]:
+        """Per point: what is left of a goal's value where teammates are headed. Burgard et al. 2005's
+        coordination: a target at distance d from another robot's target is seen by that robot with probability
+        P(d) = 1 - d / sensor range (0 beyond), so its utility shrinks by ``claim_weight`` P(d); several claims
+        multiply. 1 everywhere without claims."""
+        out = np.ones(np.shape(x_m))
+        for cx, cy in self.claims:
+            p = np.clip(1.0 - np.hypot(x_m - cx, y_m - cy) / self.sensor_range_m, 0.0, 1.0)
+            out *= 1.0 - self.claim_weight * p
         return out
 
     def blacklisted(self, xy: tuple[float, float], radius_m: float = 0.6) -> bool:
@@ -385,6 +401,8 @@ class InformationGain(StrategyBase):
             y = grid.origin_y_m + (cells[:, 1] + 0.5) * res
             turn = np.abs(wrap_angles(np.arctan2(y - ctx.pose.y, x - ctx.pose.x) - ctx.pose.theta))
             score = g / (d + self.turn_cost_m_per_rad * turn + 0.5)
+            if ctx.claims:
+                score = score * ctx.claim_factor(x, y)
             # cells near a blacklisted goal are left, not the whole cluster: a long frontier whose best cell the
             # robot could not reach may still be seen from another of its cells
             score = np.where(ctx.blacklisted_many(x, y), -np.inf, score)
@@ -417,6 +435,12 @@ class FrontierTour(InformationGain):
 
     def choose(self, ctx: Context) -> Goal | None:
         views = self.viewpoints(ctx)
+        if ctx.claims and views:
+            # a tour leaves the viewpoints teammates are headed for (more than half their value claimed), while
+            # others remain
+            left = ctx.claim_factor(np.array([v[0][0] for v in views]), np.array([v[0][1] for v in views]))
+            if (left >= 0.5).any():
+                views = [v for v, f in zip(views, left, strict=True) if f >= 0.5]
         if not views:
             return None
         xy = np.array([v[0] for v in views])

@@ -189,6 +189,31 @@ class ScanFilterConfig(_Model):
     range_difference_frac: Annotated[float, Field(ge=0)] = 0.05
 
 
+class CommsConfig(_Model):
+    """The team's radio (mission/comms.py): a message reaches a teammate within ``range_m`` of the sender when it
+    was sent (None: any distance), ``latency_s`` later, unless it is dropped (probability ``drop_prob``); each robot
+    broadcasts its pose, goal, map and hazards every ``period_s``."""
+
+    range_m: Pos | None = None
+    latency_s: Annotated[float, Field(ge=0)] = 0.0
+    drop_prob: Annotated[float, Field(ge=0, lt=1)] = 0.0
+    period_s: Pos = 0.5
+
+
+class TeamConfig(_Model):
+    """Several robots in one building (mission/team.py). ``claim_weight``: how much of a frontier goal's value a
+    teammate headed there takes (Burgard et al. 2005); a robot gives way to a teammate of lower index that comes
+    within ``yield_distance_m`` ahead of it, for at most ``yield_max_s`` per encounter; hazards reported by several
+    robots within ``fuse_radius_m`` of each other are one hazard."""
+
+    comms: CommsConfig = Field(default_factory=CommsConfig)
+    claim_weight: Annotated[float, Field(ge=0, le=1)] = 0.9
+    yield_distance_m: Annotated[float, Field(ge=0)] = 1.0
+    yield_max_s: Annotated[float, Field(ge=0)] = 5.0
+    teammate_radius_m: Pos = 0.25  # a teammate's footprint: LiDAR returns within it are dropped before SLAM
+    fuse_radius_m: Pos = 0.5
+
+
 class MissionConfig(_Model):
     # plugin modules (Python files or module names) that register strategies, planners, controllers or fire
     # detectors (core/plugins.py); a relative file path is relative to the config file
@@ -200,6 +225,7 @@ class MissionConfig(_Model):
     nav: NavConfig = Field(default_factory=NavConfig)
     explore: ExploreConfig = Field(default_factory=ExploreConfig)
     perception: PerceptionConfig = Field(default_factory=PerceptionConfig)
+    team: TeamConfig = Field(default_factory=TeamConfig)
 
 
 class ConfigError(ValueError):
@@ -354,6 +380,7 @@ def explorer_params(cfg: MissionConfig, strategy: str) -> ExplorerParams:
             "detour_factor": e.tour_detour_factor,
             **e.strategy_options,
         },
+        claim_weight=cfg.team.claim_weight,
     )
 
 

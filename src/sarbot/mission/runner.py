@@ -95,6 +95,8 @@ class Mission:
         camera: bool = True,
         on_detection: Callable[[DetectionEvent], None] | None = None,
         robot: Robot | None = None,
+        start: Pose2D | None = None,
+        measure_coverage: bool = True,
     ) -> None:
         self.scenario, self.strategy, self.seed = scenario, strategy, seed
         self.cfg = config or MissionConfig()
@@ -112,11 +114,12 @@ class Mission:
         # 2. robot state: the sensor mounting transforms (the robot_state_publisher's job)
         self.base_T_scan = pose2d_from_se3(self.robot.base_T_scan)
         self._ready("robot_state")
-        self.start = Pose2D(*scenario.robot.start)
+        self.start = start if start is not None else Pose2D(*scenario.robot.start)
         self.slam = SlamNode(slam_config(self.cfg), self.base_T_scan, self.start)
         self.nav = Navigator(nav_params(self.cfg))
         self.explorer = Explorer(explorer_params(self.cfg, strategy), np.random.default_rng(self.rng.integers(2**63)))
-        self.meter = CoverageMeter(rasterize(scenario), self.start)  # metrics only
+        # metrics only (a team measures its merged map instead)
+        self.meter = CoverageMeter(rasterize(scenario), self.start) if measure_coverage else None
         self.perception = (
             PerceptionNode(perception_params(self.cfg), self.robot.base_T_camera, self.base_T_scan)
             if camera and self.cfg.perception.enabled
@@ -150,6 +153,7 @@ class Mission:
         self._scan_xy: np.ndarray | None = None
         self._speckle = speckle_params(self.cfg)
         self._filtered: LaserScan | None = None  # the latest sweep after the scan filter
+        self._next_map = self._next_cov = self._next_cam = 0.0
 
     def _ready(self, stage: str) -> None:
         self.log.startup[stage] = {
@@ -294,33 +298,13 @@ class Mission:
         return self.slam.pose.compose(obs.scan_odometry.pose.between(obs.odometry.pose))
 
     def run(self, max_time_s: float, on_tick: Callable[[Mission], None] | None = None) -> MissionLog:
-        cfg = self.cfg
-        period = 1.0 / cfg.rates.control_hz
-        next_cov = 0.0
-        next_map = 0.0
-        next_cam = 0.0
+        period = 1.0 / self.cfg.rates.control_hz
         try:
             while self.robot.time_s < max_time_s - 1e-9:
-                now = self.robot.time_s
-                self._sense()
-                if now >= next_map - 1e-9 and "slam" in self.log.startup:
-                    t0 = time.thread_time()
-                    self.grid = self.slam.map()
-                    self.log.cpu_s["slam"] += time.thread_time() - t0
-                    self._reanchor()
-                    next_map = now + cfg.rates.map_refresh_s
-                if now >= next_cov - 1e-9 and self.grid is not None:
-                    self.log.coverage.append((round(now, 3), self.meter.measure(self.grid)))
-                    next_cov = now + cfg.rates.coverage_sample_s
-                if self.perception is not None and now >= next_cam - 1e-9 and "slam" in self.log.startup:
-                    self._look()
-                    next_cam = now + 1.0 / cfg.perception.camera_hz
-                cmd = self._decide(now)
-                if self.explorer.done and (self.nav.goal is None or self.nav.goal.done) and not self._inspecting():
-                    self.log.termination = self.explorer.state.done_reason or "no_frontiers"
+                cmd = self.step(self.robot.time_s)
+                if cmd is None:
                     break
                 self.robot.command(cmd)
-                self.last_cmd = cmd
                 t0 = time.thread_time()
                 self.robot.advance(period)
                 self.log.cpu_s["sim"] += time.thread_time() - t0
@@ -332,9 +316,44 @@ class Mission:
             # mission; the report says what happened
             self.log.termination = "error"
             self.log.error = describe_error(exc)
-        finally:
+        self.finish()
+        return self.log
+
+    def step(self, now: float) -> Twist | None:
+        """One control period up to its command: sense, refresh the map, sample coverage, look, decide. None when
+        the mission is over (its termination is in the log); the caller commands the robot and advances time."""
+        cfg = self.cfg
+        self._sense()
+        if now >= self._next_map - 1e-9 and "slam" in self.log.startup:
+            t0 = time.thread_time()
+            self.grid = self._map()
+            self.log.cpu_s["slam"] += time.thread_time() - t0
+            self._reanchor()
+            self._next_map = now + cfg.rates.map_refresh_s
+        if self.meter is not None and now >= self._next_cov - 1e-9 and self.grid is not None:
+            self.log.coverage.append((round(now, 3), self.meter.measure(self.grid)))
+            self._next_cov = now + cfg.rates.coverage_sample_s
+        if self.perception is not None and now >= self._next_cam - 1e-9 and "slam" in self.log.startup:
+            self._look()
+            self._next_cam = now + 1.0 / cfg.perception.camera_hz
+        cmd = self._decide(now)
+        if self.explorer.done and (self.nav.goal is None or self.nav.goal.done) and not self._inspecting():
+            self.log.termination = self.explorer.state.done_reason or "no_frontiers"
+            return None
+        self.last_cmd = cmd
+        return cmd
+
+    def _map(self) -> OccupancyGrid:
+        """The map the stack works on: the SLAM's (a team's member merges its teammates' into it)."""
+        return self.slam.map()
+
+    def finish(self) -> None:
+        """After the last period: the detector's pending frame, a stop command, the final map (rebuilt fresh),
+        its coverage, the hazards re-placed on it, the CPU of the SLAM's second thread, the wall time."""
+        try:
             if self.perception is not None:
                 self._integrate_pending()
+        finally:
             if self._executor is not None:
                 self._executor.shutdown(wait=True)
                 self._executor = None
@@ -342,12 +361,13 @@ class Mission:
             self.nav.update(self.robot.time_s, self.pose(), self.grid, None) if self.grid is not None else _stop()
         )
         if self.grid is not None or self.slam.keyframes:
-            self.grid = self.slam.map(fresh=True)
-            self.log.coverage.append((round(self.robot.time_s, 3), self.meter.measure(self.grid)))
+            self.slam.map(fresh=True)
+            self.grid = self._map()
+            if self.meter is not None:
+                self.log.coverage.append((round(self.robot.time_s, 3), self.meter.measure(self.grid)))
             self._reanchor()
         self.log.cpu_s["slam"] += self.slam.thread_cpu_s  # map rebuilds on the second thread
         self.log.wall_s = time.perf_counter() - self._wall0
-        return self.log
 
     def _costmap(self) -> Costmap:
         """The inflated costmap of the current map, updated once per map refresh where the map changed."""

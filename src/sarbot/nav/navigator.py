@@ -184,6 +184,11 @@ class Navigator:
         self._aligning = False
 
     # --- the control loop -----------------------------------------------------------------------------------
+    def held(self, now_s: float, pose: Pose2D) -> None:
+        """The robot was held still on purpose (it gave way to a teammate): its progress is measured from now."""
+        if self._progress_ref is not None:
+            self._progress_ref = (now_s, pose)
+
     def update(self, now_s: float, pose: Pose2D, grid: OccupancyGrid, scan_xy: FloatArray | None) -> Twist:
         """The velocity command for this control period."""
         self._scan_xy = scan_xy

@@ -320,7 +320,7 @@ class MujocoRobot:
         radius = rc.wheel_radius_m * (1.0 + oc.wheel_radius_error_frac)
         ds, dth = kin.odometry_increment(dl, dr, radius, rc.wheel_separation_m)
         if oc.heading_source == "imu":
-            yaw = yaw_from_quat(q[3:7])
+            yaw = yaw_from_quat(q[self._qadr_base + 3 : self._qadr_base + 7])
             arw = math.radians(oc.gyro_noise_dps_sqrthz) * math.sqrt(self._dt_control)  # angle noise per tick
             dth = (
                 math.remainder(yaw - self._last_yaw, 2 * math.pi)
