@@ -30,6 +30,15 @@ def run(
     ] = "gain",
     seed: Annotated[int, typer.Option(min=0, max=2**63 - 1, help="seed of every random draw")] = 1,
     max_time: Annotated[float, typer.Option("--max-time", help="sim-time limit (s)")] = 900.0,
+    robots: Annotated[
+        int | None,
+        typer.Option(
+            "--robots",
+            min=1,
+            max=16,
+            help="a team of N robots (default: as many as the scenario's robots list names, else 1)",
+        ),
+    ] = None,
     out: Annotated[Path | None, typer.Option(help="output folder (default runs/<timestamp>/)")] = None,
     config: Annotated[
         Path | None, typer.Option(help="YAML overriding any part of the defaults (sarbot config)")
@@ -111,8 +120,21 @@ def run(
             check_strategy_options(cfg, strategy)
         except ConfigError as exc:
             fail(f"{config}: {exc}" if config else str(exc))
+    team_size = robots if robots is not None else max(1, len(scn.robots))
+    if team_size > 1:
+        if robot != "sim" or strategy == "scripted":
+            fail("--robots: a team runs in the simulator with an autonomous strategy (not --robot ros2, not scripted)")
+        if record or live or video:
+            fail("--robots: --record, --live and --video record one robot; run them without --robots")
+        from sarbot.world.placement import team_starts
+
+        try:
+            team_starts(scn, team_size)
+        except ScenarioError as exc:
+            fail(f"--robots {team_size}: {exc}")
     out_dir = output_folder(out or default_run_dir())
-    console.print(f"[bold]sarbot run[/] scenario={scn.name} strategy={strategy} seed={seed} -> {out_dir}")
+    team_note = f" robots={team_size}" if team_size > 1 else ""
+    console.print(f"[bold]sarbot run[/] scenario={scn.name} strategy={strategy} seed={seed}{team_note} -> {out_dir}")
     with (
         graceful_interrupts(),
         Progress(
@@ -138,6 +160,27 @@ def run(
                     )
 
                 report = run_scripted(scn, seed, max_time, out_dir, cfg.sim, cfg.slam, not no_camera, on_scripted)
+            elif team_size > 1:
+                from sarbot.mission.team import TeamMission
+                from sarbot.mission.team_run import run_team_mission
+
+                def on_team_tick(tm: TeamMission) -> None:
+                    t = tm.time_s
+                    if int(t * 10) % 10:
+                        return
+                    cov = tm.log.coverage[-1][1] if tm.log.coverage else 0.0
+                    done = sum(m.finished for m in tm.members)
+                    hits = sum(m.collisions() or 0 for m in tm.members)
+                    progress.update(
+                        task,
+                        completed=t,
+                        info=f"t={t:6.1f} s  coverage {100 * cov:5.1f} %  robots done {done}/{len(tm.members)}  "
+                        f"collisions {hits}",
+                    )
+
+                report = run_team_mission(
+                    scn, strategy, seed, team_size, max_time, out_dir, cfg, not no_camera, on_team_tick
+                )
             else:
                 from sarbot.mission.run import run_mission
                 from sarbot.mission.runner import Mission

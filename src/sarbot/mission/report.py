@@ -21,6 +21,37 @@ from sarbot.viz.maps import draw_markers, draw_path, draw_robot, grid_image, sav
 from sarbot.world.scenario import Scenario, scenario_yaml
 
 
+def keyframe_errors(slam: SlamNode, truth: list[tuple[float, Pose2D]]) -> np.ndarray:
+    """Position error (m) of each optimised keyframe against the truth at its stamp (none without a truth)."""
+    stamp_truth = dict(truth)
+    kf = [
+        (p, stamp_truth[k.stamp_s])
+        for p, k in zip(slam.keyframe_poses(), slam.keyframes, strict=True)
+        if k.stamp_s in stamp_truth
+    ]
+    return pose_errors([a for a, _ in kf], [b for _, b in kf])
+
+
+def slam_figures(
+    slam: SlamNode, estimate: list[tuple[float, Pose2D]], truth: list[tuple[float, Pose2D]]
+) -> dict[str, Any]:
+    """The report's SLAM figures: keyframe and online position errors against the truth (None without one)."""
+    kf_err = keyframe_errors(slam, truth)
+    online = pose_errors([p for _, p in estimate], [p for _, p in truth]) if truth else np.zeros(0)
+    return {
+        "ate_mean_m": round(float(kf_err.mean()), 4) if len(kf_err) else None,
+        "ate_max_m": round(float(kf_err.max()), 4) if len(kf_err) else None,
+        "loop_closures": slam.loop_closures,
+        "online_ate_mean_m": round(float(online.mean()), 4) if len(online) else None,
+        "online_ate_max_m": round(float(online.max()), 4) if len(online) else None,
+        "keyframes": len(slam.keyframes),
+        "scans_processed": slam.scans_processed,
+        "mean_match_score": round(slam.mean_match_score, 4),
+        "heading_bias_dps": round(math.degrees(slam.heading_bias.bias_radps), 5),
+        "wall_heading_measurements": slam.walls.measurements,
+    }
+
+
 def write_outputs(
     out_dir: Path,
     scenario: Scenario,
@@ -70,14 +101,6 @@ def write_outputs(
     atomic_write_text(out_dir / "scenario.yaml", scenario_yaml(scenario))
     atomic_write_text(out_dir / "config.yaml", yaml.safe_dump(config, sort_keys=False))
 
-    stamp_truth = dict(truth)
-    kf = [
-        (p, stamp_truth[k.stamp_s])
-        for p, k in zip(slam.keyframe_poses(), slam.keyframes, strict=True)
-        if k.stamp_s in stamp_truth
-    ]
-    kf_err = pose_errors([a for a, _ in kf], [b for _, b in kf])
-    online = pose_errors([p for _, p in estimate], [p for _, p in truth]) if truth else np.zeros(0)
     report = empty_report(scenario.name, strategy, seed)
     report |= {
         "sim_time_s": round(sim_time_s, 3),
@@ -89,18 +112,7 @@ def write_outputs(
         "path_length_m": round(path_length_m([p for _, p in truth]), 3) if truth else None,
         "termination": termination,
     }
-    report["slam"] = {
-        "ate_mean_m": round(float(kf_err.mean()), 4) if len(kf_err) else None,
-        "ate_max_m": round(float(kf_err.max()), 4) if len(kf_err) else None,
-        "loop_closures": slam.loop_closures,
-        "online_ate_mean_m": round(float(online.mean()), 4) if len(online) else None,
-        "online_ate_max_m": round(float(online.max()), 4) if len(online) else None,
-        "keyframes": len(slam.keyframes),
-        "scans_processed": slam.scans_processed,
-        "mean_match_score": round(slam.mean_match_score, 4),
-        "heading_bias_dps": round(math.degrees(slam.heading_bias.bias_radps), 5),
-        "wall_heading_measurements": slam.walls.measurements,
-    }
+    report["slam"] = slam_figures(slam, estimate, truth)
     report["navigation"] |= navigation
     report["hazard_summary"]["fire"]["truth"] = len(scenario.fires)
     report["hazard_summary"]["victim"]["truth"] = len(scenario.victims)

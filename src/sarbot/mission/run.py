@@ -90,6 +90,34 @@ def _open_taps(rec: Recording | None) -> list[_Tap]:
     return taps
 
 
+def navigation_figures(mission: Mission) -> dict[str, Any]:
+    """The report's navigation figures of one robot (collisions: None without a backend that knows the truth)."""
+    st = mission.nav.stats
+    gt = mission.truth.ground_truth() if mission.truth is not None else None
+    return {
+        "goals_sent": st.goals_sent,
+        "goals_succeeded": st.goals_succeeded,
+        "goals_failed": st.goals_failed,
+        "goals_cancelled": st.goals_cancelled,
+        "recovery_events": st.recovery_events,
+        "keep_outs": st.keep_outs,  # stretches of path closed to the planner after a stall
+        "collisions": gt.collisions if gt is not None else None,
+        "mean_goal_distance_m": round(st.mean_goal_distance_m, 3),
+        # of the goals that ran to an end (a goal the explorer replaces by a better one is cancelled, not failed)
+        "goal_success_rate": round(st.goals_succeeded / max(st.goals_succeeded + st.goals_failed, 1), 4),
+        "failures": st.failures,
+    }
+
+
+def hazard_truth(scenario: Scenario) -> list[tuple[str, float, float]]:
+    """The scenario's hazards as (kind, x, y) for matching."""
+    return (
+        [("fire", f.center[0], f.center[1]) for f in scenario.fires]
+        + [("victim", v.center[0], v.center[1]) for v in scenario.victims]
+        + [("smoke", sm.center[0], sm.center[1]) for sm in scenario.smoke]
+    )
+
+
 def run_mission(
     scenario: Scenario,
     strategy: str,
@@ -125,34 +153,15 @@ def run_mission(
     finally:
         for t in taps:
             t.close(complete)  # a crashed mission's bag is kept as <bag>.partial
-    robot, nav = mission.robot, mission.nav
+    robot = mission.robot
     if camera:
         save_png(out_dir / "camera_end.png", robot.capture()[0].rgb)
         if isinstance(robot, MujocoRobot):
             save_png(out_dir / "topdown.png", robot.render_topdown())
-    st = nav.stats
-    gt = mission.truth.ground_truth() if mission.truth is not None else None
-    navigation = {
-        "goals_sent": st.goals_sent,
-        "goals_succeeded": st.goals_succeeded,
-        "goals_failed": st.goals_failed,
-        "goals_cancelled": st.goals_cancelled,
-        "recovery_events": st.recovery_events,
-        "keep_outs": st.keep_outs,  # stretches of path closed to the planner after a stall
-        "collisions": gt.collisions if gt is not None else None,
-        "mean_goal_distance_m": round(st.mean_goal_distance_m, 3),
-        # of the goals that ran to an end (a goal the explorer replaces by a better one is cancelled, not failed)
-        "goal_success_rate": round(st.goals_succeeded / max(st.goals_succeeded + st.goals_failed, 1), 4),
-        "failures": st.failures,
-    }
+    navigation = navigation_figures(mission)
     perception = mission.perception
     hazards = perception.hazards() if perception is not None else []
-    truth = (
-        [("fire", f.center[0], f.center[1]) for f in scenario.fires]
-        + [("victim", v.center[0], v.center[1]) for v in scenario.victims]
-        + [("smoke", sm.center[0], sm.center[1]) for sm in scenario.smoke]
-    )
-    errors, summary, false_reports = match_hazards([(h.kind, h.x_m, h.y_m) for h in hazards], truth)
+    errors, summary, false_reports = match_hazards([(h.kind, h.x_m, h.y_m) for h in hazards], hazard_truth(scenario))
     recording_info = {}
     if recording is not None and recording.bag is not None:
         bag = recording.bag if complete else recording.bag.with_name(recording.bag.name + ".partial")
