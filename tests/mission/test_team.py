@@ -1,0 +1,82 @@
+"""A team's mission in a tiny world: it finishes, spreads out, reports once per hazard, survives a short radio."""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from sarbot.mission.config import MissionConfig
+from sarbot.mission.team import fuse_hazards
+from sarbot.mission.team_run import run_team_mission
+from sarbot.world.scenario import parse_scenario
+from tests.contract import REPORT_KEYS
+
+# two rooms joined by a door: the team should split between them
+TWO_ROOMS = {
+    "name": "two_rooms",
+    "size": [8, 5],
+    "walls": [{"start": [0, -2.5], "end": [0, -0.5], "thickness": 0.1}, {"start": [0, 0.5], "end": [0, 2.5]}],
+    "obstacles": [{"shape": "box", "center": [2.5, 1.2], "size": [0.6, 0.6]}],
+    "fires": [{"center": [3.0, -1.5], "size": [0.4, 0.4], "height": 0.8}],
+    "victims": [{"center": [-3.0, 1.5], "radius": 0.25}],
+    "robot": {"start": [-0.8, 0.0, 0.0]},
+}
+
+
+@pytest.fixture(scope="module")
+def team_report(tmp_path_factory: pytest.TempPathFactory) -> dict[str, object]:
+    d = tmp_path_factory.mktemp("team")
+    run_team_mission(parse_scenario(TWO_ROOMS, "two_rooms.yaml"), "gain", 3, 2, 400.0, d, camera=False)
+    return json.loads((d / "report.json").read_text()) | {"_dir": str(d)}
+
+
+def test_team_finishes_with_the_contract_and_team_figures(team_report: dict[str, object]) -> None:
+    r = team_report
+    for key in REPORT_KEYS:
+        assert key in r
+    assert r["termination"] in ("no_frontiers", "all_blacklisted")
+    assert r["coverage"] >= 0.97  # type: ignore[operator]
+    assert r["navigation"]["collisions"] == 0 and r["navigation"]["robot_collisions"] == 0  # type: ignore[index]
+    assert r["slam"]["ate_mean_m"] < 0.03  # type: ignore[index]
+    robots = r["robots"]
+    assert [x["index"] for x in robots] == [0, 1]  # type: ignore[attr-defined,index]
+    assert all(x["path_length_m"] > 1.0 and x["goals"] >= 1 for x in robots)  # type: ignore[attr-defined,index]
+    team = r["team"]
+    assert team["robots"] == 2 and team["comms"]["delivered"] > 0  # type: ignore[index]
+    d = Path(str(r["_dir"]))
+    for name in ("map.pgm", "map.png", "coverage.csv", "trajectory.tum", "groundtruth.tum"):
+        assert (d / name).exists()
+    for k in range(2):
+        assert (d / f"trajectory_robot_{k}.tum").exists() and (d / f"groundtruth_robot_{k}.tum").exists()
+
+
+def test_team_splits_between_the_rooms(team_report: dict[str, object]) -> None:
+    d = Path(str(team_report["_dir"]))
+    sides = []
+    for k in range(2):
+        xs = [float(line.split()[1]) for line in (d / f"groundtruth_robot_{k}.tum").read_text().splitlines()]
+        sides.append(sum(x > 0.2 for x in xs) / len(xs))  # share of its time in the right-hand room
+    assert max(sides) > 0.5 and min(sides) < 0.5, sides  # one robot mostly on each side
+
+
+def test_a_short_radio_still_finishes(tmp_path: Path) -> None:
+    cfg = MissionConfig.model_validate({"team": {"comms": {"range_m": 2.0, "latency_s": 1.0, "drop_prob": 0.2}}})
+    r = run_team_mission(parse_scenario(TWO_ROOMS, "two_rooms.yaml"), "gain", 3, 2, 500.0, tmp_path, cfg, False)
+    assert r["termination"] in ("no_frontiers", "all_blacklisted")
+    assert r["coverage"] >= 0.97 and r["navigation"]["collisions"] == 0
+    c = r["team"]["comms"]
+    assert c["out_of_range"] > 0 and c["dropped"] > 0 and c["delivered"] > 0
+
+
+def test_fused_hazards_one_per_object() -> None:
+    reports = [
+        (0, "victim", 1.00, 2.00, 4),
+        (1, "victim", 1.06, 2.02, 2),  # the same victim from robot 1
+        (1, "fire", 1.03, 2.01, 3),  # a fire at the same place is another hazard
+        (0, "victim", 3.00, 2.00, 1),  # another victim
+    ]
+    fused = fuse_hazards(reports, 0.5)
+    assert len(fused) == 3
+    victim = next(h for h in fused if h[0] == "victim" and h[1] < 2)
+    assert victim[1] == pytest.approx((1.0 * 4 + 1.06 * 2) / 6) and victim[3] == 6 and victim[4] == (0, 1)
+    assert fuse_hazards(reports, 0.5) == fused
