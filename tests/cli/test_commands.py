@@ -288,3 +288,38 @@ def test_detect_on_photos_and_its_bad_input(tmp_path: Path) -> None:
         res = sarbot("detect", *args)
         assert res.returncode == 2, (args, res.stdout, res.stderr)
         assert needle in res.stdout + res.stderr and "Traceback" not in res.stdout + res.stderr
+
+
+def test_run_a_team_from_the_scenarios_robots_list(tmp_path: Path) -> None:
+    team = {k: v for k, v in GOOD.items() if k != "victims"} | {
+        "robots": [{"start": [-1.0, -1.2, 0.0]}, {"start": [1.0, -1.2, 3.14159]}]
+    }
+    path = tmp_path / "team.yaml"
+    path.write_text(yaml.safe_dump(team))
+    out = tmp_path / "run"
+    res = sarbot("run", "--scenario", str(path), "--out", str(out), "--max-time", "150", "--no-camera")
+    assert res.returncode == 0, res.stderr
+    assert "robots=2" in res.stdout
+    report = json.loads((out / "report.json").read_text())
+    assert report["team"]["robots"] == 2 and [r["start"][0] for r in report["robots"]] == [-1.0, 1.0]
+    assert report["navigation"]["collisions"] == 0 and report["coverage"] > 0.9
+
+
+@pytest.mark.parametrize(
+    ("args", "needle"),
+    [
+        (["--robots", "5"], "--robots 5: tiny: room for"),
+        (["--robots", "2", "--record"], "--robots: --record, --live and --video record one robot"),
+        (["--robots", "2", "--robot", "ros2"], "a team runs in the simulator"),
+        (["--robots", "0"], "--robots"),
+    ],
+)
+def test_bad_team_requests_one_line_error(tmp_path: Path, args: list[str], needle: str) -> None:
+    small = GOOD | {"size": [1.6, 1.6], "victims": [], "fires": []}
+    path = tmp_path / "tiny.yaml"
+    path.write_text(yaml.safe_dump(small))
+    out = tmp_path / "out"
+    res = sarbot("run", "--scenario", str(path), "--out", str(out), "--max-time", "1", *args)
+    assert res.returncode == 2, res.stdout + res.stderr
+    assert "Traceback" not in res.stderr + res.stdout and needle in res.stderr
+    assert not out.exists()

@@ -36,7 +36,8 @@ def run(
             "--robots",
             min=1,
             max=16,
-            help="a team of N robots (default: as many as the scenario's robots list names, else 1)",
+            help="a team of N robots (default: the config's team.robots, else as many as the scenario's robots "
+            "list names, else 1)",
         ),
     ] = None,
     out: Annotated[Path | None, typer.Option(help="output folder (default runs/<timestamp>/)")] = None,
@@ -120,7 +121,9 @@ def run(
             check_strategy_options(cfg, strategy)
         except ConfigError as exc:
             fail(f"{config}: {exc}" if config else str(exc))
-    team_size = robots if robots is not None else max(1, len(scn.robots))
+    from sarbot.mission.team_run import team_size as size_of_team
+
+    team_size = size_of_team(cfg, scn, robots)
     if team_size > 1:
         if robot != "sim" or strategy == "scripted":
             fail("--robots: a team runs in the simulator with an autonomous strategy (not --robot ros2, not scripted)")

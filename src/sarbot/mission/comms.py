@@ -1,6 +1,7 @@
 """The team's radio: broadcasts that arrive late, or not at all, or only in range.
 
-Each robot broadcasts a :class:`Message` (its map-frame pose, its goal, its map, its hazards) every period. A
+Each robot broadcasts a :class:`Message` (its map-frame pose, its goal, its map, the hazards it has seen well,
+what its camera has seen and looked at) every period. A
 message reaches a teammate when the two stood within the radio's range when it was sent (straight-line distance:
 walls do not attenuate it here), ``latency_s`` after sending, unless it is dropped (each copy independently, a
 draw from the seeded generator). A robot keeps the latest message it has received from each teammate: out of
@@ -27,7 +28,9 @@ class Message:
     pose: Pose2D  # map frame
     goal_xy: tuple[float, float] | None
     grid: OccupancyGrid | None
-    hazards: tuple[tuple[str, float, float, int], ...] = ()  # kind, x (m), y (m), views
+    hazards: tuple[tuple[str, float, float], ...] = ()  # kind, x (m), y (m): the hazards it has seen well
+    camera_seen: frozenset[tuple[int, int]] = frozenset()  # map cells its camera has seen (world cell indices)
+    looked_at: tuple[tuple[float, float], ...] = ()  # the spots its inspection has visited
 
 
 @dataclass

@@ -206,6 +206,8 @@ class TeamConfig(_Model):
     within ``yield_distance_m`` ahead of it, for at most ``yield_max_s`` per encounter; hazards reported by several
     robots within ``fuse_radius_m`` of each other are one hazard."""
 
+    # robots in the team (None: as many as the scenario's robots list names, else 1; sarbot run --robots wins)
+    robots: Annotated[int, Field(ge=1, le=16)] | None = None
     comms: CommsConfig = Field(default_factory=CommsConfig)
     claim_weight: Annotated[float, Field(ge=0, le=1)] = 0.9
     yield_distance_m: Annotated[float, Field(ge=0)] = 1.0

@@ -12,8 +12,9 @@ explorer, perception) on its own simulated Waffle of one shared world (:class:`~
   was heard) are dropped before SLAM, so that robots do not map each other as walls, and are kept for the local
   planner, which steers around them; in a narrow passage the robot of higher index gives way (stops) to a
   teammate of lower index that comes within ``yield_distance_m`` ahead of it, for at most ``yield_max_s``;
-- **hazards**: the report fuses the robots' hazards: one report per hazard, whoever saw it
-  (:func:`fuse_hazards`).
+- **hazards**: what a teammate's camera has seen, the spots it has looked at and the hazards it has seen well
+  count for the robot's own inspection after exploring (no robot looks again at what another saw); the report
+  fuses the robots' hazards: one report per hazard, whoever saw it (:func:`fuse_hazards`).
 
 A robot that has finished waits where it stands; the team's mission ends when every robot has finished or at the
 time limit. The team's coverage is measured on the merge of every robot's own map.
@@ -35,6 +36,7 @@ from sarbot.core.robot import Observation
 from sarbot.core.transforms import Pose2D
 from sarbot.mission.comms import Channel, Message
 from sarbot.mission.config import MissionConfig
+from sarbot.mission.inspect import seen_well
 from sarbot.mission.metrics import CoverageMeter
 from sarbot.mission.runner import Mission, describe_error
 from sarbot.perception.node import DetectionEvent
@@ -117,6 +119,8 @@ class TeamMember(Mission):
     def _decide(self, now: float) -> Any:
         heard = self.heard()
         self.explorer.claims = tuple(m.goal_xy for m in heard if m.goal_xy is not None)
+        if self.perception is not None and self.explorer.done:
+            self._share_inspection(heard)
         cmd = super()._decide(now)
         if self._gives_way(now, heard):
             return Twist()
@@ -144,10 +148,39 @@ class TeamMember(Mission):
             self.yields += 1
         return now - self._yield_since <= tp.yield_max_s  # after that the local planner takes it past
 
+    def _share_inspection(self, heard: list[Message]) -> None:
+        """The teammates' camera views, looked-at spots and well-seen hazards into the robot's inspection."""
+        ins = self.inspector
+        assert self.perception is not None
+        for m in heard:
+            if ins.coverage is not None and m.camera_seen:
+                ins.coverage.seen |= m.camera_seen
+            ins.done_spots.extend(xy for xy in m.looked_at if xy not in ins.done_spots)
+        well = [h for m in heard for h in m.hazards]
+        radius = self.cfg.team.fuse_radius_m
+        for t in self.perception.tracker.tracks:
+            if id(t) in ins.done_tracks or not t.xs:
+                continue
+            x, y = float(np.mean(t.xs)), float(np.mean(t.ys))
+            if any(k == t.kind and math.hypot(x - hx, y - hy) < radius for k, hx, hy in well):
+                ins.done_tracks.add(id(t))  # a teammate has seen it well
+
     def message(self, now: float) -> Message:
         goal = self.nav.goal
         goal_xy = goal.goal_xy if goal is not None and not goal.done and not self.finished else None
-        return Message(self.index, now, self.pose(), goal_xy, self.own_grid)
+        hazards: tuple[tuple[str, float, float], ...] = ()
+        seen: frozenset[tuple[int, int]] = frozenset()
+        if self.perception is not None:
+            near = self.inspector.fire_near_view_m
+            hazards = tuple(
+                (t.kind, float(np.mean(t.xs)), float(np.mean(t.ys)))
+                for t in self.perception.tracker.tracks
+                if t.xs and seen_well(t, near)
+            )
+            if self.inspector.coverage is not None:
+                seen = frozenset(self.inspector.coverage.seen)
+        looked = tuple(self.inspector.done_spots)
+        return Message(self.index, now, self.pose(), goal_xy, self.own_grid, hazards, seen, looked)
 
 
 @dataclass

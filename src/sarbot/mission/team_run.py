@@ -33,6 +33,16 @@ from sarbot.world.scenario import Scenario, scenario_yaml
 COLOURS = [(30, 160, 30), (230, 120, 0), (0, 140, 220), (200, 0, 160), (120, 90, 40), (0, 170, 150), (90, 90, 220)]
 
 
+def team_size(config: MissionConfig, scenario: Scenario, robots: int | None = None) -> int:
+    """How many robots a mission runs: ``robots`` (``sarbot run --robots``), else the config's ``team.robots``,
+    else as many as the scenario's ``robots`` list names, else 1."""
+    if robots is not None:
+        return robots
+    if config.team.robots is not None:
+        return config.team.robots
+    return max(1, len(scenario.robots))
+
+
 def run_team_mission(
     scenario: Scenario,
     strategy: str,

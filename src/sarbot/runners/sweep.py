@@ -249,19 +249,17 @@ def run_job(job: Job, out_dir: Path | None = None) -> Outcome:
     """One mission (in a worker process or task): its report, or the error that stopped it, recorded."""
     from sarbot.mission.config import MissionConfig
     from sarbot.mission.run import run_mission
+    from sarbot.mission.team_run import run_team_mission, team_size
 
     where = out_dir or job.out_dir
     try:
         cfg = MissionConfig.model_validate(job.overrides)
-        report = run_mission(
-            scenario_of(job.scenario_source, job.scenario),
-            job.strategy,
-            job.seed,
-            job.max_time_s,
-            where,
-            cfg,
-            job.camera,
-        )
+        scenario = scenario_of(job.scenario_source, job.scenario)
+        robots = team_size(cfg, scenario)
+        if robots > 1:  # a config's team.robots (or the scenario's robots list): a team's mission
+            report = run_team_mission(scenario, job.strategy, job.seed, robots, job.max_time_s, where, cfg, job.camera)
+        else:
+            report = run_mission(scenario, job.strategy, job.seed, job.max_time_s, where, cfg, job.camera)
     except Exception as exc:  # a failed mission is recorded and the sweep goes on
         message = f"{type(exc).__name__}: {exc}"
         atomic_write_json(where / "error.json", {"error": message})
