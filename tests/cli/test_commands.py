@@ -309,7 +309,6 @@ def test_run_a_team_from_the_scenarios_robots_list(tmp_path: Path) -> None:
     ("args", "needle"),
     [
         (["--robots", "5"], "--robots 5: tiny: room for"),
-        (["--robots", "2", "--record"], "--robots: --record, --live and --video record one robot"),
         (["--robots", "2", "--robot", "ros2"], "a team runs in the simulator"),
         (["--robots", "0"], "--robots"),
     ],

@@ -27,7 +27,8 @@ TWO_ROOMS = {
 def team_report(tmp_path_factory: pytest.TempPathFactory) -> dict[str, object]:
     d = tmp_path_factory.mktemp("team")
     run_team_mission(parse_scenario(TWO_ROOMS, "two_rooms.yaml"), "gain", 3, 2, 400.0, d, camera=False)
-    return json.loads((d / "report.json").read_text()) | {"_dir": str(d)}
+    report: dict[str, object] = json.loads((d / "report.json").read_text())
+    return report | {"_dir": str(d)}
 
 
 def test_team_finishes_with_the_contract_and_team_figures(team_report: dict[str, object]) -> None:
@@ -39,8 +40,8 @@ def test_team_finishes_with_the_contract_and_team_figures(team_report: dict[str,
     assert r["navigation"]["collisions"] == 0 and r["navigation"]["robot_collisions"] == 0  # type: ignore[index]
     assert r["slam"]["ate_mean_m"] < 0.03  # type: ignore[index]
     robots = r["robots"]
-    assert [x["index"] for x in robots] == [0, 1]  # type: ignore[attr-defined,index]
-    assert all(x["path_length_m"] > 1.0 and x["goals"] >= 1 for x in robots)  # type: ignore[attr-defined,index]
+    assert [x["index"] for x in robots] == [0, 1]  # type: ignore[attr-defined]
+    assert all(x["path_length_m"] > 1.0 and x["goals"] >= 1 for x in robots)  # type: ignore[attr-defined]
     team = r["team"]
     assert team["robots"] == 2 and team["comms"]["delivered"] > 0  # type: ignore[index]
     d = Path(str(r["_dir"]))
@@ -80,3 +81,27 @@ def test_fused_hazards_one_per_object() -> None:
     victim = next(h for h in fused if h[0] == "victim" and h[1] < 2)
     assert victim[1] == pytest.approx((1.0 * 4 + 1.06 * 2) / 6) and victim[3] == 6 and victim[4] == (0, 1)
     assert fuse_hazards(reports, 0.5) == fused
+
+
+def test_team_recording_namespaces_each_robot(tmp_path: Path) -> None:
+    from sarbot.io.bag import bag_topics, read_messages
+    from sarbot.mission.run import Recording
+
+    rec = Recording(bag=tmp_path / "bag", video=tmp_path / "mission.gif")
+    scn = parse_scenario(TWO_ROOMS, "two_rooms.yaml")
+    r = run_team_mission(scn, "gain", 3, 2, 20.0, tmp_path, camera=False, recording=rec)
+    assert r["recording"] == {"bag": "bag", "complete": True}
+    topics = bag_topics(tmp_path / "bag")
+    for k in range(2):
+        for t in ("scan", "odom", "map", "cmd_vel", "ground_truth/odom"):
+            assert topics[f"/robot_{k}/{t}"][1] > 0, t
+    assert topics["/map"][1] > 0 and "/scan" not in topics
+    frames = {
+        (tr.header.frame_id, tr.child_frame_id)
+        for _, _, m in read_messages(tmp_path / "bag", ["/tf"])
+        for tr in m.transforms
+    }
+    assert {("map", "robot_0/odom"), ("map", "robot_1/odom"), ("robot_1/odom", "robot_1/base_footprint")} <= frames
+    scan_frames = {m.header.frame_id for _, _, m in read_messages(tmp_path / "bag", ["/robot_1/scan"])}
+    assert scan_frames == {"robot_1/base_scan"}
+    assert (tmp_path / "mission.gif").stat().st_size > 1000

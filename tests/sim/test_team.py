@@ -74,3 +74,13 @@ def test_touching_a_teammate_is_a_robot_collision_for_both(warehouse: Scenario) 
             r.command(Twist(0.15, 0.0))
         apart.advance(0.1)
     assert all(r.ground_truth().collisions == 0 for r in apart.robots)
+
+
+def test_each_camera_sees_the_teammate_ahead_and_never_itself(warehouse: Scenario) -> None:
+    team = _team(warehouse, [(1.5, 0.0, 0.0), (0.0, 0.0, 0.0)])
+    front, behind = team.robots
+    seen_by_behind = set(np.unique(behind.segmentation()).tolist())
+    seen_by_front = set(np.unique(front.segmentation()).tolist())
+    team.close()
+    assert seen_by_behind & front._robot_geom_set  # the teammate ahead is in view
+    assert not seen_by_behind & behind._robot_geom_set and not seen_by_front & front._robot_geom_set

@@ -127,8 +127,6 @@ def run(
     if team_size > 1:
         if robot != "sim" or strategy == "scripted":
             fail("--robots: a team runs in the simulator with an autonomous strategy (not --robot ros2, not scripted)")
-        if record or live or video:
-            fail("--robots: --record, --live and --video record one robot; run them without --robots")
         from sarbot.world.placement import team_starts
 
         try:
@@ -181,8 +179,25 @@ def run(
                         f"collisions {hits}",
                     )
 
+                from sarbot.mission.run import Recording
+
+                if live:
+                    progress.console.print(f"live view: open Foxglove on ws://127.0.0.1:{live_port}")
                 report = run_team_mission(
-                    scn, strategy, seed, team_size, max_time, out_dir, cfg, not no_camera, on_team_tick
+                    scn,
+                    strategy,
+                    seed,
+                    team_size,
+                    max_time,
+                    out_dir,
+                    cfg,
+                    not no_camera,
+                    on_team_tick,
+                    recording=Recording(
+                        bag=out_dir / "bag" if record else None,
+                        live_port=live_port if live else None,
+                        video=out_dir / "mission.gif" if video else None,
+                    ),
                 )
             else:
                 from sarbot.mission.run import run_mission

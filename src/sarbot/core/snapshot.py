@@ -15,6 +15,15 @@ from sarbot.core.transforms import Pose2D
 
 
 @dataclass(frozen=True, slots=True)
+class RobotView:
+    """One robot of a team at that instant: its estimated pose, trajectory and goal in the team's map frame."""
+
+    pose: Pose2D
+    path: Sequence[tuple[float, Pose2D]]
+    goal_xy: tuple[float, float] | None
+
+
+@dataclass(frozen=True, slots=True)
 class MissionSnapshot:
     """The mission's state in the map frame at sim time ``time_s``."""
 
@@ -25,3 +34,4 @@ class MissionSnapshot:
     goal_xy: tuple[float, float] | None  # the exploration goal being driven to, if any (m)
     hazards: tuple[Hazard, ...]  # the hazards reported so far
     rgb: npt.NDArray[np.uint8] | None  # the latest camera frame (H, W, 3), if any
+    team: tuple[RobotView, ...] = ()  # a team's robots (the fields above are then robot 0's, the grid the team's)

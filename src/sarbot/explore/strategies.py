@@ -157,10 +157,9 @@ class Context:
     def claim_factor(
         self, x_m: npt.NDArray[np.floating[Any]], y_m: npt.NDArray[np.floating[Any]]
     ) -> npt.NDArray[np.float64]:
-        """Per point: what is left of a goal's value where teammates are headed. Burgard et al. 2005's
-        coordination: a target at distance d from another robot's target is seen by that robot with probability
-        P(d) = 1 - d / sensor range (0 beyond), so its utility shrinks by ``claim_weight`` P(d); several claims
-        multiply. 1 everywhere without claims."""
+        """Per point: what is left of a goal's value where teammates are headed (Burgard et al. 2005: a target d
+        from a teammate's is seen by it with P(d) = 1 - d / sensor range, so its utility shrinks by
+        ``claim_weight`` P(d); claims multiply)."""
         out = np.ones(np.shape(x_m))
         for cx, cy in self.claims:
             p = np.clip(1.0 - np.hypot(x_m - cx, y_m - cy) / self.sensor_range_m, 0.0, 1.0)
@@ -436,8 +435,7 @@ class FrontierTour(InformationGain):
     def choose(self, ctx: Context) -> Goal | None:
         views = self.viewpoints(ctx)
         if ctx.claims and views:
-            # a tour leaves the viewpoints teammates are headed for (more than half their value claimed), while
-            # others remain
+            # a tour leaves the viewpoints teammates are headed for (half their value claimed) while others remain
             left = ctx.claim_factor(np.array([v[0][0] for v in views]), np.array([v[0][1] for v in views]))
             if (left >= 0.5).any():
                 views = [v for v, f in zip(views, left, strict=True) if f >= 0.5]

@@ -32,6 +32,17 @@ TOPICS: dict[str, str] = {
 }
 
 
+SHARED_TOPICS = ("/tf", "/tf_static")  # a team's robots share these (their frames carry the robot's namespace)
+
+
+def team_topics(robots: int) -> dict[str, str]:
+    """The topics of a team's recording: each robot's under ``/robot_K``, the tf topics and the team's /map."""
+    out = {t: ty for t, ty in TOPICS.items() if t in SHARED_TOPICS or t == "/map"}
+    for k in range(robots):
+        out |= {f"/robot_{k}{t}": ty for t, ty in TOPICS.items() if t not in SHARED_TOPICS}
+    return out
+
+
 class BagError(ValueError):
     """A bag that cannot be read or written; the message names the path (and the missing topics)."""
 

@@ -228,12 +228,12 @@ def image_from(msg: Any, hfov_rad: float) -> Image:
     return Image(time_s(msg.header.stamp), rgb, hfov_rad, msg.header.frame_id or CAMERA)
 
 
-def camera_info_msg(t_s: float, width_px: int, height_px: int, hfov_rad: float) -> Any:
+def camera_info_msg(t_s: float, width_px: int, height_px: int, hfov_rad: float, frame: str = CAMERA) -> Any:
     """Pinhole intrinsics (sarbot's pixel_ray model: square pixels, principal point at the centre)."""
     f = (width_px / 2.0) / math.tan(hfov_rad / 2.0)
     cx, cy = (width_px - 1) / 2.0, (height_px - 1) / 2.0
     return T["sensor_msgs/msg/CameraInfo"](
-        header=header(t_s, CAMERA),
+        header=header(t_s, frame),
         height=height_px,
         width=width_px,
         distortion_model="plumb_bob",

@@ -61,18 +61,20 @@ class _VideoTap:
         self.sink.close()
 
 
-def _open_taps(rec: Recording | None) -> list[_Tap]:
+def open_sinks(rec: Recording | None, topics: dict[str, str] | None = None) -> tuple[list[Sink], VideoSink | None]:
+    """The recording's message sinks (bag, live view, ROS 2 output) and its video, opened (closed again if one
+    of them fails to open); ``topics``: the bag's and the live view's (None: one robot's standard ones)."""
     if rec is None:
-        return []
-    taps: list[_Tap] = []
+        return [], None
     sinks: list[Sink] = []
+    video = None
     try:
         if rec.bag is not None:
-            sinks.append(BagSink(rec.bag))
+            sinks.append(BagSink(rec.bag, topics))
         if rec.live_port is not None:
             from sarbot.io.live import LiveServer
 
-            sinks.append(LiveServer(rec.live_host, rec.live_port))
+            sinks.append(LiveServer(rec.live_host, rec.live_port, topics))
         if rec.ros2:
             from sarbot.io.ros2_robot import Ros2OutputSink
 
@@ -80,13 +82,19 @@ def _open_taps(rec: Recording | None) -> list[_Tap]:
         if rec.video is not None:
             from sarbot.viz.video import VideoSink
 
-            taps.append(_VideoTap(VideoSink(rec.video)))
+            video = VideoSink(rec.video)
     except Exception:
         for s in sinks:
             s.close()
         raise
-    if sinks:
-        taps.insert(0, MissionTap(sinks))
+    return sinks, video
+
+
+def _open_taps(rec: Recording | None) -> list[_Tap]:
+    sinks, video = open_sinks(rec)
+    taps: list[_Tap] = [MissionTap(sinks)] if sinks else []
+    if video is not None:
+        taps.append(_VideoTap(video))
     return taps
 
 

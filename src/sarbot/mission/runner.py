@@ -378,7 +378,7 @@ class Mission:
         assert self._costmap_cache is not None
         return self._costmap_cache
 
-    def _decide(self, now: float) -> Any:
+    def _decide(self, now: float) -> Twist:
         if self.grid is None:
             return Twist()
         pose = self.pose()

@@ -33,6 +33,7 @@ import numpy as np
 from sarbot.core.grid import OccupancyGrid
 from sarbot.core.messages import LaserScan, Twist
 from sarbot.core.robot import Observation
+from sarbot.core.snapshot import MissionSnapshot, RobotView
 from sarbot.core.transforms import Pose2D
 from sarbot.mission.comms import Channel, Message
 from sarbot.mission.config import MissionConfig
@@ -116,7 +117,7 @@ class TeamMember(Mission):
             # the local planner still steers around teammates (their returns, not the SLAM's map)
             self._scan_xy = np.concatenate([self._scan_xy, self._mate_points])
 
-    def _decide(self, now: float) -> Any:
+    def _decide(self, now: float) -> Twist:
         heard = self.heard()
         self.explorer.claims = tuple(m.goal_xy for m in heard if m.goal_xy is not None)
         if self.perception is not None and self.explorer.done:
@@ -293,6 +294,16 @@ class TeamMission:
             self.log.coverage.append((round(self.time_s, 3), self.meter.measure(self.grid)))
         self.log.wall_s = time.perf_counter() - self._wall0
         return self.log
+
+    def snapshot(self) -> MissionSnapshot:
+        """The team now, as data: the team's map, robot 0's fields, every robot's view."""
+        first = self.members[0].snapshot()
+        views = tuple(
+            RobotView(m.pose(), m.log.estimate, m.nav.goal.goal_xy if m.nav.goal and not m.nav.goal.done else None)
+            for m in self.members
+        )
+        hazards = tuple(h for m in self.members if m.perception is not None for h in m.perception.hazards())
+        return replace(first, grid=self.grid, hazards=hazards, team=views)
 
     def close(self) -> None:
         self.sim.close()

@@ -19,18 +19,61 @@ import yaml
 from sarbot.core.atomic import atomic_write_json, atomic_write_text
 from sarbot.core.grid import write_map
 from sarbot.core.trajectory import path_length_m, write_tum
+from sarbot.io import rosmsg
+from sarbot.io.bag import team_topics
 from sarbot.mission.config import MissionConfig, dump
 from sarbot.mission.metrics import match_hazards, time_to
 from sarbot.mission.output import empty_report, peak_rss_mb
+from sarbot.mission.recording import MissionTap
 from sarbot.mission.report import keyframe_errors, slam_figures
-from sarbot.mission.run import hazard_truth, navigation_figures
+from sarbot.mission.run import Recording, hazard_truth, navigation_figures, open_sinks
 from sarbot.mission.team import TeamMember, TeamMission, fuse_hazards
 from sarbot.perception.node import DetectionEvent
-from sarbot.viz.maps import draw_markers, draw_path, draw_robot, grid_image, save_png
+from sarbot.viz.maps import TEAM_RGB, draw_markers, draw_path, draw_robot, grid_image, save_png
 from sarbot.world.scenario import Scenario, scenario_yaml
 
-# one colour per robot on map.png (RGB), repeating beyond eight
-COLOURS = [(30, 160, 30), (230, 120, 0), (0, 140, 220), (200, 0, 160), (120, 90, 40), (0, 170, 150), (90, 90, 220)]
+COLOURS = TEAM_RGB  # one colour per robot on map.png and in the video
+
+
+class TeamTaps:
+    """A team's recording: each robot's state under its namespace (``/robot_K/...``, MissionTap; frames
+    ``robot_K/...`` on the shared /tf), the team's map on ``/map``, into the same sinks (one bag, one live view),
+    and the video of the merged map with every robot."""
+
+    def __init__(self, recording: Recording | None, robots: int, map_period_s: float = 2.0) -> None:
+        if recording is not None and recording.ros2:
+            raise ValueError("a team's recording goes to a bag, a live view or a video, not to ROS 2")
+        self.sinks, self.video = open_sinks(recording, team_topics(robots))
+        self.taps = [MissionTap(self.sinks, map_period_s, ns=f"robot_{k}") for k in range(robots)] if self.sinks else []
+        self.map_period_s = map_period_s
+        self._next_map = 0.0
+
+    def __call__(self, team: TeamMission) -> None:
+        for tap, m in zip(self.taps, team.members, strict=True):
+            tap(m)
+        t = team.time_s
+        if self.sinks and team.grid is not None and t >= self._next_map - 1e-9:
+            self._next_map = t + self.map_period_s
+            for s in self.sinks:
+                s.emit("/map", t, rosmsg.occupancy_grid_msg(t, team.grid))
+        if self.video is not None and self.video.due(t):
+            self.video.add(team.snapshot())
+
+    def finish(self, team: TeamMission) -> None:
+        for tap, m in zip(self.taps, team.members, strict=True):
+            tap.finish(m)
+        self._next_map = 0.0
+        self(team)
+        if self.video is not None:
+            snap = team.snapshot()
+            if snap.grid is not None:
+                self.video.frames.append(self.video.frame(snap))
+
+    def close(self, complete: bool = True) -> None:
+        for s in self.sinks:
+            s.close(complete)
+        if self.video is not None:
+            self.video.close()
 
 
 def team_size(config: MissionConfig, scenario: Scenario, robots: int | None = None) -> int:
@@ -54,20 +97,41 @@ def run_team_mission(
     camera: bool = True,
     on_tick: Callable[[TeamMission], None] | None = None,
     on_detection: Callable[[DetectionEvent], None] | None = None,
+    recording: Recording | None = None,
 ) -> dict[str, Any]:
+    """A team's mission and its folder; ``recording``: a bag (one for the team, each robot's topics under
+    ``/robot_K``), a live view, the video."""
     team = TeamMission(scenario, strategy, seed, robots, config, camera, on_detection)
     try:
         out_dir.mkdir(parents=True, exist_ok=True)
-        team.run(max_time_s, on_tick)
+        taps = TeamTaps(recording, robots)
+        complete = False
+        try:
+
+            def tick(tm: TeamMission) -> None:
+                taps(tm)
+                if on_tick is not None:
+                    on_tick(tm)
+
+            team.run(max_time_s, tick)
+            taps.finish(team)
+            complete = team.log.termination != "error"
+        finally:
+            taps.close(complete)
         if camera:
             save_png(out_dir / "topdown.png", team.sim.render_topdown())
-        return write_team_outputs(out_dir, team)
+        report = write_team_outputs(out_dir, team)
+        if recording is not None and recording.bag is not None:
+            bag = recording.bag if complete else recording.bag.with_name(recording.bag.name + ".partial")
+            report["recording"] = {"bag": bag.name, "complete": complete}
+            atomic_write_json(out_dir / "report.json", report)
+        return report
     finally:
         team.close()
 
 
 def _robot_figures(m: TeamMember) -> dict[str, Any]:
-    gt = m.robot.ground_truth() if m.truth is not None else None
+    gt = m.truth.ground_truth() if m.truth is not None else None
     hazards = m.perception.hazards() if m.perception is not None else []
     return {
         "index": m.index,

@@ -19,6 +19,10 @@ RGB = tuple[int, int, int]
 Image = npt.NDArray[np.uint8]
 
 
+# one colour per robot of a team (RGB), repeating beyond seven
+TEAM_RGB = [(30, 160, 30), (230, 120, 0), (0, 140, 220), (200, 0, 160), (120, 90, 40), (0, 170, 150), (90, 90, 220)]
+
+
 def grid_image(grid: OccupancyGrid, scale: int = 2) -> Image:
     """RGB image of a grid (free white, occupied black, unknown grey), top row = highest y, ``scale`` px/cell."""
     img = np.full((*grid.data.shape, 3), 160, dtype=np.uint8)

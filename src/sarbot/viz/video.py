@@ -1,5 +1,6 @@
 """The mission video (``sarbot run --video FILE.gif``): the top-down SLAM map growing, with the robot's estimated
-path, the frontier cells, the current goal and the hazards found, and the latest camera frame beside it.
+path, the frontier cells, the current goal and the hazards found, and the latest camera frame beside it (a team:
+the merged map with every robot's path and pose in its own colour, robot 0's camera).
 
 One frame every ``period_s`` of sim time; frames are drawn on a fixed canvas (the map is letterboxed into it) and
 written as an animated GIF with imageio (Pillow) when the mission ends, atomically.
@@ -14,9 +15,9 @@ import cv2
 import numpy as np
 import numpy.typing as npt
 
-from sarbot.core.snapshot import MissionSnapshot
+from sarbot.core.snapshot import MissionSnapshot, RobotView
 from sarbot.explore.frontier import frontier_cells
-from sarbot.viz.maps import draw_markers, draw_path, draw_robot, grid_image
+from sarbot.viz.maps import TEAM_RGB, draw_markers, draw_path, draw_robot, grid_image
 
 Image = npt.NDArray[np.uint8]
 HAZARD_RGB = {"fire": (255, 100, 0), "smoke": (120, 120, 120), "victim": (40, 60, 255)}
@@ -58,13 +59,17 @@ class VideoSink:
         img = grid_image(grid, 2)
         fr = np.flipud(frontier_cells(grid.data))  # grid_image draws row 0 at the bottom
         img[np.kron(fr, np.ones((2, 2), dtype=bool))] = (0, 200, 220)
-        draw_path(img, grid, 2, [(p.x, p.y) for _, p in snap.path], (200, 40, 40), 1)
-        if snap.goal_xy is not None:
-            draw_markers(img, grid, 2, [snap.goal_xy], (230, 0, 230))
+        robots = snap.team or (RobotView(snap.pose, snap.path, snap.goal_xy),)
+        for k, r in enumerate(robots):
+            colour = TEAM_RGB[k % len(TEAM_RGB)] if snap.team else (200, 40, 40)
+            draw_path(img, grid, 2, [(p.x, p.y) for _, p in r.path], colour, 1)
+            if r.goal_xy is not None:
+                draw_markers(img, grid, 2, [r.goal_xy], (230, 0, 230))
         for h in snap.hazards:
             draw_markers(img, grid, 2, [(h.x_m, h.y_m)], HAZARD_RGB.get(h.kind, (0, 0, 0)))
-        p = snap.pose
-        draw_robot(img, grid, 2, p.x, p.y, p.theta, (200, 40, 40))
+        for k, r in enumerate(robots):
+            colour = TEAM_RGB[k % len(TEAM_RGB)] if snap.team else (200, 40, 40)
+            draw_robot(img, grid, 2, r.pose.x, r.pose.y, r.pose.theta, colour)
         left = fit(img, self.h, self.h)
         cam = snap.rgb if snap.rgb is not None else np.zeros((480, 640, 3), np.uint8)
         right = fit(cam, round(self.h * 4 / 3), self.h)
