@@ -4,7 +4,7 @@ collisions with walls and with each other, hazards (found once each, false repor
 merged map.
 
 Run: ``.venv/bin/python benchmarks/team.py [--scenario warehouse|random] [--seeds 10] [--robots 1 2 3]
-[--radio-m 5] [--camera] [--jobs 2] [--keep DIR]``. A sweep (``sarbot.runners.sweep``) whose configs set
+[--radio-m 5] [--strategy gain|tour] [--camera] [--jobs 2] [--keep DIR]``. A sweep (``sarbot.runners.sweep``) whose configs set
 ``team.robots`` (and ``team.comms.range_m``); ``--keep DIR`` keeps its folder and resumes. Targets: 2 robots
 <= 0.6x one robot's time to 99 %, 3 robots <= 0.45x, no collision, every hazard reported once, merged-map SLAM
 error <= 3 cm, and with the short radio the team still finishes.
@@ -60,6 +60,7 @@ def main() -> None:
     ap.add_argument("--robots", type=int, nargs="+", default=[1, 2, 3])
     ap.add_argument("--radio-m", type=float, default=5.0, help="2 robots with this radio range too (0: skip)")
     ap.add_argument("--camera", action="store_true", help="camera and detector on (hazards found)")
+    ap.add_argument("--strategy", default="gain", help="exploration strategy of every mission")
     ap.add_argument("--max-time", type=float, default=900.0)
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--keep", type=Path, default=None, help="keep the sweep's folder here (resumable)")
@@ -70,6 +71,7 @@ def main() -> None:
     generated = args.scenario == "random"
     spec = SweepSpec(
         scenarios=[f"random:1-{args.seeds}" if generated else args.scenario],
+        strategies=[args.strategy],
         seeds=list(range(1, args.seeds + 1)),
         configs=configs,
         camera=args.camera,
@@ -92,7 +94,7 @@ def main() -> None:
     ]  # fmt: skip
     rows = [_row(c, r, alone) for c, r in by_config.items()]
     camera = "camera on" if args.camera else "no camera"
-    print(f"{args.scenario}, seeds 1-{args.seeds}, {camera}\n")
+    print(f"{args.scenario}, seeds 1-{args.seeds}, {args.strategy}, {camera}\n")
     print("| " + " | ".join(header) + " |\n|" + " --- |" * len(header))
     for r in rows:
         print("| " + " | ".join(r) + " |")

@@ -28,6 +28,7 @@ class ExplorerParams:
     plan_max_cost: int = 220  # as the navigator's planner, so that chosen goals are plannable
     strategy_options: dict[str, float | bool] = field(default_factory=dict)  # the strategy's own settings (by name)
     claim_weight: float = 0.9  # a team: how much of a goal's value a teammate's goal there takes (Context)
+    nearer_weight: float = 1.0  # a team: what a goal nearer a teammate than the robot keeps of its value
 
 
 @dataclass
@@ -50,6 +51,7 @@ class Explorer:
         self._sent_xy: tuple[float, float] | None = None  # where the robot stood when the current goal was sent
         self.returning = False
         self.claims: tuple[tuple[float, float], ...] = ()  # a team's other robots' goals, as last heard
+        self.teammates: tuple[tuple[float, float], ...] = ()  # and where they stood
 
     @property
     def done(self) -> bool:
@@ -106,6 +108,8 @@ class Explorer:
             self.p.plan_max_cost,
             claims=self.claims,
             claim_weight=self.p.claim_weight,
+            teammates=self.teammates,
+            nearer_weight=self.p.nearer_weight,
         )
         goal = self.strategy.choose(ctx)
         if goal is not None and not (

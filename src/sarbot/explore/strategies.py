@@ -90,6 +90,8 @@ class Context:
     # a team's other robots' goals (map frame) and how much of a goal's value a claim takes at its centre
     claims: tuple[tuple[float, float], ...] = ()
     claim_weight: float = 0.9
+    teammates: tuple[tuple[float, float], ...] = ()  # where they stand; a goal nearer one of them than to the
+    nearer_weight: float = 1.0  # robot keeps this much of its value (a Voronoi split of the frontier; 1: off)
     _dist: WindowCosts | None = None
 
     def path_cost(self) -> npt.NDArray[np.float64]:
@@ -164,6 +166,10 @@ class Context:
         for cx, cy in self.claims:
             p = np.clip(1.0 - np.hypot(x_m - cx, y_m - cy) / self.sensor_range_m, 0.0, 1.0)
             out *= 1.0 - self.claim_weight * p
+        if self.teammates and self.nearer_weight != 1.0:
+            mine = np.hypot(x_m - self.pose.x, y_m - self.pose.y)
+            theirs = np.min([np.hypot(x_m - tx, y_m - ty) for tx, ty in self.teammates], axis=0)
+            out *= np.where(theirs < mine, self.nearer_weight, 1.0)
         return out
 
     def blacklisted(self, xy: tuple[float, float], radius_m: float = 0.6) -> bool:
@@ -400,7 +406,7 @@ class InformationGain(StrategyBase):
             y = grid.origin_y_m + (cells[:, 1] + 0.5) * res
             turn = np.abs(wrap_angles(np.arctan2(y - ctx.pose.y, x - ctx.pose.x) - ctx.pose.theta))
             score = g / (d + self.turn_cost_m_per_rad * turn + 0.5)
-            if ctx.claims:
+            if ctx.claims or ctx.teammates:
                 score = score * ctx.claim_factor(x, y)
             # cells near a blacklisted goal are left, not the whole cluster: a long frontier whose best cell the
             # robot could not reach may still be seen from another of its cells
@@ -434,7 +440,7 @@ class FrontierTour(InformationGain):
 
     def choose(self, ctx: Context) -> Goal | None:
         views = self.viewpoints(ctx)
-        if ctx.claims and views:
+        if (ctx.claims or ctx.teammates) and views:
             # a tour leaves the viewpoints teammates are headed for (half their value claimed) while others remain
             left = ctx.claim_factor(np.array([v[0][0] for v in views]), np.array([v[0][1] for v in views]))
             if (left >= 0.5).any():

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from sarbot.core.grid import OccupancyGrid
-from sarbot.core.transforms import Pose2D
+from sarbot.core.transforms import FloatArray, Pose2D
 
 
 @dataclass(frozen=True, slots=True)
@@ -31,6 +31,10 @@ class Message:
     hazards: tuple[tuple[str, float, float], ...] = ()  # kind, x (m), y (m): the hazards it has seen well
     camera_seen: frozenset[tuple[int, int]] = frozenset()  # map cells its camera has seen (world cell indices)
     looked_at: tuple[tuple[float, float], ...] = ()  # the spots its inspection has visited
+    # unknown start poses only: its local submap (its last keyframes' points, its base frame at ``pose``) and,
+    # from robot 0, the teammates' frames it has found (robot K: K's map frame in robot 0's)
+    submap: FloatArray | None = None
+    frames: tuple[tuple[int, Pose2D], ...] = ()
 
 
 @dataclass

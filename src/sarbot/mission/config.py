@@ -208,8 +208,12 @@ class TeamConfig(_Model):
 
     # robots in the team (None: as many as the scenario's robots list names, else 1; sarbot run --robots wins)
     robots: Annotated[int, Field(ge=1, le=16)] | None = None
+    # false: the robots do not know where the others started; robot 0 finds their maps' frames by matching maps
+    known_starts: bool = True
     comms: CommsConfig = Field(default_factory=CommsConfig)
     claim_weight: Annotated[float, Field(ge=0, le=1)] = 0.9
+    # a frontier goal nearer a teammate than the robot keeps this much of its value (1: no split)
+    nearer_weight: Annotated[float, Field(ge=0, le=1)] = 1.0
     yield_distance_m: Annotated[float, Field(ge=0)] = 1.0
     yield_max_s: Annotated[float, Field(ge=0)] = 5.0
     teammate_radius_m: Pos = 0.25  # a teammate's footprint: LiDAR returns within it are dropped before SLAM
@@ -383,6 +387,7 @@ def explorer_params(cfg: MissionConfig, strategy: str) -> ExplorerParams:
             **e.strategy_options,
         },
         claim_weight=cfg.team.claim_weight,
+        nearer_weight=cfg.team.nearer_weight,
     )
 
 

@@ -192,7 +192,7 @@ class Mission:
             self.last_scan = (obs.scan, obs.scan_odometry)
             self.log.estimate.append((obs.scan.stamp_s, self.slam.pose))
             if self.truth is not None:
-                self.log.truth.append((obs.scan.stamp_s, self.truth.ground_truth().pose))
+                self.log.truth.append((obs.scan.stamp_s, self._true_pose()))
             if "slam" not in self.log.startup and self.slam.keyframes:
                 self._ready("slam")  # 4. SLAM has a map frame and a first keyframe
         # current scan end points in the map frame, for the costmap and the local planner
@@ -342,6 +342,11 @@ class Mission:
             return None
         self.last_cmd = cmd
         return cmd
+
+    def _true_pose(self) -> Pose2D:
+        """The backend's true pose in the SLAM map's frame (metrics only)."""
+        assert self.truth is not None
+        return self.truth.ground_truth().pose
 
     def _map(self) -> OccupancyGrid:
         """The map the stack works on: the SLAM's (a team's member merges its teammates' into it)."""

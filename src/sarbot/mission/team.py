@@ -40,8 +40,10 @@ from sarbot.mission.config import MissionConfig
 from sarbot.mission.inspect import seen_well
 from sarbot.mission.metrics import CoverageMeter
 from sarbot.mission.runner import Mission, describe_error
+from sarbot.mission.team_frames import TeamFrames, occupied_points, submap_points
 from sarbot.perception.node import DetectionEvent
 from sarbot.sim.team import SimTeam
+from sarbot.slam.align import warp_grid
 from sarbot.slam.merge import merge_grids
 from sarbot.world.geometry import rasterize
 from sarbot.world.placement import team_starts
@@ -53,9 +55,11 @@ MAX_SPEED_MPS = 0.26  # the Waffle's: how far a teammate can have moved since it
 class TeamMember(Mission):
     """Robot ``index`` of ``team``: the single-robot mission with the team's maps, claims and manners."""
 
-    def __init__(self, team: TeamMission, index: int, *args: Any, **kwargs: Any) -> None:
+    def __init__(self, team: TeamMission, index: int, truth_origin: Pose2D, *args: Any, **kwargs: Any) -> None:
         super().__init__(*args, **kwargs)
         self.team, self.index = team, index
+        self.truth_origin = truth_origin  # where its map's frame lies in the building (metrics only)
+        self.frames = TeamFrames(index, self.cfg.team.known_starts)
         self.finished = False
         self.own_grid: OccupancyGrid | None = None  # this robot's own SLAM map (what it broadcasts)
         self.yields = 0  # times it gave way
@@ -65,8 +69,23 @@ class TeamMember(Mission):
         self._mate_points = np.zeros((0, 2))  # the latest sweep's returns on teammates, map frame
 
     def heard(self) -> list[Message]:
-        """The latest message from each teammate, by index."""
+        """The latest message from each teammate whose frame it knows, by index, in its own frame."""
+        return self.frames.hear(self.raw_heard())
+
+    def raw_heard(self) -> list[Message]:
+        """The latest message from each teammate as it came (the sender's frame)."""
         return [m for _, m in sorted(self.team.channel.inbox[self.index].items())]
+
+    def _true_pose(self) -> Pose2D:
+        return self.truth_origin.inverse().compose(super()._true_pose())
+
+    def align(self, now: float) -> None:
+        """Robot 0 without known starts: try to find its teammates' frames (SLAM's CPU)."""
+        if self.own_grid is None:
+            return
+        t0 = time.thread_time()
+        self.frames.align(now, occupied_points(self.own_grid), self.raw_heard())
+        self.log.cpu_s["slam"] += time.thread_time() - t0
 
     def _map(self) -> OccupancyGrid:
         self.own_grid = self.slam.map()
@@ -120,6 +139,7 @@ class TeamMember(Mission):
     def _decide(self, now: float) -> Twist:
         heard = self.heard()
         self.explorer.claims = tuple(m.goal_xy for m in heard if m.goal_xy is not None)
+        self.explorer.teammates = tuple((m.pose.x, m.pose.y) for m in heard)
         if self.perception is not None and self.explorer.done:
             self._share_inspection(heard)
         cmd = super()._decide(now)
@@ -181,7 +201,22 @@ class TeamMember(Mission):
             if self.inspector.coverage is not None:
                 seen = frozenset(self.inspector.coverage.seen)
         looked = tuple(self.inspector.done_spots)
-        return Message(self.index, now, self.pose(), goal_xy, self.own_grid, hazards, seen, looked)
+        submap = None
+        if not self.frames.known_starts and self.slam.keyframes:
+            n = len(self.slam.keyframes)
+            submap = submap_points(self.slam.reference_points(range(max(0, n - 15), n)), self.slam.pose)
+        return Message(
+            self.index,
+            now,
+            self.slam.pose if submap is not None else self.pose(),
+            goal_xy,
+            self.own_grid,
+            hazards,
+            seen,
+            looked,
+            submap,
+            tuple(sorted(self.frames.accepted().items())),
+        )
 
 
 @dataclass
@@ -212,12 +247,17 @@ class TeamMission:
         self._wall0 = time.perf_counter()
         rng = np.random.default_rng(seed)
         self.starts = [Pose2D(*s) for s in team_starts(scenario, robots)]
+        # known starts: every SLAM starts at its robot's start in the building's frame; else robot 0's does (the
+        # team's frame), and each other robot's at its own origin
+        known = self.cfg.team.known_starts
+        origins = [s if known or k == 0 else Pose2D.identity() for k, s in enumerate(self.starts)]
         sim_rngs = [np.random.default_rng(rng.integers(2**63)) for _ in self.starts]
         self.sim = SimTeam(scenario, self.starts, self.cfg.sim, sim_rngs)
         self.members = [
             TeamMember(
                 self,
                 k,
+                self.starts[k] if origins[k] is not self.starts[k] else Pose2D.identity(),
                 scenario,
                 strategy,
                 int(rng.integers(2**31)),
@@ -225,10 +265,10 @@ class TeamMission:
                 camera,
                 on_detection,
                 robot=self.sim.robots[k],
-                start=start,
+                start=origins[k],
                 measure_coverage=False,
             )
-            for k, start in enumerate(self.starts)
+            for k in range(len(self.starts))
         ]
         c = self.cfg.team.comms
         self.channel = Channel(
@@ -242,12 +282,24 @@ class TeamMission:
     def time_s(self) -> float:
         return self.sim.time_s
 
+    def team_frame(self, k: int) -> Pose2D | None:
+        """Robot k's map frame in the team's (robot 0's; None: not found)."""
+        return Pose2D.identity() if k == 0 else self.members[0].frames.frame_of(k)
+
     def team_map(self) -> OccupancyGrid | None:
-        grids = [m.own_grid for m in self.members if m.own_grid is not None]
+        """Every robot's own map whose frame is known, merged in the team's frame."""
+        grids = []
+        for m in self.members:
+            frame = self.team_frame(m.index)
+            if m.own_grid is None or frame is None:
+                continue
+            grids.append(m.own_grid if frame == Pose2D.identity() else warp_grid(m.own_grid, frame))
         return merge_grids(grids) if grids else None
 
     def _broadcast(self, now: float) -> None:
         where = [(r.ground_truth().pose.x, r.ground_truth().pose.y) for r in self.sim.robots]  # the radio's reach
+        if not self.cfg.team.known_starts:
+            self.members[0].align(now)
         for m in self.members:
             if "slam" in m.log.startup:
                 self.channel.broadcast(m.message(now), where)

@@ -49,7 +49,7 @@ class TeamTaps:
         self._next_map = 0.0
 
     def __call__(self, team: TeamMission) -> None:
-        for tap, m in zip(self.taps, team.members, strict=True):
+        for tap, m in zip(self.taps, team.members, strict=False):  # no taps without sinks
             tap(m)
         t = team.time_s
         if self.sinks and team.grid is not None and t >= self._next_map - 1e-9:
@@ -60,7 +60,7 @@ class TeamTaps:
             self.video.add(team.snapshot())
 
     def finish(self, team: TeamMission) -> None:
-        for tap, m in zip(self.taps, team.members, strict=True):
+        for tap, m in zip(self.taps, team.members, strict=False):
             tap.finish(m)
         self._next_map = 0.0
         self(team)
