@@ -5,9 +5,9 @@ merged map.
 
 Run: ``.venv/bin/python benchmarks/team.py [--scenario warehouse|random] [--seeds 10] [--robots 1 2 3]
 [--radio-m 5] [--strategy gain|tour] [--camera] [--jobs 2] [--keep DIR]``. A sweep (``sarbot.runners.sweep``)
-whose configs set ``team.robots`` (and ``team.comms.range_m``); ``--keep DIR`` keeps its folder and resumes. Targets: 2 robots
-<= 0.6x one robot's time to 99 %, 3 robots <= 0.45x, no collision, every hazard reported once, merged-map SLAM
-error <= 3 cm, and with the short radio the team still finishes.
+whose configs set ``team.robots`` (and ``team.comms.range_m``); ``--keep DIR`` keeps its folder and resumes.
+Targets: 2 robots <= 0.6x one robot's time to 99 %, 3 robots <= 0.45x, no collision, every hazard reported once,
+merged-map SLAM error <= 3 cm, and with the short radio the team still finishes.
 """
 
 from __future__ import annotations
