@@ -105,3 +105,15 @@ def test_team_recording_namespaces_each_robot(tmp_path: Path) -> None:
     scan_frames = {m.header.frame_id for _, _, m in read_messages(tmp_path / "bag", ["/robot_1/scan"])}
     assert scan_frames == {"robot_1/base_scan"}
     assert (tmp_path / "mission.gif").stat().st_size > 1000
+
+
+def test_without_known_starts_the_team_finds_its_frames(tmp_path: Path) -> None:
+    cfg = MissionConfig.model_validate({"team": {"known_starts": False}})
+    r = run_team_mission(parse_scenario(TWO_ROOMS, "two_rooms.yaml"), "gain", 3, 2, 400.0, tmp_path, cfg, False)
+    assert r["termination"] in ("no_frontiers", "all_blacklisted")
+    team = r["team"]
+    assert team["map_merge"] == "frames found by matching maps" and team["frames_found"] == [True, True]
+    assert team["frame_errors"][1]["m"] < 0.1 and team["frame_errors"][1]["deg"] < 2.0
+    assert 0 < team["frames_found_s"][1] < r["sim_time_s"]
+    assert r["coverage"] >= 0.97 and r["navigation"]["collisions"] == 0
+    assert r["slam"]["ate_mean_m"] < 0.05  # every robot's keyframes in robot 0's frame, through the found frame

@@ -51,6 +51,7 @@ class TeamFrames:
     votes: dict[int, FrameVotes] = field(default_factory=dict)  # robot 0: per teammate
     from_anchor: dict[int, Pose2D] = field(default_factory=dict)  # robot K: T_0J as robot 0 last sent them
     attempts: int = 0
+    found_s: dict[int, float] = field(default_factory=dict)  # robot 0: when each teammate's frame was accepted
     _next_try: dict[int, float] = field(default_factory=dict)
     _cache: dict[int, tuple[int, Pose2D, Message]] = field(default_factory=dict)
 
@@ -109,7 +110,8 @@ class TeamFrames:
             if result.score < self.min_score or result.ambiguity > self.max_ambiguity:
                 continue
             # the submap is around the sender's pose in its own frame: its frame in ours
-            votes.add(result.pose.compose(m.pose.inverse()), (m.pose.x, m.pose.y), result.score)
+            if votes.add(result.pose.compose(m.pose.inverse()), (m.pose.x, m.pose.y), result.score) is not None:
+                self.found_s.setdefault(m.sender, now_s)
 
 
 def _moved(m: Message, a_T_b: Pose2D) -> Message:

@@ -9,6 +9,7 @@ starts, the radio and its messages), and ``trajectory_robot_K.tum`` / ``groundtr
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -25,7 +26,7 @@ from sarbot.mission.config import MissionConfig, dump
 from sarbot.mission.metrics import match_hazards, time_to
 from sarbot.mission.output import empty_report, peak_rss_mb
 from sarbot.mission.recording import MissionTap
-from sarbot.mission.report import keyframe_errors, slam_figures
+from sarbot.mission.report import slam_figures
 from sarbot.mission.run import Recording, hazard_truth, navigation_figures, open_sinks
 from sarbot.mission.team import TeamMember, TeamMission, fuse_hazards
 from sarbot.perception.node import DetectionEvent
@@ -130,6 +131,21 @@ def run_team_mission(
         team.close()
 
 
+def team_keyframe_errors(team: TeamMission, m: TeamMember) -> np.ndarray:
+    """Robot ``m``'s keyframe errors (m) in the team's frame (its frame as the team found it, against the truth
+    in the building); none while its frame is unknown."""
+    frame = team.team_frame(m.index)
+    if frame is None or not m.log.truth:
+        return np.zeros(0)
+    stamp_truth = {t: m.truth_origin.compose(p) for t, p in m.log.truth}
+    pairs = [
+        (frame.compose(p), stamp_truth[k.stamp_s])
+        for p, k in zip(m.slam.keyframe_poses(), m.slam.keyframes, strict=True)
+        if k.stamp_s in stamp_truth
+    ]
+    return np.array([math.hypot(a.x - b.x, a.y - b.y) for a, b in pairs], dtype=np.float64)
+
+
 def _robot_figures(m: TeamMember) -> dict[str, Any]:
     gt = m.truth.ground_truth() if m.truth is not None else None
     hazards = m.perception.hazards() if m.perception is not None else []
@@ -146,6 +162,18 @@ def _robot_figures(m: TeamMember) -> dict[str, Any]:
         "goals": len(m.explorer.state.goals),
         "hazards_seen": len(hazards),
         "cpu_s": {k: round(v, 3) for k, v in m.log.cpu_s.items()},
+    }
+
+
+def _frame_error(team: TeamMission, m: TeamMember) -> dict[str, float] | None:
+    """How far the found frame of robot ``m``'s map lies from the truth (metrics only; None: not found)."""
+    frame = team.team_frame(m.index)
+    if frame is None:
+        return None
+    t = m.truth_origin
+    return {
+        "m": round(math.hypot(frame.x - t.x, frame.y - t.y), 4),
+        "deg": round(math.degrees(abs(math.remainder(frame.theta - t.theta, 2 * math.pi))), 3),
     }
 
 
@@ -192,7 +220,7 @@ def write_team_outputs(out_dir: Path, team: TeamMission) -> dict[str, Any]:
     atomic_write_text(out_dir / "config.yaml", yaml.safe_dump({"mission": dump(team.cfg)}, sort_keys=False))
 
     per_robot = [_robot_figures(m) for m in members]
-    kf = np.concatenate([keyframe_errors(m.slam, m.log.truth) for m in members])
+    kf = np.concatenate([team_keyframe_errors(team, m) for m in members])
     cpu = {k: round(sum(m.log.cpu_s[k] for m in members), 3) for k in members[0].log.cpu_s}
     cpu["sim"] = round(log.sim_cpu_s, 3)
     navs = [r["navigation"] for r in per_robot]
@@ -247,7 +275,13 @@ def write_team_outputs(out_dir: Path, team: TeamMission) -> dict[str, Any]:
     st = team.channel.stats
     report["team"] = {
         "robots": len(members),
-        "map_merge": "known start poses",
+        "map_merge": "known start poses" if team.cfg.team.known_starts else "frames found by matching maps",
+        "frames_found": [team.team_frame(m.index) is not None for m in members],
+        "frame_errors": [_frame_error(team, m) for m in members],
+        "frames_found_s": [0.0 if m.index == 0 else members[0].frames.found_s.get(m.index) for m in members]
+        if not team.cfg.team.known_starts
+        else None,
+        "alignment_attempts": members[0].frames.attempts,
         "comms": {
             "range_m": c.range_m,
             "latency_s": c.latency_s,

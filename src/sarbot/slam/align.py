@@ -68,8 +68,8 @@ def warp_grid(grid: OccupancyGrid, a_T_b: Pose2D) -> OccupancyGrid:
     h, w = grid.data.shape
     corners = np.array([[0, 0], [w, 0], [0, h], [w, h]], dtype=np.float64) * r + [grid.origin_x_m, grid.origin_y_m]
     moved = a_T_b.transform_points(corners)
-    i0, j0 = (math.floor(v / r) for v in moved.min(axis=0))
-    i1, j1 = (math.ceil(v / r) for v in moved.max(axis=0))
+    i0, j0 = (math.floor(v / r + 1e-6) for v in moved.min(axis=0))  # a corner on a cell boundary stays on it
+    i1, j1 = (math.ceil(v / r - 1e-6) for v in moved.max(axis=0))
     # destination cell centre -> frame B -> source cell (affine); codes 0 unknown, 1 free, 2 occupied
     b_T_a = a_T_b.inverse()
     c, s = math.cos(b_T_a.theta), math.sin(b_T_a.theta)
