@@ -4,8 +4,9 @@ collisions with walls and with each other, hazards (found once each, false repor
 merged map.
 
 Run: ``.venv/bin/python benchmarks/team.py [--scenario warehouse|random] [--seeds 10] [--robots 1 2 3]
-[--radio-m 5] [--strategy gain|tour] [--camera] [--jobs 2] [--keep DIR]``. A sweep (``sarbot.runners.sweep``)
-whose configs set ``team.robots`` (and ``team.comms.range_m``); ``--keep DIR`` keeps its folder and resumes.
+[--radio-m 5] [--strategy gain|tour] [--unknown-starts] [--camera] [--jobs 2] [--keep DIR]``. A sweep
+(``sarbot.runners.sweep``) whose configs set ``team.robots`` (and ``team.comms.range_m``, ``team.known_starts``);
+``--keep DIR`` keeps its folder and resumes.
 Targets: 2 robots <= 0.6x one robot's time to 99 %, 3 robots <= 0.45x, no collision, every hazard reported once,
 merged-map SLAM error <= 3 cm, and with the short radio the team still finishes.
 """
@@ -61,6 +62,7 @@ def main() -> None:
     ap.add_argument("--radio-m", type=float, default=5.0, help="2 robots with this radio range too (0: skip)")
     ap.add_argument("--camera", action="store_true", help="camera and detector on (hazards found)")
     ap.add_argument("--strategy", default="gain", help="exploration strategy of every mission")
+    ap.add_argument("--unknown-starts", action="store_true", help="2 robots without known start poses too")
     ap.add_argument("--max-time", type=float, default=900.0)
     ap.add_argument("--jobs", type=int, default=1)
     ap.add_argument("--keep", type=Path, default=None, help="keep the sweep's folder here (resumable)")
@@ -68,6 +70,8 @@ def main() -> None:
     configs: dict[str, dict[str, Any]] = {f"robots{n}": {"team": {"robots": n}} for n in args.robots}
     if args.radio_m > 0:
         configs[f"robots2-radio{args.radio_m:g}m"] = {"team": {"robots": 2, "comms": {"range_m": args.radio_m}}}
+    if args.unknown_starts:
+        configs["robots2-unknown-starts"] = {"team": {"robots": 2, "known_starts": False}}
     generated = args.scenario == "random"
     spec = SweepSpec(
         scenarios=[f"random:1-{args.seeds}" if generated else args.scenario],
