@@ -10,7 +10,8 @@ import numpy as np
 
 from sarbot.core.grid import UNKNOWN, OccupancyGrid
 from sarbot.core.transforms import Pose2D
-from sarbot.explore.strategies import Context, Goal, make_strategy
+from sarbot.explore.context import Context, Goal
+from sarbot.explore.strategies import make_strategy
 from sarbot.nav.costmap import Costmap
 
 
