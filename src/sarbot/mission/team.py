@@ -250,14 +250,14 @@ class TeamMission:
         # known starts: every SLAM starts at its robot's start in the building's frame; else robot 0's does (the
         # team's frame), and each other robot's at its own origin
         known = self.cfg.team.known_starts
-        origins = [s if known or k == 0 else Pose2D.identity() for k, s in enumerate(self.starts)]
+        own_frame = [not known and k > 0 for k in range(len(self.starts))]  # a SLAM at its own origin
         sim_rngs = [np.random.default_rng(rng.integers(2**63)) for _ in self.starts]
         self.sim = SimTeam(scenario, self.starts, self.cfg.sim, sim_rngs)
         self.members = [
             TeamMember(
                 self,
                 k,
-                self.starts[k] if origins[k] is not self.starts[k] else Pose2D.identity(),
+                self.starts[k] if own_frame[k] else Pose2D.identity(),  # its map's frame in the building
                 scenario,
                 strategy,
                 int(rng.integers(2**31)),
@@ -265,7 +265,7 @@ class TeamMission:
                 camera,
                 on_detection,
                 robot=self.sim.robots[k],
-                start=origins[k],
+                start=Pose2D.identity() if own_frame[k] else self.starts[k],
                 measure_coverage=False,
             )
             for k in range(len(self.starts))
