@@ -203,7 +203,8 @@ class CommsConfig(_Model):
 class TeamConfig(_Model):
     """Several robots in one building (mission/team.py). ``claim_weight``: how much of a frontier goal's value a
     teammate headed there takes (Burgard et al. 2005); a robot gives way to a teammate of lower index that comes
-    within ``yield_distance_m`` ahead of it, for at most ``yield_max_s`` per encounter; hazards reported by several
+    within ``yield_distance_m`` ahead of it (within ``yield_cone_deg`` of its heading), for at most ``yield_max_s``
+    per encounter; hazards reported by several
     robots within ``fuse_radius_m`` of each other are one hazard."""
 
     # robots in the team (None: as many as the scenario's robots list names, else 1; sarbot run --robots wins)
@@ -215,6 +216,7 @@ class TeamConfig(_Model):
     # a frontier goal nearer a teammate than the robot keeps this much of its value (1: no split)
     nearer_weight: Annotated[float, Field(ge=0, le=1)] = 1.0
     yield_distance_m: Annotated[float, Field(ge=0)] = 1.0
+    yield_cone_deg: Annotated[float, Field(ge=0, le=180)] = 45.0  # "ahead": within this of the heading, either side
     yield_max_s: Annotated[float, Field(ge=0)] = 5.0
     teammate_radius_m: Pos = 0.25  # a teammate's footprint: LiDAR returns within it are dropped before SLAM
     fuse_radius_m: Pos = 0.5

@@ -157,7 +157,7 @@ class TeamMember(Mission):
                 continue
             dx, dy = m.pose.x - pose.x, m.pose.y - pose.y
             bearing = math.remainder(math.atan2(dy, dx) - pose.theta, 2 * math.pi)
-            if math.hypot(dx, dy) < tp.yield_distance_m and abs(bearing) < math.pi / 2:
+            if math.hypot(dx, dy) < tp.yield_distance_m and abs(bearing) < math.radians(tp.yield_cone_deg):
                 ahead = True
         if not ahead:
             if self._yield_since is not None:
