@@ -85,3 +85,22 @@ def test_votes_accept_a_consistent_majority_only() -> None:
 def test_occupied_points_are_cell_centres() -> None:
     g = OccupancyGrid(np.array([[OCCUPIED, FREE], [UNKNOWN, OCCUPIED]], dtype=np.int8), RES, 1.0, 2.0)
     np.testing.assert_allclose(occupied_points(g), [[1.025, 2.025], [1.075, 2.075]])
+
+
+def test_map_conflict_refutes_a_wrong_alignment() -> None:
+    from sarbot.slam.align import map_conflict
+
+    size = 120
+    data = np.full((size, size), FREE, dtype=np.int8)
+    data[[0, -1], :] = OCCUPIED
+    data[:, [0, -1]] = OCCUPIED
+    data[20:40, 20:40] = OCCUPIED  # a box in one corner: the square room is not symmetric with it
+    g = OccupancyGrid(data, RES, 0.0, 0.0)
+    centre = size * RES / 2
+    turned = Pose2D(centre, centre, math.pi / 2).compose(Pose2D(-centre, -centre, 0.0))  # 90 deg about the centre
+    right, n_right = map_conflict(g, warp_grid(g, Pose2D.identity()))
+    wrong, n_wrong = map_conflict(g, warp_grid(g, turned))
+    assert right == 0.0 and n_right > 400
+    assert wrong > 0.1 and n_wrong > 400  # the walls fit, the box lands in free space
+    apart = OccupancyGrid(data, RES, 100.0, 0.0)
+    assert map_conflict(g, apart) == (0.0, 0)  # no overlap: nothing to check

@@ -84,7 +84,7 @@ class TeamMember(Mission):
         if self.own_grid is None:
             return
         t0 = time.thread_time()
-        self.frames.align(now, occupied_points(self.own_grid), self.raw_heard())
+        self.frames.align(now, occupied_points(self.own_grid), self.raw_heard(), self.own_grid)
         self.log.cpu_s["slam"] += time.thread_time() - t0
 
     def _map(self) -> OccupancyGrid:

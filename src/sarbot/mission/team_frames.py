@@ -20,9 +20,10 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from sarbot.core.grid import OccupancyGrid
 from sarbot.core.transforms import FloatArray, Pose2D
 from sarbot.mission.comms import Message
-from sarbot.slam.align import FrameVotes, global_match, occupied_points, warp_grid
+from sarbot.slam.align import FrameVotes, global_match, map_conflict, occupied_points, warp_grid
 
 IDENTITY = Pose2D.identity()
 
@@ -48,6 +49,9 @@ class TeamFrames:
     align_period_s: float = 10.0
     min_score: float = 0.6
     max_ambiguity: float = 0.9
+    max_conflict: float = 0.05  # of the occupied cells both maps know, the share the other calls free
+    min_overlap_cells: int = 200
+    refuted: int = 0
     votes: dict[int, FrameVotes] = field(default_factory=dict)  # robot 0: per teammate
     from_anchor: dict[int, Pose2D] = field(default_factory=dict)  # robot K: T_0J as robot 0 last sent them
     attempts: int = 0
@@ -94,8 +98,9 @@ class TeamFrames:
             out.append(cached[2])
         return out
 
-    def align(self, now_s: float, own_map_points: FloatArray, messages: list[Message]) -> None:
-        """Robot 0: one global match per teammate whose frame is still open and whose turn it is."""
+    def align(self, now_s: float, own_map_points: FloatArray, messages: list[Message], own_grid: OccupancyGrid) -> None:
+        """Robot 0: one global match per teammate whose frame is still open and whose turn it is; a frame the
+        votes accept must also make the two maps agree."""
         if self.known_starts or self.index != 0:
             return
         for m in messages:
@@ -110,7 +115,16 @@ class TeamFrames:
             if result.score < self.min_score or result.ambiguity > self.max_ambiguity:
                 continue
             # the submap is around the sender's pose in its own frame: its frame in ours
-            if votes.add(result.pose.compose(m.pose.inverse()), (m.pose.x, m.pose.y), result.score) is not None:
+            frame = votes.add(result.pose.compose(m.pose.inverse()), (m.pose.x, m.pose.y), result.score)
+            if frame is None or m.grid is None:
+                continue
+            conflict, overlap = map_conflict(own_grid, warp_grid(m.grid, frame))
+            if overlap < self.min_overlap_cells:
+                votes.accepted = None  # too little seen in common to check: wait for more
+            elif conflict > self.max_conflict:
+                votes.refute(frame)
+                self.refuted += 1
+            else:
                 self.found_s.setdefault(m.sender, now_s)
 
 

@@ -282,6 +282,7 @@ def write_team_outputs(out_dir: Path, team: TeamMission) -> dict[str, Any]:
         if not team.cfg.team.known_starts
         else None,
         "alignment_attempts": members[0].frames.attempts,
+        "frames_refuted": members[0].frames.refuted,
         "comms": {
             "range_m": c.range_m,
             "latency_s": c.latency_s,

@@ -8,7 +8,9 @@ in several places equally well, so no single measurement is trusted: :class:`Fra
 measurement, clusters those that agree (within ``agree_m`` and ``agree_rad``), and accepts a cluster once it holds
 ``min_votes`` measurements from places at least ``spread_m`` apart in B's frame and at least ``dominance`` times
 as many as any rival cluster (a pairwise-consistency test, as in Mangelson et al. 2018's PCM, by clustering);
-its transform is the robust mean of its measurements (a GTSAM Pose2 with Huber-weighted prior factors).
+its transform is the robust mean of its measurements (a GTSAM Pose2 with Huber-weighted prior factors). Before a
+frame is used, the two whole maps must agree under it (:func:`map_conflict`): walls of one in the other's free
+space refute it.
 :func:`warp_grid` brings B's occupancy grid into A's frame (nearest-neighbour resampling on A's cell lattice).
 """
 
@@ -98,6 +100,30 @@ def warp_grid(grid: OccupancyGrid, a_T_b: Pose2D) -> OccupancyGrid:
     return OccupancyGrid(data, r, i0 * r, j0 * r)
 
 
+def map_conflict(a: OccupancyGrid, b: OccupancyGrid) -> tuple[float, int]:
+    """How much two maps of one frame disagree: of the occupied cells in the part both know, the share where the
+    other map says free, and how many occupied cells that part holds. A wrong alignment puts walls in the other
+    robot's free space; a right one only where the maps' edges blur."""
+    r = a.resolution_m
+    ai, aj = round(a.origin_x_m / r), round(a.origin_y_m / r)
+    bi, bj = round(b.origin_x_m / r), round(b.origin_y_m / r)
+    i0, j0 = max(ai, bi), max(aj, bj)
+    i1, j1 = min(ai + a.width, bi + b.width), min(aj + a.height, bj + b.height)
+    if i1 <= i0 or j1 <= j0:
+        return 0.0, 0
+    da = a.data[j0 - aj : j1 - aj, i0 - ai : i1 - ai]
+    db = b.data[j0 - bj : j1 - bj, i0 - bi : i1 - bi]
+    known = (da != UNKNOWN) & (db != UNKNOWN)
+    occupied = known & ((da == OCCUPIED) | (db == OCCUPIED))
+    # a wall cell blurs by a cell: compare each map's occupied cells with the other's free cells one cell in
+    kernel = np.ones((3, 3), np.uint8)
+    free_a = cv2.erode((da == FREE).astype(np.uint8), kernel) > 0
+    free_b = cv2.erode((db == FREE).astype(np.uint8), kernel) > 0
+    clash = known & (((da == OCCUPIED) & free_b) | ((db == OCCUPIED) & free_a))
+    n = int(occupied.sum())
+    return (float(clash.sum()) / n if n else 0.0), n
+
+
 @dataclass
 class FrameVotes:
     """Measurements of one teammate's map frame in this robot's, and the one accepted (None until then)."""
@@ -126,6 +152,16 @@ class FrameVotes:
         if len(members) >= self.min_votes and spread >= self.spread_m and len(members) >= self.dominance * rival:
             self.accepted = _robust_mean([self.votes[i][0] for i in members], self.agree_m, self.agree_rad)
         return self.accepted
+
+    def refute(self, a_T_b: Pose2D) -> None:
+        """Drop the votes that agree with ``a_T_b`` (a frame the maps contradict) and its acceptance."""
+        self.votes = [
+            v
+            for v in self.votes
+            if v[0].distance_to(a_T_b) >= self.agree_m
+            or abs(math.remainder(v[0].theta - a_T_b.theta, 2 * math.pi)) >= self.agree_rad
+        ]
+        self.accepted = None
 
     def _clusters(self) -> list[list[int]]:
         """Groups of measurements that agree with the group's first (greedy, in order of score)."""
