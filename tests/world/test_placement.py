@@ -64,7 +64,7 @@ def test_bad_team_starts_name_their_field() -> None:
     with pytest.raises(ScenarioError, match=r"robots\.1\.start: .*outside the walls"):
         parse_scenario(outside, "team.yaml")
     differ = ROOM | {"robots": [{"start": [1.0, 1.0, 0.0]}]}
-    with pytest.raises(ScenarioError, match="robot and robots.0 give different starts"):
+    with pytest.raises(ScenarioError, match=r"robot and robots\.0 give different starts"):
         parse_scenario(differ, "team.yaml")
 
 
