@@ -6,8 +6,9 @@ explorer, perception) on its own simulated Waffle of one shared world (:class:`~
 
 - **maps**: with known start poses every SLAM map is in the building's frame; a robot explores and plans on its
   own map merged with the maps it last heard from its teammates (:func:`~sarbot.slam.merge.merge_grids`);
-- **goals**: each robot's explorer discounts frontier goals near the goals its teammates last announced (Burgard
-  et al. 2005's utility reduction: ``Context.claim_factor``), so that the team spreads out;
+- **goals**: each robot's explorer discounts frontier goals near the goals its teammates of lower index last
+  announced (Burgard et al. 2005's utility reduction in their order of assignment: ``Context.claim_factor``), so
+  that the team spreads out and no two robots keep trading a goal;
 - **each other**: LiDAR returns on a teammate (within its footprint, grown by how far it can have driven since it
   was heard) are dropped before SLAM, so that robots do not map each other as walls, and are kept for the local
   planner, which steers around them; in a narrow passage the robot of higher index gives way (stops) to a
@@ -138,7 +139,9 @@ class TeamMember(Mission):
 
     def _decide(self, now: float) -> Twist:
         heard = self.heard()
-        self.explorer.claims = tuple(m.goal_xy for m in heard if m.goal_xy is not None)
+        # claims in order of priority (Burgard et al.'s sequential assignment): a robot leaves the goals of the
+        # teammates of lower index, never the other way round, so that two robots never keep trading a goal
+        self.explorer.claims = tuple(m.goal_xy for m in heard if m.goal_xy is not None and m.sender < self.index)
         self.explorer.teammates = tuple((m.pose.x, m.pose.y) for m in heard)
         if self.perception is not None and self.explorer.done:
             self._share_inspection(heard)
