@@ -53,11 +53,14 @@ def test_team_finishes_with_the_contract_and_team_figures(team_report: dict[str,
 
 def test_team_splits_between_the_rooms(team_report: dict[str, object]) -> None:
     d = Path(str(team_report["_dir"]))
+    until = float(team_report["time_to_99_s"])  # type: ignore[arg-type]
     sides = []
     for k in range(2):
-        xs = [float(line.split()[1]) for line in (d / f"groundtruth_robot_{k}.tum").read_text().splitlines()]
+        rows = [line.split() for line in (d / f"groundtruth_robot_{k}.tum").read_text().splitlines()]
+        xs = [float(r[1]) for r in rows if float(r[0]) <= until]
         sides.append(sum(x > 0.2 for x in xs) / len(xs))  # share of its time in the right-hand room
-    assert max(sides) > 0.5 and min(sides) < 0.5, sides  # one robot mostly on each side
+    # while the team explores, one robot is mostly on each side (one that finishes its room may help after)
+    assert max(sides) > 0.5 and min(sides) < 0.5, sides
 
 
 def test_a_short_radio_still_finishes(tmp_path: Path) -> None:
