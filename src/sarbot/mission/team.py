@@ -68,6 +68,7 @@ class TeamMember(Mission):
         self._masked_stamp = -math.inf
         self._masked: LaserScan | None = None
         self._mate_points = np.zeros((0, 2))  # the latest sweep's returns on teammates, map frame
+        self._shared: dict[int, Message] = {}  # per teammate, the message whose views the inspection holds
 
     def heard(self) -> list[Message]:
         """The latest message from each teammate whose frame it knows, by index, in its own frame."""
@@ -177,6 +178,9 @@ class TeamMember(Mission):
         ins = self.inspector
         assert self.perception is not None
         for m in heard:
+            if self._shared.get(m.sender) is m:
+                continue  # this message's views are in already (the control loop asks 10 times a second)
+            self._shared[m.sender] = m
             if ins.coverage is not None and m.camera_seen:
                 ins.coverage.seen |= m.camera_seen
             ins.done_spots.extend(xy for xy in m.looked_at if xy not in ins.done_spots)
