@@ -10,6 +10,7 @@ from sarbot.core.transforms import Pose2D
 from sarbot.nav.costmap import build_costmap
 from sarbot.nav.dwa import (
     DwaParams,
+    _distances,
     _nearest_distance,
     clearing_twist,
     dwa_step,
@@ -188,3 +189,16 @@ def test_nearest_distance_is_the_least_hypot(rows: int, points: int, seed: int) 
     pts = np.round(rng.normal(size=(points, 2)), int(rng.integers(1, 4)))  # ties and near-ties
     want = np.min(np.hypot(x[:, None] - pts[None, :, 0], y[:, None] - pts[None, :, 1]), axis=1)
     np.testing.assert_array_equal(_nearest_distance(x, y, pts), want)
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(1, 30), st.integers(1, 12), st.integers(1, 200), st.integers(0, 2**31))
+def test_distances_match_every_pair_compared(samples: int, steps: int, points: int, seed: int) -> None:
+    """The k-d tree gives what comparing every footprint centre with every scan point gives, bit for bit."""
+    rng = np.random.default_rng(seed)
+    cx, cy = rng.normal(size=(samples, steps)), rng.normal(size=(samples, steps))
+    pts = np.round(rng.normal(size=(points, 2)), int(rng.integers(1, 4)))  # duplicates and ties
+    d2 = (cx[..., None] - pts[:, 0]) ** 2 + (cy[..., None] - pts[:, 1]) ** 2
+    got = _distances(cx, cy, pts)
+    assert got.shape == cx.shape
+    np.testing.assert_array_equal(got, np.sqrt(d2.min(axis=-1)))

@@ -69,3 +69,38 @@ def test_a_box_meets_the_tiles_it_overlaps_only() -> None:
     tiles = DirtyTiles(reach_boxes(np.array([[0.0, 0.0, 0.0]]), 1.0, RES), 32)
     far = reach_boxes(np.array([[10.0, 10.0, 0.0], [1.5, 0.0, 0.0], [-20.0, 0.0, 0.0]]), 1.0, RES)
     np.testing.assert_array_equal(tiles.meets(far), [False, True, False])
+
+
+def _exported(m: LogOddsMap) -> np.ndarray:
+    """The map's ROS values computed from every cell (what an export without its last one gives)."""
+    fresh = LogOddsMap(m.resolution_m, m.params)
+    fresh.logodds, fresh.observed = m.logodds, m.observed
+    fresh.origin_i, fresh.origin_j = m.origin_i, m.origin_j
+    return fresh.to_grid().data
+
+
+@settings(max_examples=20, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(2, 25))
+def test_an_export_after_each_change_is_the_whole_maps(seed: int, n: int) -> None:
+    """to_grid recomputes only the cells changed since the last export (scans, growth, pasted tiles); each export
+    is what the thresholds over every cell give, and a grid handed out earlier keeps its values."""
+    rng = np.random.default_rng(seed)
+    angles = np.linspace(-np.pi, np.pi, 90, endpoint=False)
+    poses = np.cumsum(rng.normal([0.7, 0.0, 0.0], [0.4, 0.6, 0.3], size=(n, 3)), axis=0)
+    scans = [np.where(rng.random(90) < 0.1, np.inf, rng.uniform(0.2, 4.0, 90)) for _ in range(n)]
+    m = LogOddsMap(RES, grow_margin_m=float(rng.choice([0.5, 4.0])))
+    handed: list[tuple[np.ndarray, np.ndarray]] = []
+    for k in range(n):
+        m.integrate(Pose2D(*poses[k]), angles, scans[k], MAX_RANGE, FREE_RANGE)
+        if rng.random() < 0.7:  # exports skip some scans: changes accumulate
+            g = m.to_grid()
+            np.testing.assert_array_equal(g.data, _exported(m))
+            handed.append((g.data, g.data.copy()))
+    optimised = poses + rng.normal(0.0, [0.05, 0.05, 0.02], size=poses.shape)
+    plan = plan_local_rebuild(poses, optimised, REACH, RES, 0.25 * RES, whole_fraction=1.0)
+    if plan is not None and plan.tiles is not None:
+        plan.tiles.paste(_build(plan.poses, scans, angles, plan.indices.tolist()), m)
+    np.testing.assert_array_equal(m.to_grid().data, _exported(m))
+    np.testing.assert_array_equal(m.to_grid().data, _exported(m))  # twice: nothing changed in between
+    for data, copy in handed:
+        np.testing.assert_array_equal(data, copy)

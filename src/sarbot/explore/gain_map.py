@@ -4,6 +4,7 @@ row prefix sums, evaluated only at the cells asked for) and the unknown space be
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 from typing import Any
@@ -41,7 +42,7 @@ class DiscGain:
         r = self.radius_cells
         h, w1 = self.prefix.shape
         dy = np.arange(-r, r + 1)
-        half = np.array([math.isqrt(r * r - int(d) * int(d)) for d in dy])
+        half = _half_widths(r)
         rows = cells_ij[:, 1, None] + dy[None, :]
         inside = (rows >= 0) & (rows < h)
         base = np.clip(rows, 0, h - 1) * w1
@@ -50,6 +51,14 @@ class DiscGain:
         flat = self.prefix.ravel()
         runs = np.where(inside, flat[hi] - flat[lo], 0.0)
         return np.asarray(runs.sum(axis=1) * self.cell_area_m2, dtype=np.float64)
+
+
+@functools.lru_cache(maxsize=8)
+def _half_widths(r: int) -> npt.NDArray[np.int64]:
+    """Per row offset -r..r of a disc of radius r: the half-width of its run of cells, floor(sqrt(r^2 - dy^2))."""
+    out = np.array([math.isqrt(r * r - d * d) for d in range(-r, r + 1)], dtype=np.int64)
+    out.flags.writeable = False  # shared by every call: read-only
+    return out
 
 
 def behind_walls(data: npt.NDArray[np.int8], pocket_cells: int = 15) -> npt.NDArray[np.bool_]:

@@ -200,11 +200,13 @@ class InformationGain(StrategyBase):
         gain_map, frontiers, r = self.gain_and_frontiers(ctx)
         if not frontiers:
             return None
-        gains = [gain_map.at(c.cells_ij) for c in frontiers]
-        # what bounds a cell's score without its path length: its gain, its turn, and the straight line to it
+        # every frontier cell's gain in one look-up (a large building has hundreds of clusters), then per cluster
         cells = np.concatenate([c.cells_ij for c in frontiers])
+        all_gains = gain_map.at(cells)
+        gains = np.split(all_gains, np.cumsum([len(c.cells_ij) for c in frontiers])[:-1])
+        # what bounds a cell's score without its path length: its gain, its turn, and the straight line to it
         keep = ctx.costmap.costs[cells[:, 1], cells[:, 0]] < min(200, ctx.plan_max_cost)
-        cells, gain = cells[keep], np.concatenate(gains)[keep]
+        cells, gain = cells[keep], all_gains[keep]
         x = grid.origin_x_m + (cells[:, 0] + 0.5) * res - ctx.pose.x
         y = grid.origin_y_m + (cells[:, 1] + 0.5) * res - ctx.pose.y
         line_m = np.hypot(x, y)

@@ -105,6 +105,16 @@ class MapExtentError(ValueError):
     """The map would grow beyond :data:`MAX_MAP_CELLS` (a pose far off, a range far too long)."""
 
 
+def _ros_values(
+    observed: npt.NDArray[np.bool_], logodds: npt.NDArray[np.float32], p: LogOddsParams
+) -> npt.NDArray[np.int8]:
+    """ROS occupancy values of log-odds cells: 100 above ``occupied_above``, 0 below ``free_below``, else -1."""
+    data = np.full(logodds.shape, UNKNOWN, dtype=np.int8)
+    data[observed & (logodds < p.free_below)] = FREE
+    data[observed & (logodds > p.occupied_above)] = OCCUPIED
+    return data
+
+
 class LogOddsMap:
     """A growable log-odds grid. ``data[j, i]`` like :class:`OccupancyGrid`; cells never observed stay unknown."""
 
@@ -116,6 +126,16 @@ class LogOddsMap:
         self.observed = np.zeros((0, 0), dtype=bool)
         self.origin_i = 0  # world cell index of data[0, 0]
         self.origin_j = 0
+        # the last export (origin_i, origin_j, its int8 data) and the world cells changed since (i0, j0, i1, j1,
+        # inclusive; None: none): an export recomputes only those, the rest of the map is the last one's copy
+        self._export: tuple[int, int, npt.NDArray[np.int8]] | None = None
+        self._dirty: tuple[int, int, int, int] | None = None
+
+    def touch(self, i0: int, j0: int, i1: int, j1: int) -> None:
+        """Note that world cells [i0, i1] x [j0, j1] changed: whoever writes ``logodds`` or ``observed`` directly
+        calls this, so that the next :meth:`to_grid` exports them."""
+        d = self._dirty
+        self._dirty = (i0, j0, i1, j1) if d is None else (min(d[0], i0), min(d[1], j0), max(d[2], i1), max(d[3], j1))
 
     @property
     def origin_xy(self) -> tuple[float, float]:
@@ -177,6 +197,7 @@ class LogOddsMap:
         reach = float(np.max(free_len)) + self.resolution_m
         rc = math.ceil(reach / res)
         self._ensure(ci - rc, cj - rc, ci + rc, cj + rc)
+        self.touch(ci - rc, cj - rc, ci + rc, cj + rc)
         fi, fj, oi, oj = beam_cells((sensor_pose.x, sensor_pose.y), a, free_len, hit, res, self.origin_xy)
         w = self.logodds.shape[1]
         occ = oj * w + oi
@@ -197,8 +218,22 @@ class LogOddsMap:
         p = self.params
         if self.logodds.size == 0:  # nothing integrated yet: one unknown cell at the origin, never an empty array
             return OccupancyGrid(np.full((1, 1), UNKNOWN, dtype=np.int8), self.resolution_m, 0.0, 0.0)
-        data = np.full(self.logodds.shape, UNKNOWN, dtype=np.int8)
-        data[self.observed & (self.logodds < p.free_below)] = FREE
-        data[self.observed & (self.logodds > p.occupied_above)] = OCCUPIED
+        h, w = self.logodds.shape
+        last = self._export
+        if last is not None and last[0] == self.origin_i and last[1] == self.origin_j and last[2].shape == (h, w):
+            # the last export, the changed cells recomputed: a scan changes a few metres around the robot, a
+            # large map's thresholds over every cell cost more than the whole copy (twice a second)
+            data = last[2].copy()
+            box = self._dirty
+            if box is not None:
+                i0, j0 = max(0, box[0] - self.origin_i), max(0, box[1] - self.origin_j)
+                i1, j1 = min(w, box[2] - self.origin_i + 1), min(h, box[3] - self.origin_j + 1)
+                if i1 > i0 and j1 > j0:
+                    data[j0:j1, i0:i1] = _ros_values(self.observed[j0:j1, i0:i1], self.logodds[j0:j1, i0:i1], p)
+        else:
+            data = _ros_values(self.observed, self.logodds, p)
+        # read-only: the next export starts from this array, which the grid handed out shares
+        data.flags.writeable = False
+        self._export, self._dirty = (self.origin_i, self.origin_j, data), None
         ox, oy = self.origin_xy
         return OccupancyGrid(data, self.resolution_m, ox, oy)

@@ -82,6 +82,7 @@ class DirtyTiles:
             di, dj = i0 - into.origin_i, j0 - into.origin_j
             into.logodds[dj : dj + t, di : di + t] = 0.0
             into.observed[dj : dj + t, di : di + t] = False
+            into.touch(i0, j0, i0 + t - 1, j0 + t - 1)
             ph, pw = patch.logodds.shape
             # the part of this tile inside the patch
             pi0, pj0 = max(i0, patch.origin_i), max(j0, patch.origin_j)
