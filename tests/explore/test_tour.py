@@ -96,3 +96,21 @@ def test_tour_keeps_a_running_goal_that_is_nearly_as_good() -> None:
     assert kept is not None and kept.reason == "keep current goal" and kept.xy == far.xy
     switched = make_strategy("tour").choose(Context(grid, cm, pose, 0.0, np.random.default_rng(0), 3.5, current=far))
     assert switched is not None and switched.xy == fresh.xy
+
+
+def test_the_goal_carries_the_tours_next_stretch_as_its_route() -> None:
+    """The route: the viewpoints after the first, in the tour's order, while the tour from the first is at most
+    ``route_ranges`` sensor ranges long (a team's robots of higher index leave them)."""
+    grid = corridor_with_a_pocket_behind()
+    cm = build_costmap(grid, 0.23, 0.8, 4.0)
+    pose = Pose2D(3.0, 1.0, 0.0)
+    ctx = lambda: Context(grid, cm, pose, 0.0, np.random.default_rng(0), 3.5)  # noqa: E731
+    assert make_strategy("tour").choose(ctx()).route == ()  # type: ignore[union-attr]  # off by default
+    short = make_strategy("tour", {"route_ranges": 2.0}).choose(ctx())  # the far end 10 m on: beyond 7 m
+    long = make_strategy("tour", {"route_ranges": 4.0}).choose(ctx())  # 14 m: the far end is on the route
+    assert short is not None and long is not None
+    assert short.xy == long.xy and short.xy[0] < 1.5
+    assert short.route == ()
+    assert len(long.route) >= 1 and all(x > 8.0 for x, _ in long.route)
+    views = make_strategy("tour").viewpoints(ctx())  # type: ignore[attr-defined]
+    assert set(long.route) <= {v[0] for v in views} and long.xy not in long.route

@@ -45,3 +45,15 @@ def test_drops_follow_the_seeded_generator() -> None:
     dropped, queued = run(4)
     assert 250 < dropped < 350 and dropped + queued == 1000
     assert run(4) == (dropped, queued) and run(5) != (dropped, queued)
+
+
+def test_a_message_moved_into_another_frame_moves_its_goal_and_route() -> None:
+    from sarbot.mission.team_frames import _moved
+
+    m = Message(1, 0.0, Pose2D(1.0, 0.0, 0.0), (2.0, 0.0), None, route=((3.0, 0.0), (3.0, 1.0)))
+    a_T_b = Pose2D(10.0, 0.0, np.pi / 2)  # B's origin at (10, 0) in A, turned a quarter
+    moved = _moved(m, a_T_b)
+    assert moved.goal_xy is not None
+    np.testing.assert_allclose(moved.goal_xy, (10.0, 2.0), atol=1e-12)
+    np.testing.assert_allclose(np.array(moved.route), [[10.0, 3.0], [9.0, 3.0]], atol=1e-12)
+    assert _moved(Message(1, 0.0, Pose2D(0, 0, 0), None, None), a_T_b).route == ()

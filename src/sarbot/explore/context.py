@@ -23,6 +23,8 @@ class Goal:
     xy: tuple[float, float]
     score: float = 0.0
     reason: str = ""
+    # the viewpoints a strategy means to visit after ``xy`` (the ``tour``'s next stretch): a team's claims
+    route: tuple[tuple[float, float], ...] = ()
 
 
 @dataclass(frozen=True, slots=True)

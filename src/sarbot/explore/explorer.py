@@ -4,7 +4,7 @@ exploration is complete, and why (no frontiers, all blacklisted, time limit); op
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
@@ -136,7 +136,7 @@ class Explorer:
             # keep the running goal; also when it was just dropped as seen and the search chose it again (the
             # strategy's wider view still finds unknown space there): resending it would restart the navigator
             # every period, and the robot would never get there (hall seed 4 stood 650 s this way)
-            self.current = kept
+            self.current = replace(kept, route=goal.route)  # the same goal, the tour after it as planned now
             return None
         self.current = goal
         self._sent_xy = (pose.x, pose.y)

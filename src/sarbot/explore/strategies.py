@@ -15,6 +15,7 @@
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections.abc import Iterator, Mapping
 
@@ -291,6 +292,10 @@ class FrontierTour(InformationGain):
 
     piece_m = 2.0
     hysteresis_m = 1.0
+    # the tour's stretch after its first viewpoint, up to this many sensor ranges along it, is the goal's route: a
+    # team's robots of higher index leave those viewpoints too. Off (0): in the warehouse (10 seeds) a 2-range
+    # route took two robots 0.63x one robot's time against 0.55x with the goal alone, three 0.48x against 0.50x
+    route_ranges = 0.0
     detour_factor = 1.0  # straight lines between viewpoints, times this, stand for their path lengths
     # the space behind the walls seen so far counts a quarter (hall: the same hazards, missions 14 % shorter; the
     # warehouse and the office as with 1: docs/exploration.md)
@@ -319,9 +324,25 @@ class FrontierTour(InformationGain):
                 sub = open_tour(between[k, rest], between[np.ix_(rest, rest)])
                 kept = [k, *(rest[i] for i in sub)]
                 if tour_cost(kept, start, between) <= length + self.hysteresis_m:
-                    return Goal(ctx.current.xy, -length, "keep current goal")
+                    route = self._route(kept, xy, between, ctx.sensor_range_m)
+                    return Goal(ctx.current.xy, -length, "keep current goal", route)
         (x, y), d, g = views[first]
-        return Goal((x, y), -length, f"tour of {len(views)} ({length:.1f} m): gain {g:.1f} m2 at {d:.1f} m")
+        route = self._route(order, xy, between, ctx.sensor_range_m)
+        return Goal((x, y), -length, f"tour of {len(views)} ({length:.1f} m): gain {g:.1f} m2 at {d:.1f} m", route)
+
+    def _route(
+        self, order: list[int], xy: npt.NDArray[np.float64], between: npt.NDArray[np.float64], range_m: float
+    ) -> tuple[tuple[float, float], ...]:
+        """The viewpoints after the tour's first, while the tour from the first is at most ``route_ranges``
+        sensor ranges long."""
+        out: list[tuple[float, float]] = []
+        length = 0.0
+        for a, b in itertools.pairwise(order):
+            length += float(between[a, b])
+            if length > self.route_ranges * range_m:
+                break
+            out.append((float(xy[b, 0]), float(xy[b, 1])))
+        return tuple(out)
 
     def viewpoints(self, ctx: Context) -> list[tuple[tuple[float, float], float, float]]:
         """Per frontier piece: (viewpoint xy, cost from the robot in m with the turn, unknown area in range m^2)."""

@@ -35,6 +35,7 @@ class Message:
     # from robot 0, the teammates' frames it has found (robot K: K's map frame in robot 0's)
     submap: FloatArray | None = None
     frames: tuple[tuple[int, Pose2D], ...] = ()
+    route: tuple[tuple[float, float], ...] = ()  # the viewpoints it means to visit after its goal (map frame)
 
 
 @dataclass

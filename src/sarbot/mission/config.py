@@ -107,6 +107,9 @@ class ExploreConfig(_Model):
     tour_detour_factor: Annotated[float, Field(ge=1)] = 1.0
     # the tour's own weight of the unknown space behind the walls seen so far (as gain_behind_walls_weight)
     tour_behind_walls_weight: Annotated[float, Field(ge=0, le=1)] = 0.25
+    # a team: the tour after the goal, up to this many sensor ranges along it, is claimed with the goal (0: the goal
+    # alone; docs/team.md)
+    tour_route_ranges: Annotated[float, Field(ge=0)] = 0.0
     # settings of the chosen strategy by its attribute names, over the ones above (a plugin strategy's own, too)
     strategy_options: dict[str, float | bool] = Field(default_factory=dict)
 
@@ -386,6 +389,7 @@ def explorer_params(cfg: MissionConfig, strategy: str) -> ExplorerParams:
             "piece_m": e.tour_piece_m,
             "hysteresis_m": e.tour_hysteresis_m,
             "detour_factor": e.tour_detour_factor,
+            "route_ranges": e.tour_route_ranges,
             **e.strategy_options,
         },
         claim_weight=cfg.team.claim_weight,

@@ -142,7 +142,9 @@ class TeamMember(Mission):
         heard = self.heard()
         # claims in order of priority (Burgard et al.'s sequential assignment): a robot leaves the goals of the
         # teammates of lower index, never the other way round, so that two robots never keep trading a goal
-        self.explorer.claims = tuple(m.goal_xy for m in heard if m.goal_xy is not None and m.sender < self.index)
+        self.explorer.claims = tuple(
+            xy for m in heard if m.goal_xy is not None and m.sender < self.index for xy in (m.goal_xy, *m.route)
+        )
         self.explorer.teammates = tuple((m.pose.x, m.pose.y) for m in heard)
         if self.perception is not None and self.explorer.done:
             self._share_inspection(heard)
@@ -196,6 +198,8 @@ class TeamMember(Mission):
     def message(self, now: float) -> Message:
         goal = self.nav.goal
         goal_xy = goal.goal_xy if goal is not None and not goal.done and not self.finished else None
+        current = self.explorer.current
+        route = current.route if goal_xy is not None and current is not None else ()
         hazards: tuple[tuple[str, float, float], ...] = ()
         seen: frozenset[tuple[int, int]] = frozenset()
         if self.perception is not None:
@@ -223,6 +227,7 @@ class TeamMember(Mission):
             looked,
             submap,
             tuple(sorted(self.frames.accepted().items())),
+            route,
         )
 
 

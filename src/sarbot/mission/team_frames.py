@@ -137,6 +137,7 @@ def _moved(m: Message, a_T_b: Pose2D) -> Message:
     where = a_T_b.transform_points(np.array([h[1:] for h in m.hazards], dtype=np.float64).reshape(-1, 2))
     hazards = tuple((k, float(p[0]), float(p[1])) for (k, _, _), p in zip(m.hazards, where, strict=True))
     looked = tuple((float(p[0]), float(p[1])) for p in a_T_b.transform_points(np.array(m.looked_at).reshape(-1, 2)))
+    route = tuple((float(p[0]), float(p[1])) for p in a_T_b.transform_points(np.array(m.route).reshape(-1, 2)))
     seen: frozenset[tuple[int, int]] = frozenset()
     if m.camera_seen and m.grid is not None:
         r = m.grid.resolution_m
@@ -151,6 +152,7 @@ def _moved(m: Message, a_T_b: Pose2D) -> Message:
         hazards=hazards,
         camera_seen=seen,
         looked_at=looked,
+        route=route,
     )
 
 
