@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 from sarbot.core.grid import OccupancyGrid
 from sarbot.core.transforms import Pose2D
 from sarbot.explore.strategies import Context, Goal, make_strategy
-from sarbot.explore.tour import held_karp, open_tour, tour_cost, two_opt
+from sarbot.explore.tour import held_karp, open_tour, split_tours, tour_cost, two_opt
 from sarbot.nav.costmap import build_costmap
 
 F, U, OCC = 0, -1, 100
@@ -114,3 +114,34 @@ def test_the_goal_carries_the_tours_next_stretch_as_its_route() -> None:
     assert len(long.route) >= 1 and all(x > 8.0 for x, _ in long.route)
     views = make_strategy("tour").viewpoints(ctx())  # type: ignore[attr-defined]
     assert set(long.route) <= {v[0] for v in views} and long.xy not in long.route
+
+
+def test_two_robots_side_by_side_split_two_clusters_between_them() -> None:
+    """Two robots at one place, points left and right of them: each robot takes one side (a split by nearness
+    alone would give every point to one of them)."""
+    rng = np.random.default_rng(3)
+    left = rng.normal([-5.0, 0.0], 0.3, (6, 2))
+    right = rng.normal([5.0, 0.0], 0.3, (6, 2))
+    owner = split_tours(np.vstack([left, right]), np.array([[0.0, 0.0], [0.0, 0.3]]))
+    assert len(set(owner[:6].tolist())) == 1 and len(set(owner[6:].tolist())) == 1
+    assert owner[0] != owner[6]
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(0, 10_000), st.integers(0, 12), st.integers(1, 4))
+def test_split_tours_gives_every_point_one_robot_and_no_robot_a_needless_detour(seed: int, m: int, n: int) -> None:
+    rng = np.random.default_rng(seed)
+    points, robots = rng.uniform(0, 20, (m, 2)), rng.uniform(0, 20, (n, 2))
+    owner = split_tours(points, robots)
+    assert owner.shape == (m,) and ((owner >= 0) & (owner < n)).all()
+    if n == 1:
+        assert (owner == 0).all()
+    # one robot standing on a cluster of points, another far away: the cluster's robot takes it all
+    near = np.array([[1.0, 1.0]]) + rng.normal(0, 0.05, (5, 2))
+    owner = split_tours(near, np.array([[1.0, 1.0], [50.0, 50.0]]))
+    assert (owner == 0).all()
+
+
+def test_split_tours_handles_no_points_and_no_robots() -> None:
+    assert split_tours(np.zeros((0, 2)), np.zeros((2, 2))).shape == (0,)
+    assert (split_tours(np.ones((3, 2)), np.zeros((0, 2))) == -1).all()

@@ -78,6 +78,7 @@ class Context:
     claim_weight: float = 0.9
     teammates: tuple[tuple[float, float], ...] = ()  # where they stand; a goal nearer one of them than to the
     nearer_weight: float = 1.0  # robot keeps this much of its value (a Voronoi split of the frontier; 1: off)
+    partners: tuple[tuple[float, float], ...] = ()  # where the teammates still exploring stand (map frame)
     _dist: WindowCosts | None = None
 
     def path_cost(self) -> npt.NDArray[np.float64]:

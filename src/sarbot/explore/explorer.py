@@ -53,6 +53,7 @@ class Explorer:
         self.returning = False
         self.claims: tuple[tuple[float, float], ...] = ()  # a team's other robots' goals, as last heard
         self.teammates: tuple[tuple[float, float], ...] = ()  # and where they stood
+        self.partners: tuple[tuple[float, float], ...] = ()  # where those still exploring (with a goal) stood
 
     @property
     def done(self) -> bool:
@@ -111,6 +112,7 @@ class Explorer:
             claim_weight=self.p.claim_weight,
             teammates=self.teammates,
             nearer_weight=self.p.nearer_weight,
+            partners=self.partners,
         )
         goal = self.strategy.choose(ctx)
         if goal is not None and not (

@@ -30,7 +30,7 @@ from sarbot.explore.context import Goal as Goal
 from sarbot.explore.context import WindowCosts as WindowCosts
 from sarbot.explore.frontier import Cluster, FrontierTracker, find_frontiers, to_world, visible_unknown_m2
 from sarbot.explore.gain_map import DiscGain, behind_walls
-from sarbot.explore.tour import open_tour, tour_cost
+from sarbot.explore.tour import open_tour, split_tours, tour_cost
 
 
 class StrategyBase:
@@ -296,6 +296,9 @@ class FrontierTour(InformationGain):
     # team's robots of higher index leave those viewpoints too. Off (0): in the warehouse (10 seeds) a 2-range
     # route took two robots 0.63x one robot's time against 0.55x with the goal alone, three 0.48x against 0.50x
     route_ranges = 0.0
+    # a team: the viewpoints split among the robots still exploring, min-max (``tour.split_tours``); each robot
+    # tours its own share (all of them when its share is empty)
+    team_split = False
     detour_factor = 1.0  # straight lines between viewpoints, times this, stand for their path lengths
     # the space behind the walls seen so far counts a quarter (hall: the same hazards, missions 14 % shorter; the
     # warehouse and the office as with 1: docs/exploration.md)
@@ -303,6 +306,11 @@ class FrontierTour(InformationGain):
 
     def choose(self, ctx: Context) -> Goal | None:
         views = self.viewpoints(ctx)
+        if self.team_split and ctx.partners and len(views) > 1:
+            robots = np.array([(ctx.pose.x, ctx.pose.y), *ctx.partners])
+            owner = split_tours(np.array([v[0] for v in views]), robots)
+            if (owner == 0).any():
+                views = [v for v, o in zip(views, owner, strict=True) if o == 0]
         if (ctx.claims or ctx.teammates) and views:
             # a tour leaves the viewpoints teammates are headed for (half their value claimed) while others remain
             left = ctx.claim_factor(np.array([v[0][0] for v in views]), np.array([v[0][1] for v in views]))

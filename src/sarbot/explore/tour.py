@@ -111,3 +111,50 @@ def open_tour(start_cost: Costs, cost: Costs, exact_max: int = 9) -> list[int]:
     if len(start_cost) <= exact_max:
         return held_karp(start_cost, cost)
     return two_opt(start_cost, cost)
+
+
+def split_tours(points: Costs, robots: Costs) -> npt.NDArray[np.int64]:
+    """The robot (row of ``robots``, N x 2) that visits each point (row of ``points``, M x 2): a partition of the
+    points into open tours, one per robot, that keeps the longest tour short (min-max insertion, as in the
+    multi-vehicle routing heuristics of RACER's team partition, Zhou et al. 2023). Straight-line costs throughout,
+    so that every robot of a team computes the same split from the same points and positions.
+
+    Repeatedly, over every point left and every robot, the cheapest place to insert the point into that robot's
+    tour (between two stops, or at its end); of these the insertion with the least resulting longest tour wins,
+    and among those that leave the longest tour as it is, the cheapest. A robot with many points near it thus
+    takes those it can add without becoming the team's longest tour, and the rest go to robots farther off."""
+    points = np.asarray(points, dtype=np.float64).reshape(-1, 2)
+    robots = np.asarray(robots, dtype=np.float64).reshape(-1, 2)
+    m, n = len(points), len(robots)
+    owner = np.full(m, -1, dtype=np.int64)
+    if m == 0 or n == 0:
+        return owner
+    stops: list[list[int]] = [[] for _ in range(n)]  # point indices in tour order
+    lengths = np.zeros(n)
+    left = np.ones(m, dtype=bool)
+    for _ in range(m):
+        idx = np.flatnonzero(left)
+        best: tuple[float, float, int, int, int] | None = None  # (longest after, delta, robot, point, slot)
+        longest = float(lengths.max())
+        for r in range(n):
+            seq = np.vstack([robots[r : r + 1], points[stops[r]]])  # the robot, then its stops
+            d = np.hypot(seq[:, None, 0] - points[None, idx, 0], seq[:, None, 1] - points[None, idx, 1])
+            cost = np.empty((len(seq), len(idx)))
+            cost[-1] = d[-1]  # after the last stop
+            if len(seq) > 1:
+                edge = np.hypot(*(seq[1:] - seq[:-1]).T)
+                cost[:-1] = d[:-1] + d[1:] - edge[:, None]  # between stop s and s + 1
+            slot = np.argmin(cost, axis=0)
+            delta = cost[slot, np.arange(len(idx))]
+            after = np.maximum(longest, lengths[r] + delta)
+            k = int(np.lexsort((delta, after))[0])
+            cand = (float(after[k]), float(delta[k]), r, int(idx[k]), int(slot[k]))
+            if best is None or cand[:2] < best[:2]:
+                best = cand
+        assert best is not None
+        _, delta_m, r, p, s = best
+        stops[r].insert(s, p)  # slot s: after the robot (0) or after stop s - 1, i.e. before stop s
+        lengths[r] += delta_m
+        owner[p] = r
+        left[p] = False
+    return owner

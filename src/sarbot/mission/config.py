@@ -110,6 +110,8 @@ class ExploreConfig(_Model):
     # a team: the tour after the goal, up to this many sensor ranges along it, is claimed with the goal (0: the goal
     # alone; docs/team.md)
     tour_route_ranges: Annotated[float, Field(ge=0)] = 0.0
+    # a team: the frontier's viewpoints split among the robots still exploring, each touring its own share
+    tour_team_split: bool = False
     # settings of the chosen strategy by its attribute names, over the ones above (a plugin strategy's own, too)
     strategy_options: dict[str, float | bool] = Field(default_factory=dict)
 
@@ -390,6 +392,7 @@ def explorer_params(cfg: MissionConfig, strategy: str) -> ExplorerParams:
             "hysteresis_m": e.tour_hysteresis_m,
             "detour_factor": e.tour_detour_factor,
             "route_ranges": e.tour_route_ranges,
+            "team_split": e.tour_team_split,
             **e.strategy_options,
         },
         claim_weight=cfg.team.claim_weight,

@@ -146,6 +146,7 @@ class TeamMember(Mission):
             xy for m in heard if m.goal_xy is not None and m.sender < self.index for xy in (m.goal_xy, *m.route)
         )
         self.explorer.teammates = tuple((m.pose.x, m.pose.y) for m in heard)
+        self.explorer.partners = tuple((m.pose.x, m.pose.y) for m in heard if m.goal_xy is not None)
         if self.perception is not None and self.explorer.done:
             self._share_inspection(heard)
         cmd = super()._decide(now)
