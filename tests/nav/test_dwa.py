@@ -201,4 +201,7 @@ def test_distances_match_every_pair_compared(samples: int, steps: int, points: i
     d2 = (cx[..., None] - pts[:, 0]) ** 2 + (cy[..., None] - pts[:, 1]) ** 2
     got = _distances(cx, cy, pts)
     assert got.shape == cx.shape
-    np.testing.assert_array_equal(got, np.sqrt(d2.min(axis=-1)))
+    want = np.sqrt(d2.min(axis=-1))
+    np.testing.assert_array_equal(got, want)
+    below = float(rng.uniform(0.05, 1.0))  # bounded: the same below the bound, inf from it on
+    np.testing.assert_array_equal(_distances(cx, cy, pts, below), np.where(want < below, want, np.inf))

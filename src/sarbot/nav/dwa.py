@@ -144,14 +144,15 @@ def _near_points(pose: Pose2D, scan_xy: FloatArray | None, p: DwaParams) -> Floa
     return scan_xy[np.hypot(scan_xy[:, 0] - pose.x, scan_xy[:, 1] - pose.y) < reach]
 
 
-def _distances(cx: FloatArray, cy: FloatArray, points: FloatArray) -> FloatArray:
-    """Distance from each footprint centre (cx, cy: any shape) to the nearest of ``points`` (N x 2).
+def _distances(cx: FloatArray, cy: FloatArray, points: FloatArray, below_m: float = math.inf) -> FloatArray:
+    """Distance from each footprint centre (cx, cy: any shape) to the nearest of ``points`` (N x 2); with
+    ``below_m``, inf where that distance is ``below_m`` or more (the search stops early there).
 
     A k-d tree over the points: the same distances as comparing every centre with every point (sqrt of the
     least dx^2 + dy^2, bit for bit), a fifth of the time with a few hundred scan points in reach (a cluttered
     corridor's)."""
     centres = np.stack([np.ravel(cx), np.ravel(cy)], axis=1)
-    d, _ = cKDTree(points).query(centres, k=1)
+    d, _ = cKDTree(points).query(centres, k=1, distance_upper_bound=below_m)
     return np.asarray(d, dtype=np.float64).reshape(np.shape(cx))
 
 
@@ -214,7 +215,8 @@ def dwa_step(
     near = _near_points(pose, scan_xy, p)  # scan points within reach
     dmin: FloatArray | None = None  # (S, K) distance of each rollout's footprint centres to them
     if near is not None and len(near):
-        dmin = _distances(cx, cy, near)
+        # only distances below the clearance margin count here (inf beyond: not a collision, no cost)
+        dmin = _distances(cx, cy, near, p.footprint_radius_m + p.scan_clearance_m)
         # touching a point seen now is a collision; coming within the clearance margin only costs
         valid &= np.all(dmin > p.footprint_radius_m, axis=1)
         scan_pen = np.clip(
@@ -237,6 +239,8 @@ def dwa_step(
     )
     if not valid.any():
         cost = cost_u8.astype(np.float64)
+        if dmin is not None and near is not None:
+            dmin = _distances(cx, cy, near)  # the escape compares clearances at every distance
         escape = _escape(pose, cx, cy, cost, near, dmin, goal_d, costmap, p)
         if escape is not None:
             return DwaResult(float(V[escape]), float(W[escape]), True, np.stack([x[escape], y[escape]], axis=1))
