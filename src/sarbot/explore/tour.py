@@ -6,7 +6,9 @@ current pose and whose return leg costs nothing).
 Pure kernels, arrays in, order out:
 - :func:`held_karp`: the exact answer by dynamic programming over subsets (Held & Karp 1962), O(2^N N^2);
 - :func:`two_opt`: nearest neighbour, then segment reversals while one shortens the tour (Croes 1958);
-- :func:`open_tour`: the exact answer for up to ``exact_max`` points, 2-opt beyond.
+- :func:`open_tour`: the exact answer for up to ``exact_max`` points, 2-opt beyond;
+- :func:`split_tours`: a team's points split into one open tour per robot, the longest kept short (min-max
+  insertion).
 
 ``start_cost[k]`` is the cost from the robot to point k, ``cost[a, b]`` from point a to point b; the tour ends at
 its last point.
