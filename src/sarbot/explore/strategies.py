@@ -344,6 +344,8 @@ class FrontierTour(InformationGain):
         """The viewpoints after the tour's first, while the tour from the first is at most ``route_ranges``
         sensor ranges long."""
         out: list[tuple[float, float]] = []
+        if self.route_ranges <= 0.0:
+            return ()  # off: the goal alone is claimed
         length = 0.0
         for a, b in itertools.pairwise(order):
             length += float(between[a, b])
