@@ -234,3 +234,47 @@ def test_a_local_rebuild_is_the_whole_rebuild_from_the_poses_it_holds(threaded: 
     whole = drive(base.model_copy(update={"map_rebuild_local": False}), map_every=3)
     assert whole.local_rebuilds == 0 and whole.pose == slam.pose
     assert np.array_equal(whole.map(fresh=True).data, slam.map(fresh=True).data)
+
+
+def test_a_turn_on_the_spot_leaves_the_sensor_position_to_the_scans() -> None:
+    """A LiDAR off the turning axis moves on a turn on the spot, which wheel odometry does not report: the
+    translation SD of a turn (odom_trans_per_rad) lets the scans place it, where a model of distance alone pins
+    it to the odometry within millimetres."""
+    from .conftest import room
+
+    shapes = room()
+    rng = np.random.default_rng(7)
+
+    def final_error(config: SlamConfig) -> float:
+        slam = SlamNode(config, start=Pose2D(0.0, 0.0, 0.0))
+        radius = 0.064  # the sensor's distance from the turning axis (a Waffle's LDS-01)
+        for k in range(13):
+            th = 0.5 * k
+            true = Pose2D(-radius + radius * math.cos(th), radius * math.sin(th), th)
+            slam.process(scan_at(true, shapes, rng, stamp=0.2 * k), Odometry(0.2 * k, Pose2D(0.0, 0.0, th), 0.0, 0.0))
+        return slam.pose.distance_to(true)
+
+    assert SlamNode(SlamConfig())._odometry_model(Pose2D(0.0, 0.0, 0.5))[0, 0] == pytest.approx(
+        (0.03 * 0.5 + SlamConfig().odom_sigma_floor_xy_m) ** 2
+    )
+    with_turns = final_error(SlamConfig())
+    distance_only = final_error(SlamConfig(odom_trans_per_rad=0.0))
+    assert with_turns < 0.02
+    assert distance_only > 2 * with_turns
+
+
+def test_the_search_window_covers_three_sds_of_the_odometry_the_scans_measured() -> None:
+    """The match window is the configured one while the odometry is as good as its model, and grows to three SDs
+    of the step as measured (odometry_scale), up to the configured maximum."""
+    slam = SlamNode(SlamConfig(gyro_bias_memory_s=0.0, heading_bias_estimation=False))
+    cfg = slam.config
+    step = Pose2D(0.3, 0.0, 0.3)
+    assert slam._search_window(slam._odometry_covariance(step)) == (cfg.window_xy_m, cfg.window_theta_rad)
+    slam.odometry_scale.theta_factor = 300.0  # a heading some 17 times noisier than modelled
+    cov = slam._odometry_covariance(step)
+    xy, theta = slam._search_window(cov)
+    assert xy == cfg.window_xy_m
+    assert theta == pytest.approx(min(3.0 * math.sqrt(cov[2, 2]), cfg.window_max_theta_rad))
+    assert cfg.window_theta_rad < theta <= cfg.window_max_theta_rad
+    slam.odometry_scale.xy_factor = slam.odometry_scale.theta_factor = 1e6
+    assert slam._search_window(slam._odometry_covariance(step)) == (cfg.window_max_xy_m, cfg.window_max_theta_rad)

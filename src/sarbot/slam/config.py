@@ -62,6 +62,10 @@ class SlamConfig(BaseModel):
     field_sigma_m: Pos = 0.05
     window_xy_m: Pos = 0.25
     window_theta_rad: Pos = 0.17
+    # the window grows to three SDs of the odometry's step (as the scans measured it), up to these: an odometry
+    # whose heading errs by more than the window (a worn robot's 10-20 degrees on a turn) is still matched
+    window_max_xy_m: Pos = 0.5
+    window_max_theta_rad: Pos = 0.45
     min_match_score: Annotated[float, Field(ge=0, le=1)] = 0.35
     point_sigma_m: Pos = 0.05  # SD of a point's distance to the reference surface (refinement weights)
     point_correlation: Annotated[float, Field(ge=1)] = 4.0  # beams per independent observation
@@ -73,6 +77,9 @@ class SlamConfig(BaseModel):
     odom_trans_frac: Pos = 0.02
     odom_rot_frac: Pos = 0.01  # with the gyro model: the gyro's scale error
     odom_rot_per_m: Pos = 0.01
+    # translation SD per radian turned (Thrun et al.'s alpha_4 term): a turn on the spot moves the sensor too (a
+    # LiDAR off the turning axis, wheel slip), which a model of distance alone calls a fix to the millimetre
+    odom_trans_per_rad: Annotated[float, Field(ge=0)] = 0.03
     odom_sigma_floor_xy_m: Pos = 0.002
     odom_sigma_floor_theta_rad: Pos = 0.002
     # widen the odometry model where the scans show it noisier than modelled (slam/odometry_scale.py)

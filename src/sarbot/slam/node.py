@@ -242,15 +242,17 @@ class SlamNode:
         ref = self.reference_points(near + recent)
         if len(points) < cfg.min_match_points or len(ref) < cfg.min_match_points:
             return None
-        half = cfg.match_range_m + cfg.window_xy_m + 0.5
+        cov = self._odometry_covariance(self._delta)
+        omega = np.asarray(np.linalg.inv(cov), dtype=np.float64)
+        window_xy, window_theta = self._search_window(cov)
+        half = cfg.match_range_m + window_xy + 0.5
         field = likelihood_field(ref, (predicted.x, predicted.y), half, cfg.resolution_m, cfg.field_sigma_m)
-        omega = np.asarray(np.linalg.inv(self._odometry_covariance(self._delta)), dtype=np.float64)
         result = match(
             field,
             points,
             predicted,
-            cfg.window_xy_m,
-            cfg.window_theta_rad,
+            window_xy,
+            window_theta,
             prior_information=omega,
             point_sigma_m=cfg.point_sigma_m,
             point_correlation=cfg.point_correlation,
@@ -273,6 +275,14 @@ class SlamNode:
             self.odometry_scale.add(d, info, omega, self._odometry_model(self._delta))
         return result
 
+    def _search_window(self, cov: FloatArray) -> tuple[float, float]:
+        """The match's half-window (m, rad): the configured one, grown to three SDs of the odometry's step as the
+        scans measured its noise (``cov``), up to the configured maximum."""
+        cfg = self.config
+        xy = min(max(cfg.window_xy_m, 3.0 * math.sqrt(max(cov[0, 0], cov[1, 1]))), cfg.window_max_xy_m)
+        theta = min(max(cfg.window_theta_rad, 3.0 * math.sqrt(cov[2, 2])), cfg.window_max_theta_rad)
+        return xy, theta
+
     def _nearby_keyframes(self, pose: Pose2D, before: int, count: int) -> list[int]:
         """Up to ``count`` keyframes older than index ``before`` within the matching range of ``pose``."""
         if count <= 0 or before <= 0:
@@ -291,7 +301,7 @@ class SlamNode:
     def _odometry_model(self, delta: Pose2D) -> FloatArray:
         cfg = self.config
         d = math.hypot(delta.x, delta.y)
-        sxy = cfg.odom_trans_frac * d + cfg.odom_sigma_floor_xy_m
+        sxy = cfg.odom_trans_frac * d + cfg.odom_trans_per_rad * abs(delta.theta) + cfg.odom_sigma_floor_xy_m
         if cfg.gyro_bias_memory_s > 0 and cfg.heading_bias_estimation:
             known = self.heading_bias.bias_sd_radps * cfg.gyro_bias_memory_s
             sth = cfg.odom_rot_frac * abs(delta.theta) + cfg.gyro_sigma_floor_rad + known
