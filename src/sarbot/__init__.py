@@ -1,6 +1,6 @@
 """sarbot: an autonomous search-and-rescue robot stack (simulation, SLAM, navigation, exploration, perception)."""
 
-__version__ = "0.6.1"
+__version__ = "0.6.2"
 
 import os as _os
 
