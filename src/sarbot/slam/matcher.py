@@ -32,7 +32,6 @@ class LikelihoodField:
     origin_x_m: float
     origin_y_m: float
     resolution_m: float
-    distance_m: npt.NDArray[np.float32] | None = None  # distance from each cell centre to the nearest point
     nearest_xy: npt.NDArray[np.float32] | None = None  # (H, W, 2): nearest reference point (cell mean)
     nearest_normal: npt.NDArray[np.float32] | None = None  # (H, W, 2): unit surface normal there
 
@@ -88,15 +87,17 @@ def likelihood_field(
     with np.errstate(invalid="ignore", divide="ignore"):
         mx, my = (sum_x / count).reshape(shape), (sum_y / count).reshape(shape)
     nearest = ndimage.distance_transform_edt(~occupied, return_distances=False, return_indices=True)
-    nj, ni = nearest[0], nearest[1]
+    # each cell's nearest occupied cell as one flat index: one gather per layer
+    near = (nearest[0] * nx_cells + nearest[1]).reshape(-1)
+    gx, gy = mx.reshape(-1)[near].reshape(shape), my.reshape(-1)[near].reshape(shape)
     cx = ox + (np.arange(nx_cells) + 0.5) * resolution_m
     cy = oy + (np.arange(ny_cells) + 0.5) * resolution_m
-    d2 = (mx[nj, ni] - cx[None, :]) ** 2 + (my[nj, ni] - cy[:, None]) ** 2
+    d2 = (gx - cx[None, :]) ** 2 + (gy - cy[:, None]) ** 2
     values = np.exp(-d2 / (2.0 * sigma_m**2)).astype(np.float32)
     normals = _cell_normals(flat, points_xy[ok], occupied)
-    nearest_xy = np.stack([mx[nj, ni], my[nj, ni]], axis=-1).astype(np.float32)
-    nearest_normal = normals[nj, ni].astype(np.float32)
-    return LikelihoodField(values, ox, oy, resolution_m, np.sqrt(d2).astype(np.float32), nearest_xy, nearest_normal)
+    nearest_xy = np.stack([gx, gy], axis=-1).astype(np.float32)
+    nearest_normal = normals.reshape(-1, 2)[near].reshape(*shape, 2).astype(np.float32)
+    return LikelihoodField(values, ox, oy, resolution_m, nearest_xy, nearest_normal)
 
 
 def _cell_normals(flat: npt.NDArray[np.int64], pts: FloatArray, occupied: npt.NDArray[np.bool_]) -> FloatArray:
