@@ -278,3 +278,26 @@ def test_the_search_window_covers_three_sds_of_the_odometry_the_scans_measured()
     assert cfg.window_theta_rad < theta <= cfg.window_max_theta_rad
     slam.odometry_scale.xy_factor = slam.odometry_scale.theta_factor = 1e6
     assert slam._search_window(slam._odometry_covariance(step)) == (cfg.window_max_xy_m, cfg.window_max_theta_rad)
+
+
+def test_the_node_learns_how_far_its_odometry_overstates_distance() -> None:
+    """Wheels that report 5 % too far: the matched steps measure it (slam.odometry_distance_estimation) and each
+    step's distance is divided by it; with the estimate off the factor stays 1."""
+    from .conftest import room
+
+    shapes = room()
+
+    def drive(config: SlamConfig) -> SlamNode:
+        rng = np.random.default_rng(6)
+        slam = SlamNode(config, start=Pose2D(-3.0, -1.8, 0.0))
+        path = [Pose2D(-3.0 + 0.1 * k, -1.8, 0.0) for k in range(61)]
+        path += [Pose2D(3.0, -1.8 + 0.1 * k, math.pi / 2) for k in range(1, 37)]
+        for t, p in enumerate(path):
+            odom = Pose2D(-3.0 + 1.05 * (p.x + 3.0), -1.8 + 1.05 * (p.y + 1.8), p.theta)
+            slam.process(scan_at(p, shapes, rng, stamp=0.2 * t), Odometry(0.2 * t, odom, 0.0, 0.0))
+        return slam
+
+    learned = drive(SlamConfig())
+    assert learned.distance_scale.steps > 20
+    assert learned.distance_scale.factor == pytest.approx(1.05, abs=0.01)
+    assert drive(SlamConfig(odometry_distance_estimation=False)).distance_scale.factor == 1.0

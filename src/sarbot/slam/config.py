@@ -84,6 +84,10 @@ class SlamConfig(BaseModel):
     odom_sigma_floor_theta_rad: Pos = 0.002
     # widen the odometry model where the scans show it noisier than modelled (slam/odometry_scale.py)
     odometry_noise_adaptation: bool = True
+    # estimate the odometry's distance scale from the matched steps and take it off each step
+    # (slam/odometry_scale.py: OdometryDistanceScale); prior SD of the scale
+    odometry_distance_estimation: bool = True
+    odometry_distance_prior_sd: Pos = 0.05
     # after a loop closure the map is rebuilt from the optimised keyframes: at the next map() (0), or once this
     # many keyframes have come since the last rebuild (new scans go into the old map meanwhile; saves rebuilds
     # when closures come in bursts)

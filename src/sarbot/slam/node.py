@@ -35,7 +35,7 @@ from sarbot.slam.loop_closure import LoopCloser
 from sarbot.slam.manhattan import WallAxes
 from sarbot.slam.map_patch import LocalRebuild, plan_local_rebuild
 from sarbot.slam.matcher import MatchResult, likelihood_field, match
-from sarbot.slam.odometry_scale import OdometryNoiseScale
+from sarbot.slam.odometry_scale import OdometryDistanceScale, OdometryNoiseScale, scan_only_innovation
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -94,6 +94,7 @@ class SlamNode:
         self.rejected_matches = 0
         self.loops = LoopCloser(self)
         self.odometry_scale = OdometryNoiseScale()
+        self.distance_scale = OdometryDistanceScale(self.config.odometry_distance_prior_sd)
         self.walls = WallAxes(self.config, self.graph, self.heading_bias.restart)
         self._bias_turn_rad = 0.0  # the bias estimate's turn taken off the odometry so far
         self._start_stamp = 0.0
@@ -183,9 +184,12 @@ class SlamNode:
         assert self._last_kf_odom is not None
         raw = self._last_kf_odom.between(odom.pose)
         delta = raw
+        if cfg.odometry_distance_estimation:
+            k = self.distance_scale.factor
+            delta = Pose2D(raw.x / k, raw.y / k, raw.theta)
         if cfg.heading_bias_estimation:
             bias_turn = self.heading_bias.bias_radps * (scan.stamp_s - self._last_kf_stamp)
-            delta = Pose2D(raw.x, raw.y, raw.theta - bias_turn)
+            delta = Pose2D(delta.x, delta.y, raw.theta - bias_turn)
         last = self.graph.pose(len(self.graph) - 1)
         predicted = last.compose(delta)
         if math.hypot(delta.x, delta.y) < cfg.keyframe_distance_m and abs(delta.theta) < cfg.keyframe_angle_rad:
@@ -273,6 +277,27 @@ class SlamNode:
             )
             info = np.asarray(np.linalg.inv(result.covariance), dtype=np.float64)
             self.odometry_scale.add(d, info, omega, self._odometry_model(self._delta))
+        if cfg.odometry_distance_estimation:
+            d = np.array(
+                [
+                    result.pose.x - predicted.x,
+                    result.pose.y - predicted.y,
+                    math.remainder(result.pose.theta - predicted.theta, 2 * math.pi),
+                ]
+            )
+            innovation = scan_only_innovation(d, np.asarray(np.linalg.inv(result.covariance)), omega)
+            if innovation is not None:
+                last = self.graph.pose(len(self.graph) - 1)
+                predicted_xy = np.array([predicted.x - last.x, predicted.y - last.y])
+                # the step as the odometry measured it (the scale not applied) and as the scan alone did
+                k = self.distance_scale.factor
+                self.distance_scale.add(
+                    predicted_xy * k,
+                    predicted_xy + innovation[0][:2],
+                    innovation[1][:2, :2],
+                    float(self._odometry_covariance(self._delta)[0, 0]),
+                    self._delta.theta,
+                )
         return result
 
     def _search_window(self, cov: FloatArray) -> tuple[float, float]:

@@ -9,6 +9,11 @@ variance, estimates the factor by which the model understates the odometry. A ru
 matches (robust to a bad match), divided by the median of chi-square(1) (0.455), gives the factor, never below 1:
 a model that is right or conservative is left alone, one that is too tight (a real robot's odometry, which a
 wheel model fitted elsewhere understates) is widened until the scans can correct it.
+
+The same innovation measures the odometry's distance scale (:class:`OdometryDistanceScale`): a real robot's
+wheels over- or under-report distance by a few per cent, and where the scans leave the distance along a corridor
+to the odometry, the map stretches or shrinks by as much (Intel's wheels report 3.4 % too far: a map 1 % too
+large before).
 """
 
 from __future__ import annotations
@@ -22,6 +27,63 @@ import numpy.typing as npt
 FloatArray = npt.NDArray[np.float64]
 
 CHI2_1_MEDIAN = 0.4549
+
+
+def scan_only_innovation(
+    delta: FloatArray, information: FloatArray, prior_information: FloatArray
+) -> tuple[FloatArray, FloatArray] | None:
+    """What the scan alone says of the odometry's prediction: nu = H_s^-1 H (x - x0) with H_s = H - Omega, and
+    H_s^-1 (the scan's covariance); None when the scan carries no information."""
+    hs = information - prior_information
+    w, v = np.linalg.eigh(0.5 * (hs + hs.T))
+    if w[-1] <= 0:
+        return None
+    w = np.maximum(w, 1e-9 * w[-1])
+    hs_inv = (v / w) @ v.T
+    return np.asarray(hs_inv @ (information @ delta), dtype=np.float64), np.asarray(hs_inv, dtype=np.float64)
+
+
+class OdometryDistanceScale:
+    """The factor k by which the odometry's distances are off (a wheel radius, worn tyres): the odometry's distance
+    d along a step's direction is k times the distance s the scan alone measured (its innovation, as above). The
+    scan's distance is the clean regressor (a regression on the noisy odometry distance would be biased low by
+    its noise, the errors-in-variables problem), so 1 / k = sum w d / s over sum w, each step weighted by
+    s^2 / (the scan's variance along the step + the odometry model's), so that along a bare corridor, where the
+    scans do not measure distance, a step counts for nothing. Prior 1 / k ~ N(1, prior_sd^2); turns (the sensor
+    moves off the wheels' track), short steps and steps whose ratio is off by more than ``max_ratio_error`` (a bad
+    match) are left out."""
+
+    def __init__(
+        self, prior_sd: float = 0.05, min_step_m: float = 0.1, max_turn_rad: float = 0.1, max_ratio_error: float = 0.2
+    ) -> None:
+        self._num = self._den = 1.0 / prior_sd**2
+        self.min_step_m = min_step_m
+        self.max_turn_rad = max_turn_rad
+        self.max_ratio_error = max_ratio_error
+        self.steps = 0
+
+    @property
+    def factor(self) -> float:
+        """k: the odometry's distance over the true one; a step's distance divided by it is the true one."""
+        return self._num / self._den
+
+    def add(
+        self, step_xy: FloatArray, scan_xy: FloatArray, scan_cov_xy: FloatArray, odometry_var: float, turn_rad: float
+    ) -> None:
+        """One matched step: the odometry's displacement and the scan-only one (x, y, the same frame), the scan's
+        2x2 translation covariance, the odometry model's variance of a coordinate, and the odometry's turn."""
+        s = float(np.hypot(scan_xy[0], scan_xy[1]))
+        if s < self.min_step_m or abs(turn_rad) > self.max_turn_rad:
+            return
+        t = np.asarray(scan_xy, dtype=np.float64) / s
+        var = float(t @ scan_cov_xy @ t) + odometry_var
+        ratio = float(t @ step_xy) / s
+        if not (math.isfinite(var) and var > 0 and math.isfinite(ratio)) or abs(ratio - 1.0) > self.max_ratio_error:
+            return
+        w = s * s / var  # the information of the ratio
+        self._num += w * ratio
+        self._den += w
+        self.steps += 1
 
 
 class OdometryNoiseScale:
@@ -40,13 +102,10 @@ class OdometryNoiseScale:
     ) -> None:
         """One match: ``delta`` = posterior - prior (x, y, theta), the posterior's ``information``, the prior's
         information used in the match, and the unscaled odometry model's covariance of the step."""
-        hs = information - prior_information
-        w, v = np.linalg.eigh(0.5 * (hs + hs.T))
-        if w[-1] <= 0:
+        innovation = scan_only_innovation(delta, information, prior_information)
+        if innovation is None:
             return
-        w = np.maximum(w, 1e-9 * w[-1])
-        hs_inv = (v / w) @ v.T
-        nu = hs_inv @ (information @ delta)
+        nu, hs_inv = innovation
         # heading: the scan fixes it wherever it matched at all
         var_scan_th = hs_inv[2, 2]
         self._th.append((nu[2] ** 2 - var_scan_th) / model_cov[2, 2])
