@@ -297,7 +297,7 @@ def test_the_node_learns_how_far_its_odometry_overstates_distance() -> None:
             slam.process(scan_at(p, shapes, rng, stamp=0.2 * t), Odometry(0.2 * t, odom, 0.0, 0.0))
         return slam
 
-    learned = drive(SlamConfig())
+    learned = drive(SlamConfig(odometry_distance_estimation=True))
     assert learned.distance_scale.steps > 20
     assert learned.distance_scale.factor == pytest.approx(1.05, abs=0.01)
-    assert drive(SlamConfig(odometry_distance_estimation=False)).distance_scale.factor == 1.0
+    assert drive(SlamConfig()).distance_scale.factor == 1.0  # off by default

@@ -85,8 +85,10 @@ class SlamConfig(BaseModel):
     # widen the odometry model where the scans show it noisier than modelled (slam/odometry_scale.py)
     odometry_noise_adaptation: bool = True
     # estimate the odometry's distance scale from the matched steps and take it off each step
-    # (slam/odometry_scale.py: OdometryDistanceScale); prior SD of the scale
-    odometry_distance_estimation: bool = True
+    # (slam/odometry_scale.py: OdometryDistanceScale); prior SD of the scale. Off by default: on Intel's real wheel
+    # odometry (3.8 % too far) it halves the error (ATE 0.120 -> 0.065 m), but where the wheels are true its own
+    # noise of about 1 % costs more than it gains (warehouse, 20 seeds: SLAM 0.5-3.1 cm against 0.3-2.2 cm)
+    odometry_distance_estimation: bool = False
     odometry_distance_prior_sd: Pos = 0.05
     # after a loop closure the map is rebuilt from the optimised keyframes: at the next map() (0), or once this
     # many keyframes have come since the last rebuild (new scans go into the old map meanwhile; saves rebuilds
