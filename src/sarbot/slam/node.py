@@ -267,38 +267,39 @@ class SlamNode:
         self.matches += 1
         self._score_sum += result.score
         self._recent_scores.append(result.score)
-        if cfg.odometry_noise_adaptation:
-            d = np.array(
-                [
-                    result.pose.x - predicted.x,
-                    result.pose.y - predicted.y,
-                    math.remainder(result.pose.theta - predicted.theta, 2 * math.pi),
-                ]
-            )
-            info = np.asarray(np.linalg.inv(result.covariance), dtype=np.float64)
-            self.odometry_scale.add(d, info, omega, self._odometry_model(self._delta))
-        if cfg.odometry_distance_estimation:
-            d = np.array(
-                [
-                    result.pose.x - predicted.x,
-                    result.pose.y - predicted.y,
-                    math.remainder(result.pose.theta - predicted.theta, 2 * math.pi),
-                ]
-            )
-            innovation = scan_only_innovation(d, np.asarray(np.linalg.inv(result.covariance)), omega)
-            if innovation is not None:
-                last = self.graph.pose(len(self.graph) - 1)
-                predicted_xy = np.array([predicted.x - last.x, predicted.y - last.y])
-                # the step as the odometry measured it (the scale not applied) and as the scan alone did
-                k = self.distance_scale.factor
-                self.distance_scale.add(
-                    predicted_xy * k,
-                    predicted_xy + innovation[0][:2],
-                    innovation[1][:2, :2],
-                    float(self._odometry_covariance(self._delta)[0, 0]),
-                    self._delta.theta,
-                )
+        if cfg.odometry_noise_adaptation or cfg.odometry_distance_estimation:
+            self._learn_odometry(result, predicted, omega)
         return result
+
+    def _learn_odometry(self, result: MatchResult, predicted: Pose2D, omega: FloatArray) -> None:
+        """What one match (the posterior given the odometry's prediction, whose information is ``omega``) tells of
+        the odometry: its noise (odometry_scale) and its distance scale."""
+        cfg = self.config
+        d = np.array(
+            [
+                result.pose.x - predicted.x,
+                result.pose.y - predicted.y,
+                math.remainder(result.pose.theta - predicted.theta, 2 * math.pi),
+            ]
+        )
+        info = np.asarray(np.linalg.inv(result.covariance), dtype=np.float64)
+        if cfg.odometry_noise_adaptation:
+            self.odometry_scale.add(d, info, omega, self._odometry_model(self._delta))
+        if not cfg.odometry_distance_estimation:
+            return
+        innovation = scan_only_innovation(d, info, omega)
+        if innovation is None:
+            return
+        last = self.graph.pose(len(self.graph) - 1)
+        predicted_xy = np.array([predicted.x - last.x, predicted.y - last.y])
+        # the step as the odometry measured it (the scale not applied) and as the scan alone did
+        self.distance_scale.add(
+            predicted_xy * self.distance_scale.factor,
+            predicted_xy + innovation[0][:2],
+            innovation[1][:2, :2],
+            float(self._odometry_covariance(self._delta)[0, 0]),  # with the noise factors this match updated
+            self._delta.theta,
+        )
 
     def _search_window(self, cov: FloatArray) -> tuple[float, float]:
         """The match's half-window (m, rad): the configured one, grown to three SDs of the odometry's step as the

@@ -12,8 +12,8 @@ wheel model fitted elsewhere understates) is widened until the scans can correct
 
 The same innovation measures the odometry's distance scale (:class:`OdometryDistanceScale`): a real robot's
 wheels over- or under-report distance by a few per cent, and where the scans leave the distance along a corridor
-to the odometry, the map stretches or shrinks by as much (Intel's wheels report 3.4 % too far: a map 1 % too
-large before).
+to the odometry, the map stretches or shrinks with it (Intel's wheels report about 4 % too far, and its map came
+out 1 % too large).
 """
 
 from __future__ import annotations
@@ -47,9 +47,9 @@ class OdometryDistanceScale:
     """The factor k by which the odometry's distances are off (a wheel radius, worn tyres): the odometry's distance
     d along a step's direction is k times the distance s the scan alone measured (its innovation, as above). The
     scan's distance is the clean regressor (a regression on the noisy odometry distance would be biased low by
-    its noise, the errors-in-variables problem), so 1 / k = sum w d / s over sum w, each step weighted by
+    its noise, the errors-in-variables problem), so k = sum w d / s over sum w, each step weighted by
     s^2 / (the scan's variance along the step + the odometry model's), so that along a bare corridor, where the
-    scans do not measure distance, a step counts for nothing. Prior 1 / k ~ N(1, prior_sd^2); turns (the sensor
+    scans do not measure distance, a step counts for nothing. Prior k ~ N(1, prior_sd^2); turns (the sensor
     moves off the wheels' track), short steps and steps whose ratio is off by more than ``max_ratio_error`` (a bad
     match) are left out."""
 
