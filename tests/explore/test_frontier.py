@@ -354,3 +354,33 @@ def test_frontier_tracker_equals_the_whole_computation(seed: int, d_safe: float)
             np.testing.assert_array_equal(a.cells_ij, b.cells_ij)
             assert a.centroid_ij == b.centroid_ij
     assert tracker.whole_updates <= 4  # the first map, the grown one, and the odd change over half the area
+
+
+def test_the_far_search_waits_for_its_period_while_a_goal_runs() -> None:
+    """With ``far_period_s`` the windows beyond the first are searched once per period while a goal runs; between,
+    the running goal is kept unless the first window's best beats its score by the hysteresis."""
+    kept = switched = 0
+    for seed in range(40):
+        grid, pose = _random_scene(seed)
+        cm = build_costmap(grid, 0.23, 0.8, 4.0)
+        strategy = make_strategy("gain", {"far_period_s": 5.0})
+        strategy.window_radii_m = (1.0,)  # type: ignore[attr-defined]
+        ctx = _CountingContext(grid, cm, pose, 0.0, np.random.default_rng(0), 3.5)
+        ctx.bounds = []
+        first = strategy.choose(ctx)
+        if first is None or len(ctx.bounds) < 2:
+            continue  # no goal, or the first window proved it: nothing is deferred
+        for now_s, searched_far in ((1.0, False), (4.0, False), (5.0, True)):
+            ctx = _CountingContext(grid, cm, pose, now_s, np.random.default_rng(0), 3.5, current=first)
+            ctx.bounds = []
+            got = strategy.choose(ctx)
+            assert got is not None
+            assert (len(ctx.bounds) > 1) is searched_far
+            if not searched_far:
+                if got.xy == first.xy:
+                    kept += 1
+                    assert got.score >= first.score
+                else:
+                    switched += 1
+                    assert got.score > 1.5 * first.score  # only a clearly better goal near the robot
+    assert kept >= 10

@@ -138,3 +138,42 @@ def test_pressed_against_an_obstacle_where_spin_and_backup_would_touch_it_the_re
     p = nav.p
     spin_backup_wait = {(0.0, p.spin_speed_radps), (0.0, -p.spin_speed_radps), (-p.backup_speed_mps, 0.0), (0.0, 0.0)}
     assert len(cmds) == 1 and not cmds & spin_backup_wait  # one arc, the one that gains clearance (test_dwa)
+
+
+def test_a_path_that_holds_is_kept_until_it_is_old_and_one_that_is_blocked_is_replanned() -> None:
+    grid = two_routes()
+    nav = Navigator(NavParams(path_max_age_s=10.0))
+    pose = Pose2D(1.0, 1.0, 0.0)
+    nav.navigate_to((5.0, 1.0), 0.0, pose)
+    nav.update(0.0, pose, grid, None)
+    assert nav.stats.plans == 1 and nav.path is not None and nav.path.points_xy[:, 1].max() < 1.5
+    for k in range(1, 50):
+        nav.update(0.1 * k, pose, grid, None)  # the map unchanged: the path holds
+    assert nav.stats.plans == 1
+    closed = grid.data.copy()
+    closed[14:26, 59:61] = 100  # the near gap shuts: the kept path now runs through a wall
+    nav.update(5.0, pose, OccupancyGrid(closed, 0.05, 0.0, 0.0), None)
+    assert nav.stats.plans == 2 and nav.path is not None and nav.path.points_xy[:, 1].max() > 3.0
+    nav.update(15.1, pose, OccupancyGrid(closed, 0.05, 0.0, 0.0), None)  # old: searched again
+    assert nav.stats.plans == 3
+
+
+def test_a_robot_off_its_path_plans_again() -> None:
+    grid = two_routes()
+    nav = Navigator(NavParams(path_max_age_s=10.0))
+    nav.navigate_to((5.0, 1.0), 0.0, Pose2D(1.0, 1.0, 0.0))
+    nav.update(0.0, Pose2D(1.0, 1.0, 0.0), grid, None)
+    nav.update(1.0, Pose2D(1.0, 1.2, 0.0), grid, None)  # 0.2 m off: within path_deviation_m
+    assert nav.stats.plans == 1
+    nav.update(2.0, Pose2D(1.0, 2.0, 0.0), grid, None)  # 1 m off
+    assert nav.stats.plans == 2
+
+
+def test_with_the_default_age_every_period_plans() -> None:
+    grid = two_routes()
+    nav = Navigator(NavParams())
+    pose = Pose2D(1.0, 1.0, 0.0)
+    nav.navigate_to((5.0, 1.0), 0.0, pose)
+    for k in range(31):
+        nav.update(0.1 * k, pose, grid, None)
+    assert nav.stats.plans == 4  # at 0, 1, 2 and 3 s

@@ -164,7 +164,13 @@ class InformationGain(StrategyBase):
     # been, and a smaller window's bound (its inner edge) lies short of them, so it can rarely prove anything
     window_radii_m: tuple[float, ...] = ()  # the windows' half-sizes instead (then doubling on)
     window_growth = 2.0  # <= 1: after the first windows, the whole map
+    # While a goal runs, the windows beyond the first are searched only this often (s); between, the running goal
+    # is kept unless the first window's best beats its score (from the last whole search) by the hysteresis. Late
+    # in a mission the frontier lies far off and every choice would search most of the map; what changes within a
+    # second lies within the robot's sensor range, which the first window holds. 1 s: every period
+    far_period_s = 1.0
     _tracker: FrontierTracker | None = None  # the frontier of this mission's successive maps
+    _far: tuple[float, tuple[float, float], float] | None = None  # the last whole search: when, its goal, score
 
     def _windows(self, ctx: Context) -> Iterator[float]:
         if self.ray_cast_gain:
@@ -213,7 +219,7 @@ class InformationGain(StrategyBase):
         line_m = np.hypot(x, y)
         turn_m = self.turn_cost_m_per_rad * np.abs(wrap_angles(np.arctan2(y, x) - ctx.pose.theta))
         margin = self.hysteresis if ctx.current is not None else 1.0
-        for radius_m in self._windows(ctx):
+        for k, radius_m in enumerate(self._windows(ctx)):
             dist, bound_m = ctx.path_cost_within(radius_m)
             best, current_score = self._rank(ctx, frontiers, gains, dist, r)
             if math.isinf(bound_m):
@@ -226,12 +232,31 @@ class InformationGain(StrategyBase):
             upper = gain[out] / (np.maximum(bound_m, line_m[out]) + turn_m[out] + 0.5)
             if best is not None and (not len(upper) or best.score > margin * float(upper.max())):
                 break
+            far_score = self._far_score(ctx) if k == 0 else None
+            if far_score is not None:
+                # the search beyond is not due: the first window's best against the running goal's last score
+                kept = max(far_score, current_score)
+                if best is not None and best.score > self.hysteresis * kept:
+                    return best
+                return Goal(ctx.current.xy, kept, "keep current goal") if ctx.current is not None else best
         if best is None:
             return None
         # hysteresis: keep heading for the current goal while it is still worth it and not clearly beaten
+        chosen = best
         if ctx.current is not None and current_score > -math.inf and best.score < self.hysteresis * current_score:
-            return Goal(ctx.current.xy, current_score, "keep current goal")
-        return best
+            chosen = Goal(ctx.current.xy, current_score, "keep current goal")
+        if k >= 1:
+            self._far = (ctx.now_s, chosen.xy, chosen.score)
+        return chosen
+
+    def _far_score(self, ctx: Context) -> float | None:
+        """The running goal's score from the last search beyond the first window, while the next is not due."""
+        if ctx.current is None or self._far is None:
+            return None
+        far_s, far_xy, far_score = self._far
+        if far_xy != ctx.current.xy or ctx.now_s - far_s >= self.far_period_s - 1e-9:
+            return None
+        return far_score
 
     def _rank(
         self,

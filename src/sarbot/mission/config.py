@@ -50,7 +50,9 @@ class NavConfig(_Model):
     planner: str = "dijkstra"
     controller: str = "dwa"
     unknown_is_lethal: bool = False  # plan through unknown space (optimistic, for exploration) or not
-    replan_period_s: Pos = 1.0
+    replan_period_s: Pos = 1.0  # the costmap's refresh and the path's check
+    path_max_age_s: Pos = 1.0  # a path that still holds is searched again once this old (1 s: every period)
+    path_deviation_m: Pos = 0.5  # a robot this far from its path plans again
     goal_tolerance_m: Pos = 0.15
     stalled_goal_tolerance_m: Pos = 0.3  # stalled this close to its goal, the robot has reached it
     inflation_radius_m: Pos = 0.8
@@ -99,6 +101,9 @@ class ExploreConfig(_Model):
     # unknown cells behind the walls seen so far (nearer to a wall than to free space, not in a pocket) count this
     # much of the gain (1: as any other unknown cell; 0: not at all)
     gain_behind_walls_weight: Annotated[float, Field(ge=0, le=1)] = 1.0
+    # while a goal runs, the map beyond the first path-cost window (twice the LiDAR range) is searched only this
+    # often; between, a goal within that window replaces the running one only when it beats it by the hysteresis
+    gain_far_period_s: Pos = 1.0
     # the tour strategy (explore/strategies.py): frontier pieces at most this many metres on a side; the running
     # goal is kept while a tour starting there is at most this much longer; straight lines between viewpoints
     # times this stand for their path lengths
@@ -356,6 +361,8 @@ def nav_params(cfg: MissionConfig) -> NavParams:
         controller=n.controller,
         unknown_is_lethal=n.unknown_is_lethal,
         replan_period_s=n.replan_period_s,
+        path_max_age_s=n.path_max_age_s,
+        path_deviation_m=n.path_deviation_m,
         goal_tolerance_m=n.goal_tolerance_m,
         stalled_goal_tolerance_m=n.stalled_goal_tolerance_m,
         inflation_radius_m=n.inflation_radius_m,
@@ -388,6 +395,7 @@ def explorer_params(cfg: MissionConfig, strategy: str) -> ExplorerParams:
             "ray_cast_gain": e.gain_ray_cast,
             "ray_cast_disc_weight": e.gain_ray_cast_disc_weight,
             "behind_walls_weight": e.tour_behind_walls_weight if strategy == "tour" else e.gain_behind_walls_weight,
+            "far_period_s": e.gain_far_period_s,
             "piece_m": e.tour_piece_m,
             "hysteresis_m": e.tour_hysteresis_m,
             "detour_factor": e.tour_detour_factor,

@@ -57,10 +57,18 @@ class GoalHandle:
         return self.status is not GoalStatus.ACTIVE
 
 
+_START_SNAP_M = 0.3  # the planner's start tolerance (nav.planner.plan)
+
+
 @dataclass(frozen=True, slots=True)
 class NavParams:
     planner: str = "dijkstra"
-    replan_period_s: float = 1.0
+    replan_period_s: float = 1.0  # the costmap's refresh and the path's check
+    # a path that still holds (no cell of it ahead blocked or closed, the robot near it) is searched again only
+    # once it is this old (Nav2's "replan only if the path becomes invalid" tree; 1 s: every period, as Nav2's
+    # default tree). A far goal's search spans the map between robot and goal, the largest cost late in a mission
+    path_max_age_s: float = 1.0
+    path_deviation_m: float = 0.5  # a robot this far from its path (a recovery, a wide detour) plans again
     goal_tolerance_m: float = 0.15
     # a robot that stops making progress this close to its goal has reached it (Nav2's goal checker takes 0.25 m):
     # office seed 2 stalled 22 cm from a goal by a wall and failed it after four recoveries
@@ -128,6 +136,7 @@ class Navigator:
         self.costmap: Costmap | None = None
         self._costmaps = CostmapUpdater(self.p.inscribed_radius_m, self.p.inflation_radius_m, self.p.cost_scaling)
         self._last_plan_s = -math.inf
+        self._last_check_s = -math.inf
         self._progress_ref: tuple[float, Pose2D] | None = None
         self._recovery: _Recovery | None = None
         self._recovery_step = 0
@@ -210,9 +219,13 @@ class Navigator:
             return self._out(0.0, 0.0)
         if self._recovery is not None:
             return self._run_recovery(now_s, pose)
-        due = self.path is None or now_s - self._last_plan_s >= self.p.replan_period_s - 1e-9
-        if due and not self._replan(now_s, pose, grid, scan_xy):
-            return self._start_recovery(now_s, pose, "planning")
+        due = self.path is None or now_s - self._last_check_s >= self.p.replan_period_s - 1e-9
+        if due:
+            self._refresh_costmap(now_s, grid, scan_xy)
+            stale = now_s - self._last_plan_s >= self.p.path_max_age_s - 1e-9
+            replan = stale or not self._path_holds(now_s, pose)
+            if replan and not self._replan(now_s, pose, grid, scan_xy, refresh=False):
+                return self._start_recovery(now_s, pose, "planning")
         assert self.path is not None and self.costmap is not None
         result = self._controller(pose, self._v, self._w, self.path.points_xy, self.costmap, scan_xy, self.p.dwa)
         if not result.valid:
@@ -242,11 +255,42 @@ class Navigator:
             return self._start_recovery(now_s, pose, "no progress")
         return self._out(result.linear_mps, result.angular_radps)
 
-    def _replan(self, now_s: float, pose: Pose2D, grid: OccupancyGrid, scan_xy: FloatArray | None) -> bool:
-        assert self.goal is not None
+    def _refresh_costmap(self, now_s: float, grid: OccupancyGrid, scan_xy: FloatArray | None) -> None:
         use_scan = None if self._clear_scan else scan_xy
         self._clear_scan = False
         self.costmap = self._costmaps.build(grid, use_scan, self.p.unknown_is_lethal)
+        self._last_check_s = now_s
+
+    def _path_holds(self, now_s: float, pose: Pose2D) -> bool:
+        """Whether the current path may be driven on: the robot within ``path_deviation_m`` of it, and no point of
+        it ahead (past the start's snapping distance, where a robot in an obstacle's inflation plans from) at or
+        above the planner's cost limit or in a closed stretch."""
+        if self.path is None or self.costmap is None:
+            return False
+        pts = self.path.points_xy
+        d = np.hypot(pts[:, 0] - pose.x, pts[:, 1] - pose.y)
+        k = int(np.argmin(d))
+        if d[k] > self.p.path_deviation_m:
+            return False
+        ahead = pts[k:][d[k:] > _START_SNAP_M]
+        if not len(ahead):
+            return True
+        i, j = self.costmap.world_to_cell(ahead[:, 0], ahead[:, 1])
+        h, w = self.costmap.shape
+        if np.any((i < 0) | (i >= w) | (j < 0) | (j >= h)):
+            return False
+        if np.any(self.costmap.costs[j, i] >= self.p.plan_max_cost):
+            return False
+        keep_out = self._keep_out_mask(now_s)
+        return keep_out is None or not bool(keep_out[j, i].any())
+
+    def _replan(
+        self, now_s: float, pose: Pose2D, grid: OccupancyGrid, scan_xy: FloatArray | None, refresh: bool = True
+    ) -> bool:
+        assert self.goal is not None
+        if refresh or self.costmap is None:
+            self._refresh_costmap(now_s, grid, scan_xy)
+        assert self.costmap is not None
         self._last_plan_s = now_s
         self.stats.plans += 1
         keep_out = self._keep_out_mask(now_s)
