@@ -93,3 +93,31 @@ def test_poses_are_the_estimates_and_a_refresh_without_update_changes_nothing() 
     assert [(p.x, p.y, p.theta) for p in g.poses] == [
         (est.atPose2(k).x(), est.atPose2(k).y(), est.atPose2(k).theta()) for k in range(len(g))
     ]
+
+
+def test_the_estimates_read_alike_as_poses_one_pose_and_an_array() -> None:
+    """Past the array's first capacity, after full and partial refreshes, every view of the estimates agrees with
+    iSAM2's own per-key estimate."""
+    g = PoseGraph()
+    rng = np.random.default_rng(1)
+    est = Pose2D(0.0, 0.0, 0.0)
+    g.add_node(est)
+    for k in range(1, 150):
+        d = Pose2D(0.2 + rng.normal(0, 0.01), rng.normal(0, 0.01), rng.normal(0, 0.05))
+        est = est.compose(d)
+        g.add_node(est)
+        g.add_edge("odometry", k - 1, k, d, ODOM_COV)
+        g.optimize(refresh_last=3 if k % 7 else None)
+    g.add_edge("loop", 0, 149, g.pose(0).between(g.pose(149)), LOOP_COV)
+    g.optimize(refresh_last=5)
+    g.refresh()
+    xyt = g.xyt()
+    assert xyt.shape == (150, 3) and len(g) == 150
+    for k in (0, 63, 64, 65, 149):
+        p = g._isam.calculateEstimatePose2(k)
+        assert (g.pose(k).x, g.pose(k).y, g.pose(k).theta) == (p.x(), p.y(), p.theta())
+        assert tuple(xyt[k]) == (p.x(), p.y(), p.theta())
+        assert g.poses[k] == g.pose(k)
+    assert g.pose(-1) == g.pose(149)
+    xyt[0] = 99.0  # a copy: the graph is not changed through it
+    assert g.pose(0).x != 99.0

@@ -19,7 +19,9 @@ def _node(travelled: list[float], loops: list[tuple[int, int]], poses: list[Pose
     keyframes = [SimpleNamespace(travelled_m=t) for t in travelled]
     edges = [Edge("loop", i, j, Pose2D(0, 0, 0), np.eye(3)) for i, j in loops]
     edges.append(Edge("scan_match", 0, 1, Pose2D(0, 0, 0), np.eye(3)))  # other edges are the chain's own
-    graph = SimpleNamespace(edges=edges, poses=poses or [Pose2D(t, 0.0, 0.0) for t in travelled])
+    poses = poses or [Pose2D(t, 0.0, 0.0) for t in travelled]
+    xyt = np.array([(p.x, p.y, p.theta) for p in poses])
+    graph = SimpleNamespace(edges=edges, poses=poses, pose=poses.__getitem__, xyt=lambda: xyt.copy())
     return SimpleNamespace(keyframes=keyframes, graph=graph, config=SlamConfig())
 
 

@@ -38,13 +38,13 @@ def _pose(p: gtsam.Pose2) -> Pose2D:
     return Pose2D(float(p.x()), float(p.y()), float(p.theta()))
 
 
-def _first_poses(values: gtsam.Values, n: int) -> list[Pose2D]:
-    """The poses of keys 0 .. n-1 (the keyframes; the axis variable's key sorts after them), read in one call:
-    the same numbers as ``atPose2(k)`` each, without a wrapper call per coordinate."""
+def _first_xyt(values: gtsam.Values, n: int) -> FloatArray:
+    """The poses (x, y, theta) of keys 0 .. n-1 (the keyframes; the axis variable's key sorts after them), read in
+    one call: the same numbers as ``atPose2(k)`` each, without a wrapper call per coordinate."""
     xyt = gtsam.utilities.extractPose2(values)
     if xyt.shape[0] < n:
         raise RuntimeError(f"the estimate holds {xyt.shape[0]} poses, the graph {n}")
-    return [Pose2D(x, y, t) for x, y, t in xyt[:n].tolist()]
+    return np.asarray(xyt[:n], dtype=np.float64)
 
 
 class PoseGraph:
@@ -54,26 +54,55 @@ class PoseGraph:
         self._isam = gtsam.ISAM2(gtsam.ISAM2Params())
         self._pending = gtsam.NonlinearFactorGraph()
         self._pending_values = gtsam.Values()
-        self._poses: list[Pose2D] = []
-        self._fresh = True  # every pose in _poses is iSAM2's current estimate (no update since the last full read)
+        # the estimates as rows (x, y, theta) of an array that grows by doubling, and as Pose2D, built on demand:
+        # a mission's graph holds thousands of nodes, and per-node Python objects or passes cost in proportion
+        self._xyt = np.zeros((64, 3))
+        self._n = 0
+        self._list: list[Pose2D] | None = []
+        self._fresh = True  # every pose is iSAM2's current estimate (no update since the last full read)
         self.edges: list[Edge] = []
         self._has_axis = False
         self._axis_rad = 0.0
         self._kernel = loop_kernel_scale
 
     def __len__(self) -> int:
-        return len(self._poses)
+        return self._n
 
     @property
     def poses(self) -> list[Pose2D]:
-        return list(self._poses)
+        if self._list is None:
+            self._list = [Pose2D(x, y, t) for x, y, t in self._xyt[: self._n].tolist()]
+        return list(self._list)
 
     def pose(self, k: int) -> Pose2D:
-        return self._poses[k]
+        if self._list is not None:
+            return self._list[k]
+        if not -self._n <= k < self._n:
+            raise IndexError(f"node {k} of {self._n}")
+        x, y, t = self._xyt[k % self._n].tolist()
+        return Pose2D(x, y, t)
+
+    def xyt(self) -> FloatArray:
+        """Every node's estimate as an (N, 3) array of x (m), y (m), theta (rad): a copy."""
+        return self._xyt[: self._n].copy()
+
+    def _set(self, k: int, p: Pose2D) -> None:
+        self._xyt[k] = (p.x, p.y, p.theta)
+        if self._list is not None:
+            self._list[k] = p
+
+    def _set_all(self, xyt: FloatArray) -> None:
+        self._xyt[: len(xyt)] = xyt
+        self._list = None
 
     def add_node(self, initial: Pose2D) -> int:
-        k = len(self._poses)
-        self._poses.append(initial)
+        k = self._n
+        if k == len(self._xyt):
+            self._xyt = np.concatenate([self._xyt, np.zeros_like(self._xyt)])
+        self._n += 1
+        self._xyt[k] = (initial.x, initial.y, initial.theta)
+        if self._list is not None:
+            self._list.append(initial)
         self._fresh = False
         self._pending_values.insert(k, _gtsam_pose(initial))
         if k == 0:
@@ -111,7 +140,7 @@ class PoseGraph:
         """Node ``k``'s heading measured against the wall axes (``heading_rad`` in the map frame at the axes'
         current angle; positions left free), with a Cauchy kernel."""
         assert self._has_axis
-        p = self._poses[k]
+        p = self.pose(k)
         axis = Pose2D(0.0, 0.0, self._axis_rad)
         rel = axis.between(Pose2D(p.x, p.y, heading_rad))
         gaussian = gtsam.noiseModel.Diagonal.Sigmas(np.array([1e3, 1e3, sigma_rad]))
@@ -132,20 +161,20 @@ class PoseGraph:
             self._isam.update()
         self._pending = gtsam.NonlinearFactorGraph()
         self._pending_values = gtsam.Values()
-        n = len(self._poses)
+        n = self._n
         if refresh_last is None or refresh_last >= n:
-            self._poses = _first_poses(self._isam.calculateEstimate(), n)
+            self._set_all(_first_xyt(self._isam.calculateEstimate(), n))
             self._fresh = True
         else:
             for k in range(n - refresh_last, n):
-                self._poses[k] = _pose(self._isam.calculateEstimatePose2(k))
+                self._set(k, _pose(self._isam.calculateEstimatePose2(k)))
         if self._has_axis:
             self._axis_rad = float(self._isam.calculateEstimatePose2(AXIS_KEY).theta())
 
     def refresh(self) -> None:
         """Re-read every pose estimate from iSAM2 (nothing to do when no update came since the last read)."""
-        if len(self._poses) and not self._fresh:
-            self._poses = _first_poses(self._isam.calculateEstimate(), len(self._poses))
+        if self._n and not self._fresh:
+            self._set_all(_first_xyt(self._isam.calculateEstimate(), self._n))
             self._fresh = True
 
     def loop_closures(self) -> int:
@@ -155,7 +184,7 @@ class PoseGraph:
         """VERTEX_SE2 / EDGE_SE2 lines (information matrix upper triangle), as read by g2o and GTSAM's readG2o."""
         from sarbot.core.atomic import atomic_write_text
 
-        lines = [f"VERTEX_SE2 {k} {p.x:.6f} {p.y:.6f} {p.theta:.6f}" for k, p in enumerate(self._poses)]
+        lines = [f"VERTEX_SE2 {k} {p.x:.6f} {p.y:.6f} {p.theta:.6f}" for k, p in enumerate(self.poses)]
         for e in self.edges:
             info = np.linalg.inv(e.covariance)
             m = e.measured

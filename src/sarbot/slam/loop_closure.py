@@ -110,7 +110,7 @@ class LoopCloser:
         n = int(np.count_nonzero(gap >= cfg.loop_min_travel_m))  # keyframes are in travel order
         if n == 0:
             return -1, math.inf
-        xy = np.array([(p.x, p.y) for p in self.node.graph.poses[:n]])
+        xy = self.node.graph.xyt()[:n, :2]
         d = np.hypot(xy[:, 0] - pose.x, xy[:, 1] - pose.y)
         q = d / np.maximum(cfg.loop_search_radius_m, 3.0 * (cfg.loop_drift_frac * gap[:n] + 0.05))
         best = int(np.argmin(q))
@@ -220,7 +220,7 @@ class LoopCloser:
             self.rejected += 1
             log("rejected", "position not fixed")
             return False
-        anchor = node.graph.poses[best]
+        anchor = node.graph.pose(best)
         measured = anchor.between(result.pose)
         cov = node.match_covariance(result.covariance, anchor.theta)
         chi2 = self._chi2(best, k, measured, cov)

@@ -207,7 +207,7 @@ class SlamNode:
         anchored = result is not None or self._heading_measured
         self.heading_bias.add(len(self.keyframes) - 1, scan.stamp_s, self._odom_heading, anchored=anchored)
         if cfg.heading_bias_estimation:
-            self.heading_bias.update(np.array([p.theta for p in self.graph.poses]))
+            self.heading_bias.update(self.graph.xyt()[:, 2])
             self.walls.correct(self.heading_bias.bias_radps, self.heading_bias.bias_sd_radps, self._start_stamp)
         self._pose = self.graph.pose(len(self.graph) - 1)
         return self._pose
@@ -228,9 +228,9 @@ class SlamNode:
         return np.stack([r * np.cos(a) + self.base_T_scan.x, r * np.sin(a) + self.base_T_scan.y], axis=1)
 
     def reference_points(self, indices: range | list[int]) -> FloatArray:
-        poses = self.graph.poses
+        pose = self.graph.pose
         chunks = [
-            poses[k].transform_points(self.keyframes[k].points_base)
+            pose(k).transform_points(self.keyframes[k].points_base)
             for k in indices
             if len(self.keyframes[k].points_base)
         ]
@@ -313,7 +313,7 @@ class SlamNode:
         """Up to ``count`` keyframes older than index ``before`` within the matching range of ``pose``."""
         if count <= 0 or before <= 0:
             return []
-        xy = np.array([(p.x, p.y) for p in self.graph.poses[:before]])
+        xy = self.graph.xyt()[:before, :2]
         d = np.hypot(xy[:, 0] - pose.x, xy[:, 1] - pose.y)
         idx = np.flatnonzero(d < self.config.match_range_m)
         if len(idx) > count:
