@@ -83,6 +83,7 @@ class LoopCloser:
 
     def __init__(self, node: SlamNode) -> None:
         self.node = node
+        self._travel = np.zeros(0)  # the keyframes' path lengths, as far as read (keyframes are only appended)
         self.attempts: list[ClosureAttempt] = []
         self.rejected = 0
         self.unconfirmed = 0
@@ -118,8 +119,13 @@ class LoopCloser:
 
     def _travelled(self, n: int) -> FloatArray:
         """The path length (m) to each of the first ``n`` keyframes."""
-        keyframes = self.node.keyframes
-        return np.fromiter((kf.travelled_m for kf in keyframes[:n]), dtype=np.float64, count=n)
+        have = len(self._travel)
+        if n > have:
+            more = self.node.keyframes[have:n]
+            self._travel = np.concatenate(
+                [self._travel, np.fromiter((kf.travelled_m for kf in more), dtype=np.float64, count=len(more))]
+            )
+        return self._travel[:n]
 
     def _chain_m(self, i: int, k: int) -> float:
         """The path length (m) of the shortest chain of the graph between keyframes i and k: along the keyframes,
