@@ -8,7 +8,15 @@ from hypothesis import strategies as st
 from sarbot.core.grid import OccupancyGrid
 from sarbot.core.transforms import Pose2D
 from sarbot.explore.frontier import clusters, find_frontiers, frontier_cells, safe, to_world
-from sarbot.explore.strategies import Context, Goal, StrategyBase, make_strategy, register_strategy, strategy_names
+from sarbot.explore.strategies import (
+    Context,
+    Goal,
+    StrategyBase,
+    WindowCosts,
+    make_strategy,
+    register_strategy,
+    strategy_names,
+)
 from sarbot.nav.costmap import build_costmap
 
 F, U, OCC = 0, -1, 100
@@ -172,10 +180,12 @@ def _random_scene(seed: int) -> tuple[OccupancyGrid, Pose2D]:
 
 class _CountingContext(Context):
     bounds: list[float]
+    strides: list[int]
 
-    def path_cost_within(self, radius_m: float) -> tuple[np.ndarray, float]:
-        dist, bound = super().path_cost_within(radius_m)
+    def path_cost_within(self, radius_m: float, stride: int | None = None) -> tuple[WindowCosts, float]:
+        dist, bound = super().path_cost_within(radius_m, stride)
         self.bounds.append(bound)
+        self.strides.append(dist.stride)
         return dist, bound
 
 
@@ -198,7 +208,7 @@ def test_gain_windowed_search_equals_whole_map_search(with_current: bool) -> Non
             current = Goal(((ci + 0.5) * 0.05, (cj + 0.5) * 0.05))
         ref = whole.choose(Context(grid, cm, pose, 0.0, rng, 3.5, current=current))
         ctx = _CountingContext(grid, cm, pose, 0.0, rng, 3.5, current=current)
-        ctx.bounds = []
+        ctx.bounds, ctx.strides = [], []
         got = windowed.choose(ctx)
         compared += 1
         early += int(bool(ctx.bounds) and np.isfinite(ctx.bounds[-1]))
@@ -366,13 +376,13 @@ def test_the_far_search_waits_for_its_period_while_a_goal_runs() -> None:
         strategy = make_strategy("gain", {"far_period_s": 5.0})
         strategy.window_radii_m = (1.0,)  # type: ignore[attr-defined]
         ctx = _CountingContext(grid, cm, pose, 0.0, np.random.default_rng(0), 3.5)
-        ctx.bounds = []
+        ctx.bounds, ctx.strides = [], []
         first = strategy.choose(ctx)
         if first is None or len(ctx.bounds) < 2:
             continue  # no goal, or the first window proved it: nothing is deferred
         for now_s, searched_far in ((1.0, False), (4.0, False), (5.0, True)):
             ctx = _CountingContext(grid, cm, pose, now_s, np.random.default_rng(0), 3.5, current=first)
-            ctx.bounds = []
+            ctx.bounds, ctx.strides = [], []
             got = strategy.choose(ctx)
             assert got is not None
             assert (len(ctx.bounds) > 1) is searched_far
@@ -384,3 +394,45 @@ def test_the_far_search_waits_for_its_period_while_a_goal_runs() -> None:
                     switched += 1
                     assert got.score > 1.5 * first.score  # only a clearly better goal near the robot
     assert kept >= 10
+
+
+def test_window_costs_at_cells_are_the_lengths_there() -> None:
+    grid, pose = _random_scene(3)
+    cm = build_costmap(grid, 0.23, 0.8, 4.0)
+    for radius_m, stride in ((2.0, 2), (math.inf, 2), (3.0, 4), (math.inf, 3)):
+        ctx = Context(grid, cm, pose, 0.0, np.random.default_rng(0), 3.5)
+        dist, _ = ctx.path_cost_within(radius_m, stride)
+        assert dist.stride == stride
+        lengths = dist.lengths
+        h, w = grid.data.shape
+        jj, ii = np.mgrid[0:h, 0:w]
+        cells = np.stack([ii.ravel(), jj.ravel()], axis=1)
+        want = np.full(h * w, np.inf)
+        lj, li = jj.ravel() - dist.j0, ii.ravel() - dist.i0
+        inside = (lj >= 0) & (lj < lengths.shape[0]) & (li >= 0) & (li < lengths.shape[1])
+        want[inside] = lengths[lj[inside], li[inside]]
+        np.testing.assert_array_equal(dist.at(cells), want)
+        assert np.isfinite(want).sum() > 100
+
+
+def test_a_coarser_far_lattice_mostly_keeps_the_choice() -> None:
+    """The windows beyond the first on a lattice twice as coarse: the goal is the finer lattice's in most scenes
+    (goals are ranked, not driven to: 0.2 m of path barely moves a far one)."""
+    same = n = 0
+    for seed in range(40):
+        grid, pose = _random_scene(seed)
+        cm = build_costmap(grid, 0.23, 0.8, 4.0)
+        fine, coarse = make_strategy("gain"), make_strategy("gain", {"far_stride": 4})
+        for strategy in (fine, coarse):
+            strategy.window_radii_m = (1.0,)  # type: ignore[attr-defined]
+        a = fine.choose(Context(grid, cm, pose, 0.0, np.random.default_rng(0), 3.5))
+        ctx = _CountingContext(grid, cm, pose, 0.0, np.random.default_rng(0), 3.5)
+        ctx.bounds, ctx.strides = [], []
+        b = coarse.choose(ctx)
+        if len(ctx.strides) < 2:
+            continue
+        assert ctx.strides[0] == 2 and set(ctx.strides[1:]) == {4}
+        n += 1
+        # (a pocket joined by a one-cell passage may be open on one lattice and closed on the other)
+        same += int(a is not None and b is not None and math.hypot(a.xy[0] - b.xy[0], a.xy[1] - b.xy[1]) < 0.5)
+    assert n >= 10 and same >= 0.8 * n

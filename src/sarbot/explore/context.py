@@ -29,20 +29,33 @@ class Goal:
 
 @dataclass(frozen=True, slots=True)
 class WindowCosts:
-    """Path lengths (m) from the robot over a window of the map (rows from ``j0``, columns from ``i0``); every
-    cell outside the window is inf."""
+    """Path lengths (m) from the robot over a window of the map (rows from ``j0``, columns from ``i0``), kept on
+    the search's lattice (``coarse``, ``stride`` map cells per lattice cell) with the window's cells the robot can
+    reach (``open_cells``, at the map's resolution); every cell outside the window, or not open, is inf."""
 
-    lengths: npt.NDArray[np.float64]
+    coarse: npt.NDArray[np.float64]
+    open_cells: npt.NDArray[np.bool_]
     j0: int
     i0: int
+    stride: int = 1
+
+    @property
+    def lengths(self) -> npt.NDArray[np.float64]:
+        """The window's lengths at the map's resolution (computed on each call)."""
+        s = self.stride
+        h, w = self.open_cells.shape
+        fine = np.repeat(np.repeat(self.coarse, s, axis=0), s, axis=1)[:h, :w]
+        return np.where(self.open_cells, fine, np.inf)
 
     def at(self, cells_ij: npt.NDArray[np.int64]) -> npt.NDArray[np.float64]:
         """The length at each cell of an (N, 2) array of (i column, j row) map cells."""
-        h, w = self.lengths.shape
+        h, w = self.open_cells.shape
         jj, ii = cells_ij[:, 1] - self.j0, cells_ij[:, 0] - self.i0
         inside = (jj >= 0) & (jj < h) & (ii >= 0) & (ii < w)
+        jj, ii = jj[inside], ii[inside]
         out = np.full(len(cells_ij), np.inf)
-        out[inside] = self.lengths[jj[inside], ii[inside]]
+        s = self.stride
+        out[inside] = np.where(self.open_cells[jj, ii], self.coarse[jj // s, ii // s], np.inf)
         return out
 
 
@@ -80,14 +93,17 @@ class Context:
     nearer_weight: float = 1.0  # robot keeps this much of its value (a Voronoi split of the frontier; 1: off)
     partners: tuple[tuple[float, float], ...] = ()  # where the teammates still exploring stand (map frame)
     _dist: WindowCosts | None = None
+    _lengths: npt.NDArray[np.float64] | None = None
 
     def path_cost(self) -> npt.NDArray[np.float64]:
         """Path length (m) from the robot to every cell over traversable space (inf where unreachable)."""
-        if self._dist is None:
-            self._dist, _ = self.path_cost_within(math.inf)
-        return self._dist.lengths
+        if self._lengths is None:
+            if self._dist is None:
+                self._dist, _ = self.path_cost_within(math.inf)
+            self._lengths = self._dist.lengths
+        return self._lengths
 
-    def path_cost_within(self, radius_m: float) -> tuple[WindowCosts, float]:
+    def path_cost_within(self, radius_m: float, stride: int | None = None) -> tuple[WindowCosts, float]:
         """Path lengths (m) up to a bound, and that bound: the search runs in the square window of half-size
         ``radius_m`` around the robot, on that window alone. Every path shorter than the distance R from the robot
         to the window's nearest inner edge stays inside the window (each step costs at least its length), so
@@ -95,16 +111,16 @@ class Context:
         leaving the window, get inf, and their length is >= R. R is inf when the window holds the whole map (then
         this is :meth:`path_cost`).
 
-        The search runs on a lattice ``path_stride`` cells coarse (0.1 m on the 0.05 m map: a quarter of the
-        cells, the largest single cost of a mission otherwise); a coarse cell is passable where any of its cells
-        is (a blocked stretch here is an inflated obstacle, several cells thick, so this opens no wall), and each
-        fine cell takes its coarse cell's length: goals are ranked, not driven to, so 0.1 m is plenty. Fine cells
-        not 8-connected to the robot's at the map's own resolution get inf (a cell that shares a coarse cell with
-        reachable ones may itself lie in a pocket the planner cannot enter: it would snap the goal to the nearest
-        reachable cell, reach that, and the frontier would stay, chosen again forever)."""
+        The search runs on a lattice ``stride`` (default ``path_stride``) cells coarse (0.1 m on the 0.05 m map: a
+        quarter of the cells, the largest single cost of a mission otherwise); a coarse cell is passable where any
+        of its cells is (a blocked stretch here is an inflated obstacle, several cells thick, so this opens no
+        wall), and each fine cell takes its coarse cell's length: goals are ranked, not driven to, so 0.1 m is
+        plenty. Fine cells not 8-connected to the robot's at the map's own resolution get inf (a cell that shares a
+        coarse cell with reachable ones may itself lie in a pocket the planner cannot enter: it would snap the goal
+        to the nearest reachable cell, reach that, and the frontier would stay, chosen again forever)."""
         if self._dist is not None:
             return self._dist, math.inf
-        s = max(1, int(self.path_stride))
+        s = max(1, int(self.path_stride if stride is None else stride))
         fh, fw = self.costmap.shape
         h, w = -(-fh // s), -(-fw // s)
         res = self.grid.resolution_m * s
@@ -125,10 +141,9 @@ class Context:
         coarse = np.asarray(d, dtype=np.float64) * res
         if not math.isinf(bound_m):
             coarse[coarse >= bound_m] = np.inf
-        lengths = np.repeat(np.repeat(coarse, s, axis=0), s, axis=1)[: fj1 - fj0, : fi1 - fi0]
         robot = (min(max(fj, fj0), fj1 - 1) - fj0, min(max(fi, fi0), fi1 - 1) - fi0)
         reach = reachable_from(np.where(fine, 1.0, np.inf), robot, max(1, round(0.3 / self.grid.resolution_m)))
-        costs = WindowCosts(np.where(fine if reach is None else reach, lengths, np.inf), fj0, fi0)
+        costs = WindowCosts(coarse, fine if reach is None else reach, fj0, fi0, s)
         if math.isinf(bound_m):
             self._dist = costs
         return costs, bound_m

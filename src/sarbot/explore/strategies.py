@@ -169,6 +169,7 @@ class InformationGain(StrategyBase):
     # in a mission the frontier lies far off and every choice would search most of the map; what changes within a
     # second lies within the robot's sensor range, which the first window holds. 1 s: every period
     far_period_s = 1.0
+    far_stride = 2  # the windows beyond the first search a lattice this many map cells coarse (2: as the first)
     _tracker: FrontierTracker | None = None  # the frontier of this mission's successive maps
     _far: tuple[float, tuple[float, float], float] | None = None  # the last whole search: when, its goal, score
 
@@ -220,7 +221,7 @@ class InformationGain(StrategyBase):
         turn_m = self.turn_cost_m_per_rad * np.abs(wrap_angles(np.arctan2(y, x) - ctx.pose.theta))
         margin = self.hysteresis if ctx.current is not None else 1.0
         for k, radius_m in enumerate(self._windows(ctx)):
-            dist, bound_m = ctx.path_cost_within(radius_m)
+            dist, bound_m = ctx.path_cost_within(radius_m, int(self.far_stride) if k else None)
             best, current_score = self._rank(ctx, frontiers, gains, dist, r)
             if math.isinf(bound_m):
                 break

@@ -104,6 +104,7 @@ class ExploreConfig(_Model):
     # while a goal runs, the map beyond the first path-cost window (twice the LiDAR range) is searched only this
     # often; between, a goal within that window replaces the running one only when it beats it by the hysteresis
     gain_far_period_s: Pos = 1.0
+    gain_far_stride: Annotated[int, Field(ge=1)] = 2  # those windows' lattice, in map cells (0.05 m each)
     # the tour strategy (explore/strategies.py): frontier pieces at most this many metres on a side; the running
     # goal is kept while a tour starting there is at most this much longer; straight lines between viewpoints
     # times this stand for their path lengths
@@ -396,6 +397,7 @@ def explorer_params(cfg: MissionConfig, strategy: str) -> ExplorerParams:
             "ray_cast_disc_weight": e.gain_ray_cast_disc_weight,
             "behind_walls_weight": e.tour_behind_walls_weight if strategy == "tour" else e.gain_behind_walls_weight,
             "far_period_s": e.gain_far_period_s,
+            "far_stride": e.gain_far_stride,
             "piece_m": e.tour_piece_m,
             "hysteresis_m": e.tour_hysteresis_m,
             "detour_factor": e.tour_detour_factor,
