@@ -6,7 +6,8 @@ in it without camera, in its own process. Prints, per size: floor area, mission 
 factor, CPU seconds per sim second of each component (sim, SLAM, nav, explore), peak RSS, coverage, SLAM error,
 hazards. Targets: the 40 x 40 m class at >= 15x real time, 64 x 64 m at >= 10x; the CPU per sim second grows at
 most 1.5x from 16 to 64 m sides; coverage >= 99 %, SLAM <= 2 cm at every size (hazards need the camera: the
-acceptance runs, not this benchmark). ``--keep DIR`` keeps the missions and resumes.
+acceptance runs, not this benchmark). ``--keep DIR`` keeps the missions and resumes; ``--config F.yaml``
+overrides settings in every mission.
 
 ``--kernels``: instead of missions, one second of exploration's work on maps of each size (the building's truth,
 its western half known, a robot at the frontier that then sees 3.5 m further): the frontier update
@@ -33,7 +34,7 @@ from sarbot.world.scenario import scenario_yaml
 COMPONENTS = ("sim", "slam", "nav", "explore")
 
 
-def run_size(size: float, layout: str, seed: int, work: Path) -> dict[str, Any]:
+def run_size(size: float, layout: str, seed: int, work: Path, config: Path | None = None) -> dict[str, Any]:
     f = work / f"{layout}{size:g}.yaml"
     done = work / f.stem / "report.json"
     if done.is_file():  # a kept folder: the mission ran already
@@ -42,7 +43,8 @@ def run_size(size: float, layout: str, seed: int, work: Path) -> dict[str, Any]:
     scn = random_building(np.random.default_rng(seed), f.stem, layout, (size, size))
     atomic_write_text(f, scenario_yaml(scn, f"sarbot make-scenario --size {size:g} {size:g} --layout {layout}"))
     max_time = min(20000.0, 900.0 * (size / 16.0) ** 2)
-    return mission(str(f), seed, work / f.stem, max_time, ["--no-camera"])
+    extra = ["--no-camera"] + (["--config", str(config)] if config is not None else [])
+    return mission(str(f), seed, work / f.stem, max_time, extra)
 
 
 def row(size: float, r: dict[str, Any]) -> str:
@@ -170,6 +172,7 @@ def main() -> None:
     ap.add_argument("--figure", type=Path, default=None, help="write the cost-against-area figure here")
     ap.add_argument("--keep", type=Path, default=None, help="keep the missions here (running again resumes)")
     ap.add_argument("--kernels", action="store_true", help="exploration's work per second on maps of each size")
+    ap.add_argument("--config", type=Path, default=None, help="a sarbot run --config file for every mission")
     args = ap.parse_args()
     if args.kernels:
         kernels(args.sizes, args.layout, args.seed)
@@ -184,7 +187,7 @@ def main() -> None:
         work = args.keep or Path(tmp)
         work.mkdir(parents=True, exist_ok=True)
         for size in args.sizes:
-            r = run_size(size, args.layout, args.seed, work)
+            r = run_size(size, args.layout, args.seed, work, args.config)
             rows.append((size, r))
             print(row(size, r), flush=True)
     if len(rows) >= 2:
