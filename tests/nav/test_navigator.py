@@ -1,5 +1,7 @@
 """The navigator's goal checks, driven with a robot that does not move (a stall)."""
 
+import math
+
 import numpy as np
 
 from sarbot.core.grid import OccupancyGrid
@@ -177,3 +179,18 @@ def test_with_the_default_age_every_period_plans() -> None:
     for k in range(31):
         nav.update(0.1 * k, pose, grid, None)
     assert nav.stats.plans == 4  # at 0, 1, 2 and 3 s
+
+
+def test_a_path_whose_cost_rose_is_replanned() -> None:
+    """An obstacle seen beside the kept path (not on it) raises its cost: searched again unless told not to."""
+    for rise, plans in ((0.1, 2), (math.inf, 1)):
+        grid = two_routes()
+        nav = Navigator(NavParams(path_max_age_s=10.0, path_cost_rise=rise))
+        pose = Pose2D(1.0, 1.0, 0.0)
+        nav.navigate_to((5.0, 1.0), 0.0, pose)
+        nav.update(0.0, pose, grid, None)
+        assert nav.path is not None and np.abs(nav.path.points_xy[:, 1] - 1.0).max() < 0.2
+        beside = grid.data.copy()
+        beside[27:29, 36:44] = 100  # a box 0.35-0.45 m beside the path at x = 1.8-2.2 m
+        nav.update(1.0, pose, OccupancyGrid(beside, 0.05, 0.0, 0.0), None)
+        assert nav.stats.plans == plans

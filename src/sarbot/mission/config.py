@@ -53,6 +53,7 @@ class NavConfig(_Model):
     replan_period_s: Pos = 1.0  # the costmap's refresh and the path's check
     path_max_age_s: Pos = 1.0  # a path that still holds is searched again once this old (1 s: every period)
     path_deviation_m: Pos = 0.5  # a robot this far from its path plans again
+    path_cost_rise: Annotated[float, Field(ge=0)] = 0.1  # ... and one whose path's cost ahead rose by this share
     goal_tolerance_m: Pos = 0.15
     stalled_goal_tolerance_m: Pos = 0.3  # stalled this close to its goal, the robot has reached it
     inflation_radius_m: Pos = 0.8
@@ -364,6 +365,7 @@ def nav_params(cfg: MissionConfig) -> NavParams:
         replan_period_s=n.replan_period_s,
         path_max_age_s=n.path_max_age_s,
         path_deviation_m=n.path_deviation_m,
+        path_cost_rise=n.path_cost_rise,
         goal_tolerance_m=n.goal_tolerance_m,
         stalled_goal_tolerance_m=n.stalled_goal_tolerance_m,
         inflation_radius_m=n.inflation_radius_m,

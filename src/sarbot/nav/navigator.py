@@ -24,7 +24,7 @@ from sarbot.core.grid import OccupancyGrid
 from sarbot.core.messages import Twist
 from sarbot.core.transforms import Pose2D, wrap_angle
 from sarbot.nav.controllers import make_controller
-from sarbot.nav.costmap import Costmap, CostmapUpdater
+from sarbot.nav.costmap import MAX_NON_OBSTACLE, Costmap, CostmapUpdater
 from sarbot.nav.dwa import DwaParams, clearing_twist
 from sarbot.nav.planner import Path, PlanningError, plan
 
@@ -69,6 +69,10 @@ class NavParams:
     # default tree). A far goal's search spans the map between robot and goal, the largest cost late in a mission
     path_max_age_s: float = 1.0
     path_deviation_m: float = 0.5  # a robot this far from its path (a recovery, a wide detour) plans again
+    # ... and so does a path whose cost ahead (step length x (1 + cost_weight x cost / 252), the planner's) rose by
+    # more than this share since it was planned: obstacles seen since then beside it, which a search would keep to
+    # the middle of the passage from
+    path_cost_rise: float = 0.1
     goal_tolerance_m: float = 0.15
     # a robot that stops making progress this close to its goal has reached it (Nav2's goal checker takes 0.25 m):
     # office seed 2 stalled 22 cm from a goal by a wall and failed it after four recoveries
@@ -137,6 +141,7 @@ class Navigator:
         self._costmaps = CostmapUpdater(self.p.inscribed_radius_m, self.p.inflation_radius_m, self.p.cost_scaling)
         self._last_plan_s = -math.inf
         self._last_check_s = -math.inf
+        self._path_costs: npt.NDArray[np.uint8] | None = None  # the costmap's costs at the path's points, as planned
         self._progress_ref: tuple[float, Pose2D] | None = None
         self._recovery: _Recovery | None = None
         self._recovery_step = 0
@@ -279,8 +284,18 @@ class Navigator:
         h, w = self.costmap.shape
         if np.any((i < 0) | (i >= w) | (j < 0) | (j >= h)):
             return False
-        if np.any(self.costmap.costs[j, i] >= self.p.plan_max_cost):
+        now = self.costmap.costs[j, i]
+        if np.any(now >= self.p.plan_max_cost):
             return False
+        if self._path_costs is not None and len(self._path_costs) == len(pts):
+            then = self._path_costs[k:][d[k:] > _START_SNAP_M]
+            # the points are about a cell apart: the sums compare the stretch's costs as the planner counts them
+            weight = self.p.cost_weight / MAX_NON_OBSTACLE
+            rise = (weight * (now.sum(dtype=np.float64) - then.sum(dtype=np.float64))) / (
+                len(then) + weight * then.sum(dtype=np.float64)
+            )
+            if rise > self.p.path_cost_rise:
+                return False
         keep_out = self._keep_out_mask(now_s)
         return keep_out is None or not bool(keep_out[j, i].any())
 
@@ -308,6 +323,12 @@ class Navigator:
                     max_cost=self.p.plan_max_cost,
                     keep_out=mask,
                 )
+                pts = self.path.points_xy
+                i, j = self.costmap.world_to_cell(pts[:, 0], pts[:, 1])
+                h, w = self.costmap.shape
+                inside = (i >= 0) & (i < w) & (j >= 0) & (j < h)
+                self._path_costs = np.zeros(len(pts), dtype=np.uint8)
+                self._path_costs[inside] = self.costmap.costs[j[inside], i[inside]]
                 return True
             except PlanningError as exc:
                 self.path = None
