@@ -144,7 +144,7 @@ def test_pressed_against_an_obstacle_where_spin_and_backup_would_touch_it_the_re
 
 def test_a_path_that_holds_is_kept_until_it_is_old_and_one_that_is_blocked_is_replanned() -> None:
     grid = two_routes()
-    nav = Navigator(NavParams(path_max_age_s=10.0))
+    nav = Navigator(NavParams(path_age_per_m_s=100.0))
     pose = Pose2D(1.0, 1.0, 0.0)
     nav.navigate_to((5.0, 1.0), 0.0, pose)
     nav.update(0.0, pose, grid, None)
@@ -162,7 +162,7 @@ def test_a_path_that_holds_is_kept_until_it_is_old_and_one_that_is_blocked_is_re
 
 def test_a_robot_off_its_path_plans_again() -> None:
     grid = two_routes()
-    nav = Navigator(NavParams(path_max_age_s=10.0))
+    nav = Navigator(NavParams(path_age_per_m_s=100.0))
     nav.navigate_to((5.0, 1.0), 0.0, Pose2D(1.0, 1.0, 0.0))
     nav.update(0.0, Pose2D(1.0, 1.0, 0.0), grid, None)
     nav.update(1.0, Pose2D(1.0, 1.2, 0.0), grid, None)  # 0.2 m off: within path_deviation_m
@@ -185,7 +185,7 @@ def test_a_path_whose_cost_rose_is_replanned() -> None:
     """An obstacle seen beside the kept path (not on it) raises its cost: searched again unless told not to."""
     for rise, plans in ((0.1, 2), (math.inf, 1)):
         grid = two_routes()
-        nav = Navigator(NavParams(path_max_age_s=10.0, path_cost_rise=rise))
+        nav = Navigator(NavParams(path_age_per_m_s=100.0, path_cost_rise=rise))
         pose = Pose2D(1.0, 1.0, 0.0)
         nav.navigate_to((5.0, 1.0), 0.0, pose)
         nav.update(0.0, pose, grid, None)
@@ -194,3 +194,16 @@ def test_a_path_whose_cost_rose_is_replanned() -> None:
         beside[27:29, 36:44] = 100  # a box 0.35-0.45 m beside the path at x = 1.8-2.2 m
         nav.update(1.0, pose, OccupancyGrid(beside, 0.05, 0.0, 0.0), None)
         assert nav.stats.plans == plans
+
+
+def test_a_longer_path_is_kept_longer() -> None:
+    grid = two_routes()
+    plans = []
+    for goal_x in (2.0, 4.9):  # paths of 1 m and 3.9 m at 0.5 s per metre: kept 1 s (the period) and 1.95 s
+        nav = Navigator(NavParams(path_age_per_m_s=0.5))
+        pose = Pose2D(1.0, 1.0, 0.0)
+        nav.navigate_to((goal_x, 1.0), 0.0, pose)
+        for k in range(41):
+            nav.update(0.1 * k, pose, grid, None)
+        plans.append(nav.stats.plans)
+    assert plans == [5, 3]  # at 0, 1, 2, 3, 4 s; at 0, 2, 4 s

@@ -51,7 +51,9 @@ class NavConfig(_Model):
     controller: str = "dwa"
     unknown_is_lethal: bool = False  # plan through unknown space (optimistic, for exploration) or not
     replan_period_s: Pos = 1.0  # the costmap's refresh and the path's check
-    path_max_age_s: Pos = 1.0  # a path that still holds is searched again once this old (1 s: every period)
+    # a path that still holds is searched again once this old per metre of its length (0: every period), at most
+    path_age_per_m_s: Annotated[float, Field(ge=0)] = 0.0
+    path_max_age_s: Pos = 10.0
     path_deviation_m: Pos = 0.5  # a robot this far from its path plans again
     path_cost_rise: Annotated[float, Field(ge=0)] = 0.1  # ... and one whose path's cost ahead rose by this share
     goal_tolerance_m: Pos = 0.15
@@ -363,6 +365,7 @@ def nav_params(cfg: MissionConfig) -> NavParams:
         controller=n.controller,
         unknown_is_lethal=n.unknown_is_lethal,
         replan_period_s=n.replan_period_s,
+        path_age_per_m_s=n.path_age_per_m_s,
         path_max_age_s=n.path_max_age_s,
         path_deviation_m=n.path_deviation_m,
         path_cost_rise=n.path_cost_rise,

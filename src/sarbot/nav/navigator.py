@@ -64,10 +64,13 @@ _START_SNAP_M = 0.3  # the planner's start tolerance (nav.planner.plan)
 class NavParams:
     planner: str = "dijkstra"
     replan_period_s: float = 1.0  # the costmap's refresh and the path's check
-    # a path that still holds (no cell of it ahead blocked or closed, the robot near it) is searched again only
-    # once it is this old (Nav2's "replan only if the path becomes invalid" tree; 1 s: every period, as Nav2's
-    # default tree). A far goal's search spans the map between robot and goal, the largest cost late in a mission
-    path_max_age_s: float = 1.0
+    # a path that still holds (no cell of it ahead blocked or closed, the robot near it) is searched again once it
+    # is ``path_age_per_m_s`` per metre of its length old, at least every period and at most ``path_max_age_s``
+    # (Nav2's "replan only if the path becomes invalid" tree, with a periodic search besides; 0 s per metre:
+    # every period, as Nav2's default tree). A search's cost grows with the square of the path's length (the
+    # ellipse between robot and goal it must cover), the largest cost of a large building's late mission
+    path_age_per_m_s: float = 0.0
+    path_max_age_s: float = 10.0
     path_deviation_m: float = 0.5  # a robot this far from its path (a recovery, a wide detour) plans again
     # ... and so does a path whose cost ahead (step length x (1 + cost_weight x cost / 252), the planner's) rose by
     # more than this share since it was planned: obstacles seen since then beside it, which a search would keep to
@@ -227,7 +230,7 @@ class Navigator:
         due = self.path is None or now_s - self._last_check_s >= self.p.replan_period_s - 1e-9
         if due:
             self._refresh_costmap(now_s, grid, scan_xy)
-            stale = now_s - self._last_plan_s >= self.p.path_max_age_s - 1e-9
+            stale = now_s - self._last_plan_s >= self._path_age_limit_s() - 1e-9
             replan = stale or not self._path_holds(now_s, pose)
             if replan and not self._replan(now_s, pose, grid, scan_xy, refresh=False):
                 return self._start_recovery(now_s, pose, "planning")
@@ -265,6 +268,13 @@ class Navigator:
         self._clear_scan = False
         self.costmap = self._costmaps.build(grid, use_scan, self.p.unknown_is_lethal)
         self._last_check_s = now_s
+
+    def _path_age_limit_s(self) -> float:
+        """How old the current path may grow before it is searched again (while it holds)."""
+        if self.path is None:
+            return 0.0
+        limit = min(self.path.length_m * self.p.path_age_per_m_s, self.p.path_max_age_s)
+        return max(self.p.replan_period_s, limit)
 
     def _path_holds(self, now_s: float, pose: Pose2D) -> bool:
         """Whether the current path may be driven on: the robot within ``path_deviation_m`` of it, and no point of
