@@ -171,9 +171,9 @@ def test_a_robot_off_its_path_plans_again() -> None:
     assert nav.stats.plans == 2
 
 
-def test_with_the_default_age_every_period_plans() -> None:
+def test_with_no_age_per_metre_every_period_plans() -> None:
     grid = two_routes()
-    nav = Navigator(NavParams())
+    nav = Navigator(NavParams(path_age_per_m_s=0.0))
     pose = Pose2D(1.0, 1.0, 0.0)
     nav.navigate_to((5.0, 1.0), 0.0, pose)
     for k in range(31):

@@ -168,7 +168,7 @@ class InformationGain(StrategyBase):
     # is kept unless the first window's best beats its score (from the last whole search) by the hysteresis. Late
     # in a mission the frontier lies far off and every choice would search most of the map; what changes within a
     # second lies within the robot's sensor range, which the first window holds. 1 s: every period
-    far_period_s = 1.0
+    far_period_s = 5.0
     far_stride = 2  # the windows beyond the first search a lattice this many map cells coarse (2: as the first)
     _tracker: FrontierTracker | None = None  # the frontier of this mission's successive maps
     _far: tuple[float, tuple[float, float], float] | None = None  # the last whole search: when, its goal, score

@@ -52,7 +52,7 @@ class NavConfig(_Model):
     unknown_is_lethal: bool = False  # plan through unknown space (optimistic, for exploration) or not
     replan_period_s: Pos = 1.0  # the costmap's refresh and the path's check
     # a path that still holds is searched again once this old per metre of its length (0: every period), at most
-    path_age_per_m_s: Annotated[float, Field(ge=0)] = 0.0
+    path_age_per_m_s: Annotated[float, Field(ge=0)] = 0.25
     path_max_age_s: Pos = 10.0
     path_deviation_m: Pos = 0.5  # a robot this far from its path plans again
     path_cost_rise: Annotated[float, Field(ge=0)] = 0.1  # ... and one whose path's cost ahead rose by this share
@@ -106,7 +106,7 @@ class ExploreConfig(_Model):
     gain_behind_walls_weight: Annotated[float, Field(ge=0, le=1)] = 1.0
     # while a goal runs, the map beyond the first path-cost window (twice the LiDAR range) is searched only this
     # often; between, a goal within that window replaces the running one only when it beats it by the hysteresis
-    gain_far_period_s: Pos = 1.0
+    gain_far_period_s: Pos = 5.0
     gain_far_stride: Annotated[int, Field(ge=1)] = 2  # those windows' lattice, in map cells (0.05 m each)
     # the tour strategy (explore/strategies.py): frontier pieces at most this many metres on a side; the running
     # goal is kept while a tour starting there is at most this much longer; straight lines between viewpoints
