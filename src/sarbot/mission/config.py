@@ -52,7 +52,7 @@ class NavConfig(_Model):
     unknown_is_lethal: bool = False  # plan through unknown space (optimistic, for exploration) or not
     replan_period_s: Pos = 1.0  # the costmap's refresh and the path's check
     # a path that still holds is searched again once this old per metre of its length (0: every period), at most
-    path_age_per_m_s: Annotated[float, Field(ge=0)] = 0.1
+    path_age_per_m_s: Annotated[float, Field(ge=0)] = 0.0
     path_max_age_s: Pos = 10.0
     path_deviation_m: Pos = 0.5  # a robot this far from its path plans again
     path_cost_rise: Annotated[float, Field(ge=0)] = 0.1  # ... and one whose path's cost ahead rose by this share

@@ -71,7 +71,7 @@ class NavParams:
     # (Nav2's "replan only if the path becomes invalid" tree, with a periodic search besides; 0 s per metre:
     # every period, as Nav2's default tree). A search's cost grows with the square of the path's length (the
     # ellipse between robot and goal it must cover), the largest cost of a large building's late mission
-    path_age_per_m_s: float = 0.1
+    path_age_per_m_s: float = 0.0
     path_max_age_s: float = 10.0
     path_deviation_m: float = 0.5  # a robot this far from its path (a recovery, a wide detour) plans again
     # ... and so does a path whose cost ahead (step length x (1 + cost_weight x cost / 252), the planner's) rose by
