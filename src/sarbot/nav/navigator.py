@@ -1,7 +1,7 @@
-"""The navigator: goal handles, the global path checked at 1 Hz and searched again when it no longer holds or has
-grown old for its length (Nav2's "replan only if the path becomes invalid" tree), DWA at the control rate,
-progress and goal checks, and recovery behaviours (Nav2's behaviour tree "NavigateToPose with recovery", as a
-small state machine).
+"""The navigator: goal handles, the global path searched again at 1 Hz (or, ``path_age_per_m_s``, only when it no
+longer holds or has grown old for its length: Nav2's "replan only if the path becomes invalid" tree), DWA at the
+control rate, progress and goal checks, and recovery behaviours (Nav2's behaviour tree "NavigateToPose with
+recovery", as a small state machine).
 
 States of a goal: active -> succeeded | failed(reason) | cancelled. While active, a failed plan or no progress
 (less than ``progress_m`` in ``progress_window_s``) starts the recovery sequence: clear the scan obstacles from
