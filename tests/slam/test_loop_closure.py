@@ -21,7 +21,8 @@ def _node(travelled: list[float], loops: list[tuple[int, int]], poses: list[Pose
     edges.append(Edge("scan_match", 0, 1, Pose2D(0, 0, 0), np.eye(3)))  # other edges are the chain's own
     poses = poses or [Pose2D(t, 0.0, 0.0) for t in travelled]
     xyt = np.array([(p.x, p.y, p.theta) for p in poses])
-    graph = SimpleNamespace(edges=edges, poses=poses, pose=poses.__getitem__, xyt=lambda: xyt.copy())
+    loop_pairs = [(e.i, e.j) for e in edges if e.kind == "loop"]
+    graph = SimpleNamespace(edges=edges, loops=loop_pairs, poses=poses, pose=poses.__getitem__, xyt=lambda: xyt.copy())
     return SimpleNamespace(keyframes=keyframes, graph=graph, config=SlamConfig())
 
 

@@ -61,6 +61,7 @@ class PoseGraph:
         self._list: list[Pose2D] | None = []
         self._fresh = True  # every pose is iSAM2's current estimate (no update since the last full read)
         self.edges: list[Edge] = []
+        self.loops: list[tuple[int, int]] = []  # the loop edges' (i, j), in the order added
         self._has_axis = False
         self._axis_rad = 0.0
         self._kernel = loop_kernel_scale
@@ -121,6 +122,8 @@ class PoseGraph:
         else:
             self._pending.add(gtsam.BetweenFactorPose2(i, j, _gtsam_pose(measured), gaussian))
         self.edges.append(Edge(kind, i, j, measured, cov))
+        if kind == "loop":
+            self.loops.append((i, j))
 
     def add_axis(self, initial_rad: float) -> None:
         """A variable for the building's wall axes (its angle; the position is unused): heading measurements
@@ -178,7 +181,7 @@ class PoseGraph:
             self._fresh = True
 
     def loop_closures(self) -> int:
-        return sum(1 for e in self.edges if e.kind == "loop")
+        return len(self.loops)
 
     def write_g2o(self, path: str | os.PathLike[str]) -> Path:
         """VERTEX_SE2 / EDGE_SE2 lines (information matrix upper triangle), as read by g2o and GTSAM's readG2o."""

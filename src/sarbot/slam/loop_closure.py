@@ -134,7 +134,7 @@ class LoopCloser:
         a loop to a place a minute ago is not 80 m of drift away from it, whatever its path since."""
         node = self.node
         travelled = self._travelled(k + 1)
-        loops = [(e.i, e.j) for e in node.graph.edges if e.kind == "loop" and e.i <= k and e.j <= k]
+        loops = [(i, j) for i, j in node.graph.loops if i <= k and j <= k]
         direct = float(travelled[k] - travelled[i])
         if not loops:
             return direct
