@@ -292,11 +292,9 @@ class Navigator:
         ahead = pts[k:][d[k:] > _START_SNAP_M]
         if not len(ahead):
             return True
-        i, j = self.costmap.world_to_cell(ahead[:, 0], ahead[:, 1])
-        h, w = self.costmap.shape
-        if np.any((i < 0) | (i >= w) | (j < 0) | (j >= h)):
+        now, inside, (i, j) = self._costs_along(ahead)
+        if not inside.all():
             return False
-        now = self.costmap.costs[j, i]
         if np.any(now >= self.p.plan_max_cost):
             return False
         if self._path_costs is not None and len(self._path_costs) == len(pts):
@@ -310,6 +308,18 @@ class Navigator:
                 return False
         keep_out = self._keep_out_mask(now_s)
         return keep_out is None or not bool(keep_out[j, i].any())
+
+    def _costs_along(
+        self, pts: FloatArray
+    ) -> tuple[npt.NDArray[np.uint8], npt.NDArray[np.bool_], tuple[npt.NDArray[np.int64], npt.NDArray[np.int64]]]:
+        """The costmap's cost at each point (0 outside the map), which points lie inside, and their cells (i, j)."""
+        assert self.costmap is not None
+        i, j = self.costmap.world_to_cell(pts[:, 0], pts[:, 1])
+        h, w = self.costmap.shape
+        inside = (i >= 0) & (i < w) & (j >= 0) & (j < h)
+        costs = np.zeros(len(pts), dtype=np.uint8)
+        costs[inside] = self.costmap.costs[j[inside], i[inside]]
+        return costs, inside, (i, j)
 
     def _replan(
         self, now_s: float, pose: Pose2D, grid: OccupancyGrid, scan_xy: FloatArray | None, refresh: bool = True
@@ -335,12 +345,8 @@ class Navigator:
                     max_cost=self.p.plan_max_cost,
                     keep_out=mask,
                 )
-                pts = self.path.points_xy
-                i, j = self.costmap.world_to_cell(pts[:, 0], pts[:, 1])
-                h, w = self.costmap.shape
-                inside = (i >= 0) & (i < w) & (j >= 0) & (j < h)
-                self._path_costs = np.zeros(len(pts), dtype=np.uint8)
-                self._path_costs[inside] = self.costmap.costs[j[inside], i[inside]]
+                if self.p.path_age_per_m_s > 0.0:  # only a kept path is checked against its planned costs
+                    self._path_costs = self._costs_along(self.path.points_xy)[0]
                 return True
             except PlanningError as exc:
                 self.path = None
