@@ -4,8 +4,9 @@ with the real odometry where a log has it; the simulated warehouse loop; per-key
 Run: ``.venv/bin/python benchmarks/slam.py --logs all --seeds 3 [--jobs 2] [--sim] [--profile freiburg-079]
 [--check-references]``.
 Prints one table (markdown): RPE over consecutive keyframes, ATE after alignment (mean / max), the Kuemmerle
-relations where a relations file exists, loop closures accepted / attempted, map consistency of the SLAM's and
-the reference's poses, wall time. Targets: ATE mean <= 0.10 m and max <= 0.30 m, RPE <= 0.03 m and 0.5 deg on
+relations where a relations file exists, loop closures accepted / attempted and how many accepted ones are off the
+reference (their match more than 15 cm or 1.5 degrees from the reference's relative pose), map consistency of the
+SLAM's and the reference's poses, wall time. Targets: ATE mean <= 0.10 m and max <= 0.30 m, RPE <= 0.03 m and 0.5 deg on
 every log (fhw: 0.20 / 0.60 m); Intel with real odometry ATE <= 0.10 m, relations <= 0.03 m; CSAIL from its raw
 log ATE <= 0.05 m; Freiburg 079 under 60 s on 2 cores; sim loop ATE <= 2 cm mean, <= 5 cm max.
 """
@@ -68,7 +69,7 @@ def one_run(name: str, odometry: str, seed: int) -> dict[str, Any]:
 def table(results: list[tuple[str, str, int, dict[str, Any]]]) -> str:
     rows = [
         "| log | odometry | seed | RPE (m) | RPE (deg) | ATE mean / max (m) | relations (m) | published | "
-        "closures | consistency SLAM / ref | wall (s) |",
+        "closures accepted / attempted, accepted off the reference | consistency SLAM / ref | wall (s) |",
         "| --- | --- | --- | --- | --- | --- | --- | --- | --- | --- | --- |",
     ]
     for name, odometry, seed, m in results:
@@ -80,7 +81,9 @@ def table(results: list[tuple[str, str, int, dict[str, Any]]]) -> str:
             f"| {name} | {odometry} | {seed if odometry == 'synthetic' else '-'} | {s['rpe_trans_m']['mean']:.4f} | "
             f"{s['rpe_rot_deg']['mean']:.3f} | {s['ate_aligned_m']['mean']:.3f} / {s['ate_aligned_m']['max']:.3f} | "
             + (f"{rel['trans_m']['mean']:.4f} +- {rel['trans_m']['std']:.4f} ({rel['used']})" if rel else "-")
-            + f" | {PUBLISHED.get(name, '-') if rel else '-'} | {m['loop_closures']} / {m['closure_attempts']} | "
+            + f" | {PUBLISHED.get(name, '-') if rel else '-'} | {m['loop_closures']} / {m['closure_attempts']}"
+            + (f", {chk['accepted_off_reference']} off" if (chk := m.get("closures_against_reference")) else "")
+            + " | "
             f"{c['slam']:.3f} / {ref} | {m['wall_time_s']:.1f} |"
         )
     return "\n".join(rows)

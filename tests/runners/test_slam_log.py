@@ -94,6 +94,13 @@ def test_synthetic_odometry_outputs(tmp_path: Path) -> None:
     header = (out / "closures.csv").read_text().splitlines()
     assert header[0].startswith("keyframe,candidate,stamp_s") and len(header) - 1 == m["closure_attempts"]
     assert any(",accepted," in row for row in header[1:])
+    # each matched attempt against the reference: the laps are exact, so the accepted ones are on it
+    assert header[0].endswith(",reference_error_m,reference_error_deg")
+    c = m["closures_against_reference"]
+    assert c["accepted"] == m["loop_closures"] and c["accepted_off_reference"] == 0
+    assert 1 <= c["checked"] <= m["closure_attempts"]
+    accepted_errors = [float(row.split(",")[-2]) for row in header[1:] if ",accepted," in row]
+    assert max(accepted_errors) < 0.05
     text = (out / "metrics.json").read_text()
     assert "NaN" not in text and "Infinity" not in text
     json.loads(text)
@@ -146,3 +153,43 @@ def test_odometry_file_paired_by_ranges(tmp_path: Path) -> None:
     assert m["reference"]["paired"] == m["reference"]["of"] == len(truth) - 1
     with pytest.raises(CarmenFormatError, match="exclude each other"):
         run_carmen(log, tmp_path / "o2", odometry="synthetic", odometry_file=f)
+
+
+def test_a_closure_off_the_reference_is_counted(tmp_path: Path) -> None:
+    """The reference check measures the match, not the SLAM: a reference moved by 0.5 m at one keyframe makes
+    exactly the attempts that involve it (and matched) off the reference."""
+    from sarbot.runners.slam_log import LogInputs, _closures_against_reference, reference_errors
+    from sarbot.slam.loop_closure import ClosureAttempt
+
+    ref: list[Pose2D | None] = [Pose2D(0.2 * k, 0.0, 0.0) for k in range(10)]
+    inputs = LogInputs(log=None, odometry=[], reference=ref, relation_stamps_s=np.zeros(10))  # type: ignore[arg-type]
+    kf_scan = {k: k for k in range(10)}
+
+    def attempt(k: int, i: int, outcome: str, measured: Pose2D | None) -> ClosureAttempt:
+        nan = math.nan
+        return ClosureAttempt(k, i, 0.0, 0.0, 0.9, 0.0, 0.01, nan, nan, nan, outcome, "", measured)
+
+    true = Pose2D(1.6, 0.0, 0.0)  # keyframe 9 seen from keyframe 1
+    attempts = [
+        attempt(9, 1, "accepted", true),
+        attempt(9, 1, "accepted", Pose2D(1.6, 0.3, 0.0)),  # 0.3 m off
+        attempt(9, 1, "rejected", true),  # true, not accepted
+        attempt(9, 1, "accepted", Pose2D(1.6, 0.0, math.radians(2.0))),  # 2 degrees off
+        attempt(9, 1, "rejected", None),  # no match to check
+    ]
+    ref[5] = None
+    attempts.append(attempt(9, 5, "accepted", true))  # no reference pose: not checked
+    errors = reference_errors(attempts, inputs, kf_scan)
+    assert errors[0] == pytest.approx((0.0, 0.0), abs=1e-9)
+    assert errors[1] == pytest.approx((0.3, 0.0), abs=1e-9)
+    assert errors[3] == pytest.approx((0.0, 2.0), abs=1e-9)
+    assert errors[4] is None and errors[5] is None
+    c = _closures_against_reference(attempts, errors)
+    assert c == {
+        "checked": 4,
+        "tolerance_m_deg": [0.15, 1.5],
+        "accepted": 3,
+        "accepted_off_reference": 2,
+        "true_not_accepted": 1,
+    }
+    assert _closures_against_reference(attempts[4:], errors[4:]) is None

@@ -86,3 +86,19 @@ def test_intel_prefix_beats_odometry(tmp_path: Path) -> None:
     t, r = rpe(est, ref)
     assert t.mean < 0.03 and r.mean < 1.0
     assert ate(est, ref).mean < 0.3 * ate(odo, ref).mean
+
+
+@pytest.mark.slow
+def test_a_long_loop_back_to_where_the_robot_turned_first_closes(tmp_path: Path) -> None:
+    """ACES, synthetic odometry seed 2: after 250 m the robot comes back to the spot it turned on at the start,
+    2.8 m and 7 degrees off. Three attempts there match truly (within 6 cm of the reference) and agree, but hit two
+    views of the old place (the keyframe nearest the drifted estimate repeats): the correction must be accepted,
+    or the map stays bent (ATE mean 0.74 m)."""
+    path = DATA / "aces-corrected.log.gz"
+    if not path.exists():
+        pytest.skip(f"real data not found at {path} (../shared/data/carmen)")
+    from sarbot.runners.slam_log import run_carmen
+
+    m = run_carmen(path, tmp_path, seed=2)
+    assert m["slam"]["ate_aligned_m"]["mean"] < 0.25
+    assert m["slam"]["ate_aligned_m"]["max"] < 0.6

@@ -167,6 +167,9 @@ def run_carmen(
     est: list[Pose2D] = [kf_poses[a.keyframe].compose(a.offset) if a else start for a in anchors]
     metrics = _metrics(path, inputs, slam, est, kf_scan, rels, relations, seed, run_s, noise or OdometryNoise())
     metrics["map_consistency"] = _consistency(inputs, slam, est)
+    metrics["closures_against_reference"] = _closures_against_reference(
+        slam.loops.attempts, reference_errors(slam.loops.attempts, inputs, kf_scan)
+    )
     _write_outputs(out_dir, inputs, slam, est, kf_scan, metrics)
     return metrics
 
@@ -253,12 +256,54 @@ def _consistency(inputs: LogInputs, slam: SlamNode, est: list[Pose2D]) -> dict[s
     return out
 
 
-def _closures_csv(attempts: list[ClosureAttempt]) -> str:
+# an attempt is off the reference when its relative pose is farther from the reference's than this (m, degrees):
+# ten and five times the references' own scan-to-scan noise (benchmarks/slam.py --check-references)
+REFERENCE_TOLERANCE = (0.15, 1.5)
+
+
+def reference_errors(
+    attempts: list[ClosureAttempt], inputs: LogInputs, kf_scan: dict[int, int]
+) -> list[tuple[float, float] | None]:
+    """Each closure attempt's match against the reference: the distance (m) and heading difference (degrees)
+    between the relative pose the match measured and the reference's relative pose of the two keyframes' scans;
+    None where the attempt has no match or a keyframe no reference pose."""
+    out: list[tuple[float, float] | None] = []
+    for a in attempts:
+        ri, rk = inputs.reference[kf_scan[a.candidate]], inputs.reference[kf_scan[a.keyframe]]
+        if a.measured is None or ri is None or rk is None:
+            out.append(None)
+            continue
+        truth = ri.between(rk)
+        e = (a.measured.x - truth.x, a.measured.y - truth.y)
+        out.append((math.hypot(*e), math.degrees(abs(math.remainder(a.measured.theta - truth.theta, 2 * math.pi)))))
+    return out
+
+
+def _closures_against_reference(
+    attempts: list[ClosureAttempt], errors: list[tuple[float, float] | None]
+) -> dict[str, Any] | None:
+    checked = [(a, e) for a, e in zip(attempts, errors, strict=True) if e is not None]
+    if not checked:
+        return None
+    off = [
+        a.outcome == "accepted" and (e[0] > REFERENCE_TOLERANCE[0] or e[1] > REFERENCE_TOLERANCE[1]) for a, e in checked
+    ]
+    true = [e[0] <= REFERENCE_TOLERANCE[0] and e[1] <= REFERENCE_TOLERANCE[1] for _, e in checked]
+    return {
+        "checked": len(checked),
+        "tolerance_m_deg": list(REFERENCE_TOLERANCE),
+        "accepted": sum(a.outcome == "accepted" for a, _ in checked),
+        "accepted_off_reference": sum(off),
+        "true_not_accepted": sum(t and a.outcome != "accepted" for (a, _), t in zip(checked, true, strict=True)),
+    }
+
+
+def _closures_csv(attempts: list[ClosureAttempt], errors: list[tuple[float, float] | None]) -> str:
     buf = io.StringIO()
     w = csv.writer(buf, lineterminator="\n")
-    w.writerow(ClosureAttempt.FIELDS)
-    for a in attempts:
-        w.writerow(a.row())
+    w.writerow([*ClosureAttempt.FIELDS, "reference_error_m", "reference_error_deg"])
+    for a, e in zip(attempts, errors, strict=True):
+        w.writerow([*a.row(), *(("", "") if e is None else (f"{e[0]:.4f}", f"{e[1]:.3f}"))])
     return buf.getvalue()
 
 
@@ -328,6 +373,7 @@ def _write_outputs(
     draw_path(img, grid, 1, [(p.x, p.y) for p in kf_est], (220, 40, 40), 1)
     save_png(out_dir / "map.png", img)
     slam.graph.write_g2o(out_dir / "graph.g2o")
-    atomic_write_text(out_dir / "closures.csv", _closures_csv(slam.loops.attempts))
+    errors = reference_errors(slam.loops.attempts, inputs, kf_scan)
+    atomic_write_text(out_dir / "closures.csv", _closures_csv(slam.loops.attempts, errors))
     _error_figure(out_dir / "error.png", inputs, est, slam)
     atomic_write_json(out_dir / "metrics.json", metrics)

@@ -54,6 +54,7 @@ class ClosureAttempt:
     correction_deg: float
     outcome: str
     reason: str
+    measured: Pose2D | None = None  # the new keyframe in the old one's frame, as the match gave it (None: no match)
 
     FIELDS = (
         "keyframe",
@@ -90,11 +91,22 @@ class LoopCloser:
         self._since_try = 0
         self._pending: list[Hypothesis] = []
 
-    def _log(self, k: int, i: int, d: float, outcome: str, reason: str = "", **fields: float) -> None:
+    def _log(
+        self,
+        k: int,
+        i: int,
+        d: float,
+        outcome: str,
+        reason: str = "",
+        measured: Pose2D | None = None,
+        **fields: float,
+    ) -> None:
         base = dict.fromkeys(("score", "ambiguity", "sigma_xy_m", "chi2", "correction_m", "correction_deg"), math.nan)
         base.update(fields)
         self.attempts.append(
-            ClosureAttempt(k, i, self.node.keyframes[k].stamp_s, d, outcome=outcome, reason=reason, **base)
+            ClosureAttempt(
+                k, i, self.node.keyframes[k].stamp_s, d, outcome=outcome, reason=reason, measured=measured, **base
+            )
         )
 
     def _drift_sd(self, travel_m: float) -> tuple[float, float]:
@@ -206,8 +218,10 @@ class LoopCloser:
             "correction_m": math.hypot(corr[0], corr[1]),
             "correction_deg": math.degrees(corr[2]),
         }
+        anchor = node.graph.pose(best)
+        measured = anchor.between(result.pose)
         log: Callable[..., None] = lambda outcome, reason="", **more: self._log(  # noqa: E731
-            k, best, best_d, outcome, reason, **info, **more
+            k, best, best_d, outcome, reason, measured, **info, **more
         )
         # a sensor and building whose good local matches score lower (long-range, cluttered, sparse scans) are
         # held to 80 % of their own median local score; a closure is informative while its position SD stays
@@ -226,8 +240,6 @@ class LoopCloser:
             self.rejected += 1
             log("rejected", "position not fixed")
             return False
-        anchor = node.graph.pose(best)
-        measured = anchor.between(result.pose)
         cov = node.match_covariance(result.covariance, anchor.theta)
         chi2 = self._chi2(best, k, measured, cov)
         within = chi2 <= cfg.loop_chi2_gate
@@ -265,9 +277,12 @@ class LoopCloser:
             else:
                 log("pending", "awaits confirmation" + ("" if within else " (beyond the drift)"), chi2=chi2)
             return False
-        if not within and cfg.loop_confirm_other_views and self._views([h[0] for h in agreeing] + [best]) <= needed:
+        if not within and cfg.loop_confirm_other_views and self._views([h[0] for h in agreeing] + [best]) < 2:
             # matches against one viewpoint of the old place (keyframes a robot made turning on the spot) repeat
-            # one match's error, a look-alike's too: a correction beyond the drift must be confirmed from elsewhere
+            # one match's error, a look-alike's too: a correction beyond the drift must be confirmed from another
+            # view. Another, not one per attempt: a robot back at the start of a long loop meets the spot it
+            # turned on first, and the old keyframe nearest its drifted estimate repeats (ACES: three true matches
+            # against two views, a 2.8 m correction left out)
             log("pending", "awaits confirmation from another view of the old place", chi2=chi2)
             return False
         for h in agreeing[-needed:]:
