@@ -77,6 +77,9 @@ def table(results: list[tuple[str, str, int, dict[str, Any]]]) -> str:
         rel = s.get("relations")
         c = m["map_consistency"]
         ref = "-" if c["reference"] is None else f"{c['reference']:.3f}"
+        if c["reference"] is None and c.get("paired") and c["paired"]["reference"] is not None:
+            # a reference of some scans only: both trajectories on those scans
+            ref += f" ({c['paired']['slam']:.3f} / {c['paired']['reference']:.3f} on its {c['paired']['scans']} scans)"
         rows.append(
             f"| {name} | {odometry} | {seed if odometry == 'synthetic' else '-'} | {s['rpe_trans_m']['mean']:.4f} | "
             f"{s['rpe_rot_deg']['mean']:.3f} | {s['ate_aligned_m']['mean']:.3f} / {s['ate_aligned_m']['max']:.3f} | "

@@ -126,6 +126,11 @@ def test_log_odometry_with_a_reference_paired_by_ranges(tmp_path: Path) -> None:
         "method": "ranges",
     }
     assert m["slam"]["ate_aligned_m"]["mean"] < 0.5 * m["odometry_only"]["ate_aligned_m"]["mean"]
+    # a reference of every third scan: no consistency of its own over the log, but both on its scans
+    c = m["map_consistency"]
+    assert c["reference"] is None and c["paired"]["scans"] == len(keep)
+    assert 0.5 < c["paired"]["reference"] <= 1.0 and 0.5 < c["paired"]["slam"] <= 1.0
+    assert c["paired"]["reference"] >= c["paired"]["slam"] - 0.05  # the true poses are no less consistent
 
 
 def test_odometry_file_paired_by_ranges(tmp_path: Path) -> None:

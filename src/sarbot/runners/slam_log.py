@@ -14,7 +14,7 @@ import itertools
 import math
 import time
 from collections import Counter
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Literal
@@ -234,17 +234,31 @@ def _metrics(
     return metrics
 
 
-def _consistency(inputs: LogInputs, slam: SlamNode, est: list[Pose2D]) -> dict[str, float | None]:
-    """How well the scans agree with the map their poses build, for the SLAM's poses and the reference's."""
+def _consistency(inputs: LogInputs, slam: SlamNode, est: list[Pose2D]) -> dict[str, Any]:
+    """How well the scans agree with the map their poses build, for the SLAM's poses and the reference's; where
+    the reference pairs with only some scans, also both on those scans alone (``paired``: a like-for-like
+    comparison of the two trajectories there)."""
+    every = list(range(len(inputs.log.scans)))
+    out: dict[str, Any] = _consistency_of(inputs, slam, {"slam": est, "reference": inputs.reference}, every)
+    paired = [k for k, r in enumerate(inputs.reference) if r is not None]
+    if 2 <= len(paired) < len(every):
+        block = _consistency_of(inputs, slam, {"slam": est, "reference": inputs.reference}, paired)
+        out["paired"] = {**block, "scans": len(paired)}
+    return out
+
+
+def _consistency_of(
+    inputs: LogInputs, slam: SlamNode, trajectories: dict[str, Sequence[Pose2D | None]], scan_ids: list[int]
+) -> dict[str, float | None]:
     cfg = slam.config
     scans = inputs.log.scans
     out: dict[str, float | None] = {}
-    for name, poses in (("slam", est), ("reference", inputs.reference)):
-        if any(p is None for p in poses):
+    for name, poses in trajectories.items():
+        if any(poses[k] is None for k in scan_ids):
             out[name] = None
             continue
-        step = max(1, len(scans) // 1500)  # a large log: every n-th scan is enough for the fraction
-        sel = range(0, len(scans), step)
+        step = max(1, len(scan_ids) // 1500)  # a large log: every n-th scan is enough for the fraction
+        sel = scan_ids[::step]
         angles = [scans[k].angles_rad for k in sel]
         ranges = [scans[k].ranges_m for k in sel]
         sensors = [poses[k] for k in sel]
