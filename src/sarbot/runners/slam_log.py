@@ -167,10 +167,9 @@ def run_carmen(
     est: list[Pose2D] = [kf_poses[a.keyframe].compose(a.offset) if a else start for a in anchors]
     metrics = _metrics(path, inputs, slam, est, kf_scan, rels, relations, seed, run_s, noise or OdometryNoise())
     metrics["map_consistency"] = _consistency(inputs, slam, est)
-    metrics["closures_against_reference"] = _closures_against_reference(
-        slam.loops.attempts, reference_errors(slam.loops.attempts, inputs, kf_scan)
-    )
-    _write_outputs(out_dir, inputs, slam, est, kf_scan, metrics)
+    errors = reference_errors(slam.loops.attempts, inputs, kf_scan)
+    metrics["closures_against_reference"] = _closures_against_reference(slam.loops.attempts, errors)
+    _write_outputs(out_dir, inputs, slam, est, kf_scan, metrics, errors)
     return metrics
 
 
@@ -299,16 +298,15 @@ def _closures_against_reference(
     checked = [(a, e) for a, e in zip(attempts, errors, strict=True) if e is not None]
     if not checked:
         return None
-    off = [
-        a.outcome == "accepted" and (e[0] > REFERENCE_TOLERANCE[0] or e[1] > REFERENCE_TOLERANCE[1]) for a, e in checked
+    rows = [
+        (a.outcome == "accepted", e[0] <= REFERENCE_TOLERANCE[0] and e[1] <= REFERENCE_TOLERANCE[1]) for a, e in checked
     ]
-    true = [e[0] <= REFERENCE_TOLERANCE[0] and e[1] <= REFERENCE_TOLERANCE[1] for _, e in checked]
     return {
         "checked": len(checked),
         "tolerance_m_deg": list(REFERENCE_TOLERANCE),
-        "accepted": sum(a.outcome == "accepted" for a, _ in checked),
-        "accepted_off_reference": sum(off),
-        "true_not_accepted": sum(t and a.outcome != "accepted" for (a, _), t in zip(checked, true, strict=True)),
+        "accepted": sum(acc for acc, _ in rows),
+        "accepted_off_reference": sum(acc and not true for acc, true in rows),
+        "true_not_accepted": sum(true and not acc for acc, true in rows),
     }
 
 
@@ -364,6 +362,7 @@ def _write_outputs(
     est: list[Pose2D],
     kf_scan: dict[int, int],
     metrics: dict[str, Any],
+    closure_errors: list[tuple[float, float] | None],
 ) -> None:
     out_dir.mkdir(parents=True, exist_ok=True)
     scans = inputs.log.scans
@@ -387,7 +386,6 @@ def _write_outputs(
     draw_path(img, grid, 1, [(p.x, p.y) for p in kf_est], (220, 40, 40), 1)
     save_png(out_dir / "map.png", img)
     slam.graph.write_g2o(out_dir / "graph.g2o")
-    errors = reference_errors(slam.loops.attempts, inputs, kf_scan)
-    atomic_write_text(out_dir / "closures.csv", _closures_csv(slam.loops.attempts, errors))
+    atomic_write_text(out_dir / "closures.csv", _closures_csv(slam.loops.attempts, closure_errors))
     _error_figure(out_dir / "error.png", inputs, est, slam)
     atomic_write_json(out_dir / "metrics.json", metrics)
