@@ -4,7 +4,7 @@ import math
 
 import numpy as np
 
-from sarbot.core.messages import DepthImage, Detection, Image
+from sarbot.core.messages import DepthImage, Detection, Image, LaserScan
 from sarbot.core.transforms import Pose2D, se3
 from sarbot.perception.node import PerceptionNode, PerceptionParams
 
@@ -31,10 +31,17 @@ def frame() -> tuple[Image, DepthImage]:
     return Image(1.0, rgb, hfov), DepthImage(1.0, np.full((480, 640), 2.0, dtype=np.float32), hfov)
 
 
-def fires(box: tuple[int, int, int, int], params: PerceptionParams) -> list[tuple[float, float]]:
+def fires(
+    box: tuple[int, int, int, int],
+    params: PerceptionParams,
+    depth: DepthImage | None = None,
+    scan: LaserScan | None = None,
+    use_depth: bool = True,
+) -> list[tuple[float, float]]:
     node = PerceptionNode(params, se3(BASE_R_OPTICAL, (0.0, 0.0, 0.2)), Pose2D(0.0, 0.0, 0.0), BoxDetector(box))
-    image, depth = frame()
-    return [(e.x_m, e.y_m) for d, e, *_ in node.analyse(image, depth, Pose2D(0, 0, 0), None).placed if d.kind == "fire"]
+    image, wall = frame()
+    d = (depth or wall) if use_depth else None
+    return [(e.x_m, e.y_m) for det, e, *_ in node.analyse(image, d, Pose2D(0, 0, 0), scan).placed if det.kind == "fire"]
 
 
 def test_a_learned_fire_box_without_flame_colour_is_dropped() -> None:
@@ -46,3 +53,18 @@ def test_a_learned_fire_box_without_flame_colour_is_dropped() -> None:
     flame = (390, 190, 490, 330)
     (x, y), *_ = fires(flame, PerceptionParams(min_views=1))
     assert 1.9 < x < 2.6 and y < 0  # 2 m ahead, right of the axis (columns 400-480 of 640)
+
+
+def test_an_object_without_depth_in_a_depth_image_is_not_ranged_by_the_lidar() -> None:
+    # random building 5: a fire's flame tongues showed over a nearer clutter box, their pixels without depth
+    # (translucent, the sky behind); the LiDAR's beam, below them, ranged the box 3 m short of the fire
+    _, wall = frame()
+    holes = wall.depth_m.copy()
+    holes[200:320, 400:480] = np.inf  # the flame-coloured patch has no depth
+    n = 360
+    scan = LaserScan(1.0, -math.pi, 2 * math.pi / n, 0.1, 10.0, np.full(n, 1.2))  # something 1.2 m all round
+    flame = (390, 190, 490, 330)
+    assert fires(flame, PerceptionParams(min_views=1), DepthImage(1.0, holes, wall.hfov_rad), scan) == []
+    # without a depth image the LiDAR ranges it, as the range source for frames that have none
+    (x, _), *_ = fires(flame, PerceptionParams(min_views=1), scan=scan, use_depth=False)
+    assert 1.2 < x < 2.2

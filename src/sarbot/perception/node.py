@@ -249,7 +249,11 @@ class PerceptionNode:
             if det.kind == "victim" and self.p.victim_circle_fit and depth is not None:
                 est = self._fit_round(est, depth, mask, det, hfov, pose, radius)
             return est
-        if scan is None:
+        if scan is None or (depth is not None and self.p.range_source == "depth"):
+            # the depth image saw the object's pixels and none has a depth: the object lies past the camera's
+            # reach, or what shows of it has none (a fire's translucent flame tongues over a nearer box). The
+            # LiDAR's beam, in its plane below, would range whatever stands in front: random building 5 reported
+            # a second fire on a clutter box over which the real one showed, 3 m farther.
             return None
         # LiDAR: the beam towards the object, seen from the LiDAR (not the camera: they sit 14 cm apart). The
         # camera ray gives the direction; a first range guess along it gives the point whose bearing from the
