@@ -1,6 +1,6 @@
 """sarbot: an autonomous search-and-rescue robot stack (simulation, SLAM, navigation, exploration, perception)."""
 
-__version__ = "0.8.0"
+__version__ = "0.9.0"
 
 import os as _os
 

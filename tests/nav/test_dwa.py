@@ -2,7 +2,7 @@ import math
 
 import numpy as np
 import pytest
-from hypothesis import given, settings
+from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from sarbot.core.grid import OccupancyGrid
@@ -161,6 +161,7 @@ def test_clearing_twist_is_none_where_nothing_is_near_or_nothing_gains() -> None
 
 
 @given(st.floats(-3, 3), st.floats(-3, 3), st.integers(0, 30))
+@example(0.0, 5e-324, 4)  # the step underflows to 0
 def test_linspace_is_numpys_to_the_bit(a: float, b: float, n: int) -> None:
     assert linspace(a, b, n) == np.linspace(a, b, n).tolist()
 

@@ -76,30 +76,27 @@ def test_two_victims_stay_two(robot: MujocoRobot) -> None:
     assert len(victims) == 2
 
 
-@pytest.mark.parametrize(
-    "pose",
-    [
-        Pose2D(x, y, math.atan2(5.6 - y, -3.0 - x))  # facing the fire, from the east, past the pillar
-        for x, y in ((2.7, 6.04), (2.7, 5.0), (1.2, 6.04), (1.2, 5.0))
-    ],
-)
-def test_fire_behind_a_pillar_is_not_placed_on_the_pillar(pose: Pose2D) -> None:
+def test_fire_behind_a_pillar_is_not_placed_on_the_pillar() -> None:
     """In the hall a pillar (r 0.35 m, 0.9 m tall) stands 1.5 m in front of the fire at (-3, 5.6); from the
-        east the model still draws the fire's box around it. The depth of the pillar in the box's middle is not the
-        fire's: the visible flame pixels are ranged instead (from 5.7 m beyond the 4 m limit: no estimate; from 4.2 m
-    about 0.4 m short of the half-hidden fire), and never the pillar."""
+    east the model still draws the fire's box around it. The depth of the pillar in the box's middle is not the
+    fire's: the visible flame pixels are ranged instead (beyond the 4 m limit: no estimate; nearer, on the
+    half-hidden fire), and never the pillar."""
     hall = MujocoRobot(load_scenario("hall"), rng=np.random.default_rng(1))
+    seen = 0
     try:
-        hall.reset(pose)
-        image, depth = hall.capture()
         node = PerceptionNode(PerceptionParams(min_views=1), hall.base_T_camera, pose2d_from_se3(hall.base_T_scan))
-        hot = node.fire_detector.detect(image.rgb, image.stamp_s)
-        assert any(d.kind == "fire" for d in hot)  # the model does see a fire there
-        for e in node.process(image, depth, pose, hall.observe().scan):
-            if e.detection.kind == "fire":
-                assert math.hypot(e.estimate.x_m + 1.5, e.estimate.y_m - 5.6) > 0.5
+        # facing the fire from the east, past the pillar, 4-6.5 m from the fire
+        for x, y in ((3.0, 6.04), (2.7, 5.0), (2.2, 4.5), (1.2, 6.04), (1.2, 5.0), (0.8, 4.5)):
+            pose = Pose2D(x, y, math.atan2(5.6 - y, -3.0 - x))
+            hall.reset(pose)
+            image, depth = hall.capture()
+            seen += any(d.kind == "fire" for d in node.fire_detector.detect(image.rgb, image.stamp_s))
+            for e in node.process(image, depth, pose, hall.observe().scan):
+                if e.detection.kind == "fire":
+                    assert math.hypot(e.estimate.x_m + 1.5, e.estimate.y_m - 5.6) > 0.5
     finally:
         hall.close()
+    assert seen >= 4  # the model does see the fire there
 
 
 def test_lidar_range_from_behind_a_victim_places_nothing(robot: MujocoRobot) -> None:

@@ -15,6 +15,7 @@ from sarbot.world.scenario import BoxObstacle, Scenario, Wall, check_geometry, l
 @settings(max_examples=25, deadline=None)
 @given(st.integers(0, 10_000), st.sampled_from(LAYOUTS))
 @example(3485, "offices")  # its first victim found no spot at 0.8 m clearance
+@example(1603, "offices")  # a small building: its first fire's only spot lay where the random tries missed it
 def test_every_building_is_valid_reachable_and_seen(seed: int, layout: str) -> None:
     scn = random_building(np.random.default_rng(seed), "b", layout)
     assert check_geometry(scn) == []

@@ -128,9 +128,9 @@ class ExploreConfig(_Model):
 class YoloConfig(_Model):
     model: str | None = None  # path to a YOLOv8 ONNX model; None: the one shipped in the package
     conf_threshold: Annotated[float, Field(gt=0, lt=1)] = 0.35
-    # smoke's own operating point: the shipped model's smoke false alarms (thin interior walls seen edge-on) score
-    # 0.36-0.78; at 0.6 it keeps 73 % of its smoke detections (a column is in view for many frames) and 4 % of those
-    # false alarms (docs/perception.md)
+    # smoke's own operating point: the simulator's false smoke (thin interior walls seen edge-on) scores low; over
+    # the office and hall pose grid the shipped model keeps 270 of its 306 true smoke boxes at 0.6 and none of its
+    # 5 false ones (docs/perception.md)
     smoke_conf_threshold: Annotated[float, Field(gt=0, lt=1)] | None = 0.6
     threads: Annotated[int, Field(ge=1, le=64)] = 1
 

@@ -93,8 +93,12 @@ def linspace(start: float, stop: float, num: int) -> list[float]:
     for a handful of samples ten times cheaper than the array call."""
     if num <= 1:
         return [float(start)] * num
-    step = (stop - start) / (num - 1)
-    out = [i * step + start for i in range(num)]
+    delta = stop - start
+    step = delta / (num - 1)
+    if step == 0 and delta != 0:  # the step underflows (subnormal ends): numpy then scales i / (num - 1) instead
+        out = [i / (num - 1) * delta + start for i in range(num)]
+    else:
+        out = [i * step + start for i in range(num)]
     out[-1] = float(stop)
     return out
 

@@ -266,11 +266,16 @@ class _Placer:
 
     def spot_at_least(self, radius_m: float, clearances_m: tuple[float, ...]) -> tuple[float, float] | None:
         """:meth:`spot` with the first clearance that finds one (the building's first fire and victim are
-        placed with less room rather than not at all)."""
+        placed with less room rather than not at all). Where the random tries miss at the last clearance, the
+        cell of greatest clearance, when it has enough: a small building's only such room may be a few cells."""
         for clearance in clearances_m:
             c = self.spot(radius_m, clearance)
             if c is not None:
                 return c
+        j, i = np.unravel_index(int(np.argmax(self._dist)), self._dist.shape)
+        if len(clearances_m) > 1 and self._dist[j, i] >= radius_m + clearances_m[-1] + 2 * RESOLUTION_M:
+            x, y = self._grid.cell_to_world(i, j)
+            return (round(float(x), 2), round(float(y), 2))
         return None
 
     def add(self, **lists: object) -> None:
