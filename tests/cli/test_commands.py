@@ -279,6 +279,8 @@ def test_detect_on_photos_and_its_bad_input(tmp_path: Path) -> None:
     assert res.returncode == 0, res.stderr
     assert "unreadable" in res.stdout and "cut.jpg" in res.stdout and (out / "p.jpg").is_file()
     assert all(json.loads(ln)["file"].endswith("p.jpg") for ln in (out / "detections.jsonl").read_text().splitlines())
+    # the shipped model's terms, from its metadata: its licence and the photos' credit
+    assert "model licence: AGPL-3.0" in res.stdout and "aj-garcia-736tc" in res.stdout
     for args, needle in (
         ((str(tmp_path / "none.jpg"),), "none.jpg: no such file or folder"),
         ((str(tmp_path / "p.jpg"), "--model", str(tmp_path / "p.jpg")), "not a readable ONNX model"),

@@ -160,3 +160,12 @@ def test_a_model_that_is_not_a_yolo_detector_is_refused(tmp_path: Path) -> None:
         YoloDetector(tmp_path / "six.onnx", imgsz=64)
     with pytest.raises(ModelError, match="maps to fire or smoke"):
         YoloDetector(tiny_model(tmp_path / "cats.onnx", [1, 6, 512], "{0: 'cat', 1: 'dog'}"))
+
+
+def test_shipped_model_carries_its_licence_and_attribution() -> None:
+    """Fine-tuned from Ultralytics' COCO weights (AGPL-3.0) on CC BY 4.0 photos: both travel with the file."""
+    det = YoloDetector()
+    assert det.licence is not None and det.licence.startswith("AGPL-3.0")
+    assert det.attribution is not None and "CC BY 4.0" in det.attribution
+    for credit in ("aj-garcia-736tc", "-jwzpw", "custom-thxhn"):
+        assert credit in det.attribution

@@ -312,6 +312,10 @@ def detect_cmd(
     for path, why in s.unreadable:
         console.print(f"[yellow]unreadable:[/] {escape(path)}: {escape(why)}", highlight=False)
     console.print(f"wrote {out / 'detections.jsonl'}" + ("" if no_save else f" and {len(s.written)} annotated images"))
+    if det.licence:
+        console.print(f"model licence: {escape(det.licence)}", highlight=False)
+    if det.attribution:
+        console.print(f"model attribution: {escape(det.attribution)}", highlight=False)
     if s.unreadable and not s.images and not s.frames:
         raise typer.Exit(2)
 

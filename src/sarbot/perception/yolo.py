@@ -183,6 +183,9 @@ class YoloDetector:
             )
         self.conf_threshold, self.iou_threshold = conf_threshold, iou_threshold
         self.kind_conf = dict(kind_conf or {})
+        # the terms the weights come with (the shipped model: AGPL-3.0, CC BY photos to credit), as its metadata says
+        self.licence: str | None = meta.get("license")
+        self.attribution: str | None = meta.get("attribution")
 
     def raw(self, rgb: npt.NDArray[np.uint8]) -> list[RawDetection]:
         """All classes' detections (used by ``eval-detector``); [] for frames that are not HxWx3 uint8 or are
