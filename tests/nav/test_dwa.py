@@ -89,11 +89,12 @@ def test_inside_the_inscribed_zone_it_backs_away_from_the_wall_never_towards_it(
 
 
 @given(st.floats(-0.1, 0.26), st.floats(-1.82, 1.82))
+@example(0.259765625, 1.75)  # the cut to the rims' room (0.251 m/s) exceeds one 0.1 s step's 0.25 m/s
 def test_wheel_limit_is_the_simulators(v: float, w: float) -> None:
     """Oracle: the twist the DWA rolls out is the one the simulator's drive makes of the command (the window
-    aside: the previous twist is the command itself)."""
+    aside: the previous twist is the command itself, and a 1 s step lets the speed fall to any rim limit)."""
     lim = DriveLimits(0.26, 1.82, 2.5, 3.2, 0.26 / 0.033)
-    sim_v, sim_w = limit_twist(v, w, v, w, 0.1, lim, 0.033, 0.287)
+    sim_v, sim_w = limit_twist(v, w, v, w, 1.0, lim, 0.033, 0.287)
     got_v, got_w = wheel_limited(np.array([v]), np.array([w]), 0.26, 0.287 / 2)
     assert got_v[0] == pytest.approx(sim_v, abs=1e-12) and got_w[0] == pytest.approx(sim_w, abs=1e-12)
 

@@ -8,7 +8,7 @@ from hypothesis import example, given, settings
 from hypothesis import strategies as st
 
 from sarbot.world.generate import LAYOUTS, random_building, reachability
-from sarbot.world.geometry import scenario_shapes
+from sarbot.world.geometry import Shape2D, scenario_shapes
 from sarbot.world.scenario import BoxObstacle, Scenario, Wall, check_geometry, load_scenario, scenario_yaml
 
 
@@ -16,6 +16,7 @@ from sarbot.world.scenario import BoxObstacle, Scenario, Wall, check_geometry, l
 @given(st.integers(0, 10_000), st.sampled_from(LAYOUTS))
 @example(3485, "offices")  # its first victim found no spot at 0.8 m clearance
 @example(1603, "offices")  # a small building: its first fire's only spot lay where the random tries missed it
+@example(1651, "rubble")  # a victim 0.53 m from the fire's covering circle, 0.63 m from its box
 def test_every_building_is_valid_reachable_and_seen(seed: int, layout: str) -> None:
     scn = random_building(np.random.default_rng(seed), "b", layout)
     assert check_geometry(scn) == []
@@ -25,10 +26,22 @@ def test_every_building_is_valid_reachable_and_seen(seed: int, layout: str) -> N
     assert r.reachable_m2 > 0.5 * scn.size[0] * scn.size[1] and r.unreachable_free_m2 == 0.0
     assert max(r.hazard_distance_m) <= 0.5  # each fire and victim can be driven up to
     shapes = [s for s in scenario_shapes(scn) if s.solid]
-    for obj in [*scn.fires, *scn.victims]:  # hazards stand clear of everything else
-        others = [s for s in shapes if s.kind not in ("fire", "victim") or s.distance(*obj.center) > 1e-9]
-        radius = math.hypot(*obj.size) / 2 if hasattr(obj, "size") else obj.radius
-        assert min(s.distance(*obj.center) for s in others) >= radius + 0.55
+    for h in [s for s in shapes if s.kind in ("fire", "victim")]:  # hazards stand clear of everything else
+        x, y = _outline(h)
+        gap = min(float(s.distances(x, y).min()) for s in shapes if s is not h)
+        assert gap >= 0.55, (h.field, gap)  # surface to surface (not a fire's covering circle)
+
+
+def _outline(s: Shape2D, n: int = 64) -> tuple[np.ndarray, np.ndarray]:
+    """Points on a shape's outline (a box's four sides, a circle's rim)."""
+    if s.geom == "circle":
+        a = np.linspace(0.0, 2 * math.pi, n, endpoint=False)
+        return s.cx + s.radius * np.cos(a), s.cy + s.radius * np.sin(a)
+    t = np.linspace(-1.0, 1.0, n // 4)
+    lx = np.concatenate([t * s.hx, t * s.hx, np.full_like(t, s.hx), np.full_like(t, -s.hx)])
+    ly = np.concatenate([np.full_like(t, s.hy), np.full_like(t, -s.hy), t * s.hy, t * s.hy])
+    c, sn = math.cos(s.yaw), math.sin(s.yaw)
+    return s.cx + c * lx - sn * ly, s.cy + sn * lx + c * ly
 
 
 def test_same_seed_same_building_and_the_yaml_round_trips(tmp_path) -> None:
