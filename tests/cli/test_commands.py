@@ -284,7 +284,6 @@ def test_detect_on_photos_and_its_bad_input(tmp_path: Path) -> None:
     for args, needle in (
         ((str(tmp_path / "none.jpg"),), "none.jpg: no such file or folder"),
         ((str(tmp_path / "p.jpg"), "--model", str(tmp_path / "p.jpg")), "not a readable ONNX model"),
-        ((str(tmp_path / "p.jpg"), "--imgsz", "640"), "fixed 320 px input"),
         ((str(tmp_path / "cut.jpg"), "--out", str(tmp_path / "d2")), "unreadable"),
     ):
         res = sarbot("detect", *args)

@@ -22,6 +22,18 @@ def test_letterbox_keeps_aspect_and_centres() -> None:
     assert blob[0, 0, 319, 160] == pytest.approx(114 / 255)
 
 
+def test_letterbox_for_a_dynamic_input_is_the_smallest_stride_rectangle() -> None:
+    frame = np.full((480, 640, 3), 200, dtype=np.uint8)
+    blob, lb = letterbox(frame, 320, stride=32)
+    assert blob.shape == (1, 3, 256, 320) and lb.scale == pytest.approx(0.5) and (lb.pad_x, lb.pad_y) == (0.0, 8.0)
+    assert blob[0, 0, 4, 160] == pytest.approx(114 / 255) and blob[0, 0, 8, 160] == pytest.approx(200 / 255)
+    # the same pixels as in the square, only less padding round them
+    square, _ = letterbox(frame, 320)
+    assert np.array_equal(blob[0, :, 8:248], square[0, :, 40:280])
+    portrait, pl = letterbox(np.zeros((700, 300, 3), np.uint8), 320, stride=32)
+    assert portrait.shape == (1, 3, 320, 160) and pl.scale == pytest.approx(320 / 700)
+
+
 def _pred(boxes: list[tuple[float, float, float, float, int, float]], n_classes: int = 2) -> np.ndarray:
     """(1, 4 + C, N) like a YOLOv8 export: cx, cy, w, h in input pixels, then class scores."""
     out = np.zeros((1, 4 + n_classes, len(boxes)), dtype=np.float32)

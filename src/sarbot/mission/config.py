@@ -129,8 +129,8 @@ class YoloConfig(_Model):
     model: str | None = None  # path to a YOLOv8 ONNX model; None: the one shipped in the package
     conf_threshold: Annotated[float, Field(gt=0, lt=1)] = 0.35
     # smoke's own operating point: the simulator's false smoke (thin interior walls seen edge-on) scores low; over
-    # the office and hall pose grid the shipped model keeps 270 of its 306 true smoke boxes at 0.6 and none of its
-    # 5 false ones (docs/perception.md)
+    # the office and hall pose grid the shipped model keeps 251 of the 294 true smoke boxes it has at 0.35, and none
+    # of its 3 false ones (docs/perception.md)
     smoke_conf_threshold: Annotated[float, Field(gt=0, lt=1)] | None = 0.6
     threads: Annotated[int, Field(ge=1, le=64)] = 1
 

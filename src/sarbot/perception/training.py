@@ -174,10 +174,12 @@ def _train(spec: TrainSpec, resume: bool) -> Path:
 
 
 def export_onnx(weights: Path, dest: Path, imgsz: int = 320) -> Path:
-    """Export trained weights to ONNX (opset 12, static input ``imgsz``) at ``dest``; returns ``dest``."""
+    """Export trained weights to ONNX (opset 12, input ``imgsz`` as the longer side, dynamic height and width: the
+    detector feeds each image in its smallest rectangle, a 640 x 480 frame as 320 x 256) at ``dest``; returns
+    ``dest``."""
     ul = _ultralytics()
     model = ul.YOLO(str(weights))
-    produced = Path(model.export(format="onnx", imgsz=imgsz, opset=12, simplify=True, dynamic=False))
+    produced = Path(model.export(format="onnx", imgsz=imgsz, opset=12, simplify=True, dynamic=True))
     dest.parent.mkdir(parents=True, exist_ok=True)
     tmp = dest.with_suffix(dest.suffix + ".tmp")
     shutil.copyfile(produced, tmp)

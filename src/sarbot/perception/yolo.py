@@ -1,12 +1,12 @@
 """YOLOv8 object detection with ONNX Runtime (fire and smoke).
 
-A YOLOv8 ONNX export takes a letterboxed RGB image (1, 3, S, S) scaled to 0..1 and returns (1, 4 + C, N): for
-each of N anchor points a box centre/size in input pixels and C class scores (already sigmoid; no objectness in
-v8). :func:`letterbox` and :func:`decode` are the pure kernels (resize keeping the aspect ratio and pad with grey
-114; score threshold, per-class non-maximum suppression via OpenCV, boxes mapped back to the original image);
-:class:`YoloDetector` wraps a session, reading the class names and input size from the model's metadata
-(ultralytics writes ``names`` and ``imgsz``). Class names map onto hazard kinds (``fire``, ``smoke``) through a
-configurable table, so a model trained on another dataset's names (``flame``) works too.
+A YOLOv8 ONNX export takes a letterboxed RGB image (1, 3, H, W; S x S for a static export) scaled to 0..1 and
+returns (1, 4 + C, N): for each of N anchor points a box centre/size in input pixels and C class scores (already
+sigmoid; no objectness in v8). :func:`letterbox` and :func:`decode` are the pure kernels (resize keeping the
+aspect ratio and pad with grey 114; score threshold, per-class non-maximum suppression via OpenCV, boxes mapped
+back to the original image); :class:`YoloDetector` wraps a session, reading the class names and input size from
+the model's metadata (ultralytics writes ``names`` and ``imgsz``). Class names map onto hazard kinds (``fire``,
+``smoke``) through a configurable table, so a model trained on another dataset's names (``flame``) works too.
 """
 
 from __future__ import annotations
@@ -35,22 +35,28 @@ class ModelError(ValueError):
 
 @dataclass(frozen=True, slots=True)
 class Letterbox:
-    """How an image was fitted into the square network input: input = original * scale + pad."""
+    """How an image was fitted into the network input: input = original * scale + pad."""
 
     scale: float
     pad_x: float
     pad_y: float
 
 
-def letterbox(rgb: npt.NDArray[np.uint8], size: int) -> tuple[npt.NDArray[np.float32], Letterbox]:
-    """(1, 3, size, size) float32 in 0..1, and the transform. The image keeps its aspect ratio, centred on grey."""
+def letterbox(
+    rgb: npt.NDArray[np.uint8], size: int, stride: int | None = None
+) -> tuple[npt.NDArray[np.float32], Letterbox]:
+    """(1, 3, H, W) float32 in 0..1, and the transform. The image keeps its aspect ratio (its longer side to
+    ``size``), centred on grey: in a size x size square, or, with ``stride`` (a model with a dynamic input), in the
+    smallest rectangle of multiples of the stride that holds it (ultralytics' predict: a 640 x 480 frame goes in as
+    320 x 256, a fifth less work than the square)."""
     h, w = rgb.shape[:2]
     scale = min(size / w, size / h)
     nw, nh = round(w * scale), round(h * scale)
     resized = cv2.resize(rgb, (nw, nh), interpolation=cv2.INTER_LINEAR) if (nw, nh) != (w, h) else rgb
-    pad_x, pad_y = (size - nw) / 2.0, (size - nh) / 2.0
+    cw, ch = (size, size) if stride is None else (-(-nw // stride) * stride, -(-nh // stride) * stride)
+    pad_x, pad_y = (cw - nw) / 2.0, (ch - nh) / 2.0
     top, left = round(pad_y - 0.1), round(pad_x - 0.1)  # ultralytics' rounding of odd paddings
-    canvas = np.full((size, size, 3), 114, dtype=np.uint8)
+    canvas = np.full((ch, cw, 3), 114, dtype=np.uint8)
     canvas[top : top + nh, left : left + nw] = resized
     blob = canvas.transpose(2, 0, 1)[None].astype(np.float32) / np.float32(255.0)
     return np.ascontiguousarray(blob), Letterbox(scale, float(left), float(top))
@@ -167,6 +173,8 @@ class YoloDetector:
             )
         self.imgsz = _metadata_imgsz(meta, shape)
         static = isinstance(shape[-1], int) and shape[-1] > 0
+        # a dynamic input takes each image in its own smallest rectangle (multiples of the model's stride)
+        self.stride: int | None = None if static else int(meta.get("stride", "32"))
         if imgsz is not None and imgsz != self.imgsz:
             if static:
                 raise ModelError(
@@ -194,7 +202,7 @@ class YoloDetector:
 
         if not valid_frame(rgb):
             return []
-        blob, lb = letterbox(rgb, self.imgsz)
+        blob, lb = letterbox(rgb, self.imgsz, self.stride)
         (out,) = self.session.run(None, {self.input_name: blob})
         return decode(np.asarray(out), lb, rgb.shape[1], rgb.shape[0], self.conf_threshold, self.iou_threshold)
 
