@@ -174,7 +174,8 @@ class YoloDetector:
         self.imgsz = _metadata_imgsz(meta, shape)
         static = isinstance(shape[-1], int) and shape[-1] > 0
         # a dynamic input takes each image in its own smallest rectangle (multiples of the model's stride)
-        self.stride: int | None = None if static else int(meta.get("stride", "32"))
+        stride = meta.get("stride", "32")
+        self.stride: int | None = None if static else (int(stride) if stride.isdigit() and int(stride) > 0 else 32)
         if imgsz is not None and imgsz != self.imgsz:
             if static:
                 raise ModelError(

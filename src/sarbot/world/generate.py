@@ -118,7 +118,8 @@ def random_building(
     hazards = math.ceil(more / 4)  # a few more fires and victims per four default buildings' floor
     for n in range(int(rng.integers(1, 3)) * hazards):
         s = float(rng.uniform(0.4, 0.8))
-        c = place.spot_at_least(s / math.sqrt(2), (1.2, 1.0, 0.8, 0.6) if n == 0 else (1.2,))
+        r = s / math.sqrt(2)
+        c = place.spot_at_least(r, (1.2, 1.0, 0.8, 0.6)) if n == 0 else place.spot(r, 1.2)
         if c is None:
             continue
         room = place.clearance_at(c)  # from the fire's centre to the nearest solid cell
@@ -129,7 +130,7 @@ def random_building(
         place.add(fires=fires)
     victims: list[Victim] = []
     for n in range(int(rng.integers(1, 4)) * hazards):
-        c = place.spot_at_least(0.3, (1.0, 0.8, 0.6) if n == 0 else (1.0,))
+        c = place.spot_at_least(0.3, (1.0, 0.8, 0.6)) if n == 0 else place.spot(0.3, 1.0)
         if c is not None:
             victims.append(Victim(center=c))
             place.add(victims=victims)
@@ -273,7 +274,7 @@ class _Placer:
             if c is not None:
                 return c
         j, i = np.unravel_index(int(np.argmax(self._dist)), self._dist.shape)
-        if len(clearances_m) > 1 and self._dist[j, i] >= radius_m + clearances_m[-1] + 2 * RESOLUTION_M:
+        if self._dist[j, i] >= radius_m + clearances_m[-1] + 2 * RESOLUTION_M:
             x, y = self._grid.cell_to_world(i, j)
             return (round(float(x), 2), round(float(y), 2))
         return None
